@@ -1,0 +1,52 @@
+//! Simulator speed: 64 agents on a 20x20 random map with 20 % obstacles (the issue's
+//! reference point), step only and step plus all observations, and a sweep over agents.
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use dtzoo::env::bench::{BenchSpec, instance, record_actions};
+use dtzoo::env::{Observations, Observer, OnTarget, StepEvent, World};
+use std::hint::black_box;
+
+fn simulator(c: &mut Criterion) {
+    let mut group = c.benchmark_group("env");
+    for agents in [8usize, 16, 32, 64] {
+        let spec = BenchSpec {
+            agents,
+            steps: 2_000,
+            ..BenchSpec::default()
+        };
+        let inst = instance(&spec).expect("the agents fit");
+        let actions = record_actions(&inst, spec.steps, spec.seed);
+        let mut world = World::new(&inst, OnTarget::Nothing);
+        let mut events = vec![StepEvent::default(); agents];
+        let mut observer = Observer::new(inst.grid(), spec.obs_size).expect("valid size");
+        let mut obs = Observations::new(agents, spec.obs_size);
+        group.throughput(Throughput::Elements((spec.steps * agents) as u64));
+        group.bench_function(BenchmarkId::new("step", agents), |b| {
+            b.iter(|| {
+                world.reset();
+                for joint in actions.chunks_exact(agents) {
+                    if world.step(joint, &mut events).unwrap_or(true) {
+                        world.reset();
+                    }
+                }
+                black_box(world.positions()[0])
+            })
+        });
+        group.bench_function(BenchmarkId::new("step_obs", agents), |b| {
+            b.iter(|| {
+                world.reset();
+                for joint in actions.chunks_exact(agents) {
+                    if world.step(joint, &mut events).unwrap_or(true) {
+                        world.reset();
+                    }
+                    observer.observe_all(&world, &mut obs);
+                }
+                black_box(obs.agent(0).plane(dtzoo::env::Plane::Agents)[0])
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, simulator);
+criterion_main!(benches);

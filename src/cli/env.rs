@@ -1,0 +1,152 @@
+//! `dtzoo env ...`
+
+use super::{Failure, Output, input, output};
+use crate::env::bench::{self, BenchSpec};
+use crate::env::{OnTarget, replay};
+use anyhow::anyhow;
+use clap::{Args, Subcommand};
+use dtzoo_mapf::format::json;
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Debug, Subcommand)]
+pub enum EnvCommand {
+    /// Play a joint-action file on an instance under POGEMA's soft collision rules.
+    ///
+    /// Prints every position (one entry per step, the starts included), POGEMA's
+    /// metrics and every cancelled move. The episode ends when all agents stand on
+    /// their goals, at max_steps, or when the actions run out.
+    Replay(ReplayArgs),
+    /// Time the simulator on one core (step only, and step plus observations).
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// Instance JSON.
+    #[arg(long)]
+    instance: PathBuf,
+    /// Actions JSON: {"actions": [[a_agent0, a_agent1, ...], ...]}.
+    #[arg(long)]
+    actions: PathBuf,
+    /// What an agent does on its goal: nothing (stays) or finish (leaves the grid).
+    #[arg(long, default_value = "nothing")]
+    on_target: OnTarget,
+    /// Print one JSON document: positions, metrics, collisions.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Number of agents.
+    #[arg(long, default_value_t = 64)]
+    agents: usize,
+    /// Side of the square random map.
+    #[arg(long, default_value_t = 20)]
+    size: u16,
+    /// Share of obstacle cells.
+    #[arg(long, default_value_t = 0.2)]
+    density: f64,
+    /// Joint actions per timed pass.
+    #[arg(long, default_value_t = 10_000)]
+    steps: usize,
+    /// Seed of the map, the placement and the recorded actions.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Observation window side.
+    #[arg(long, default_value_t = crate::env::DEFAULT_SIZE)]
+    obs_size: usize,
+    /// Least time spent timing each loop, in seconds.
+    #[arg(long, default_value_t = 0.5)]
+    min_time: f64,
+    /// Print one JSON document with the rates.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(cmd: EnvCommand) -> Result<Output, Failure> {
+    match cmd {
+        EnvCommand::Replay(a) => replay_cmd(a),
+        EnvCommand::Bench(a) => bench_cmd(a),
+    }
+}
+
+fn replay_cmd(a: ReplayArgs) -> Result<Output, Failure> {
+    let instance = json::read_instance(&a.instance).map_err(input)?;
+    let actions = json::read_actions(&a.actions, instance.agents()).map_err(input)?;
+    let r = replay::replay(&instance, &actions, a.on_target);
+    if r.unused_actions > 0 {
+        eprintln!(
+            "note: the episode ended after {} steps; {} actions were not played",
+            r.positions.len() - 1,
+            r.unused_actions
+        );
+    }
+    let positions: Vec<serde_json::Value> = r
+        .positions
+        .iter()
+        .map(|p| json::positions_value(p))
+        .collect();
+    let report = json!({
+        "instance": instance.name(),
+        "on_target": a.on_target.to_string(),
+        "steps": r.positions.len() - 1,
+        "positions": positions,
+        "metrics": r.metrics,
+        "collisions": r.collisions,
+        "blocked": r.blocked,
+        "unused_actions": r.unused_actions,
+        "stopped_early": r.stopped_early,
+    });
+    let m = r.metrics;
+    output(a.json, &report, || {
+        format!(
+            "{}: {} steps, CSR {}, ISR {:.3}, SoC {}, makespan {}, {} collisions, {} moves into walls",
+            instance.name(),
+            m.ep_length,
+            m.csr,
+            m.isr,
+            m.soc,
+            m.makespan,
+            m.collisions,
+            r.blocked
+        )
+    })
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<Output, Failure> {
+    if !(0.0..1.0).contains(&a.density) {
+        return Err(input(anyhow!("--density {} is not in 0..1", a.density)));
+    }
+    if a.steps == 0 || a.agents == 0 || a.size == 0 {
+        return Err(input(anyhow!(
+            "--steps, --agents and --size must be at least 1"
+        )));
+    }
+    let spec = BenchSpec {
+        agents: a.agents,
+        size: a.size,
+        density: a.density,
+        steps: a.steps,
+        seed: a.seed,
+        obs_size: a.obs_size,
+        min_time: Duration::from_secs_f64(a.min_time.max(0.0)),
+    };
+    let r = bench::run(&spec).map_err(input)?;
+    output(a.json, &r, || {
+        format!(
+            "{} agents on {}x{} ({:.0} % obstacles), one core:\n  step only:          {:>12.0} agent-steps/s ({:.0} ns per joint step)\n  step + observation: {:>12.0} agent-steps/s ({:.0} ns per joint step, F = {})",
+            r.agents,
+            r.size,
+            r.size,
+            100.0 * r.obstacle_share,
+            r.agent_steps_per_s,
+            r.ns_per_step,
+            r.agent_steps_per_s_with_obs,
+            r.ns_per_step_with_obs,
+            r.obs_size
+        )
+    })
+}

@@ -1,0 +1,109 @@
+//! The command line: clap definitions and the code behind each command. `main.rs` only
+//! parses, calls [`run`], prints what comes back and exits with its code.
+
+mod env;
+mod map;
+
+use clap::{Parser, Subcommand};
+use std::fmt;
+
+/// dtzoo: learned multi-agent path finding, from expert plans to Decision Transformers.
+#[derive(Debug, Parser)]
+#[command(name = "dtzoo", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Generate maps and instances; check instances and plans.
+    #[command(subcommand)]
+    Map(map::MapCommand),
+    /// The grid-world simulator: replay actions, time it.
+    #[command(subcommand)]
+    Env(env::EnvCommand),
+}
+
+/// What a command prints on stdout.
+#[derive(Debug)]
+pub enum Output {
+    /// Exactly one JSON document (`--json`).
+    Json(serde_json::Value),
+    /// Text for people.
+    Text(String),
+}
+
+impl fmt::Display for Output {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Output::Json(v) => write!(
+                f,
+                "{}",
+                serde_json::to_string_pretty(v).map_err(|_| fmt::Error)?
+            ),
+            Output::Text(t) => f.write_str(t.trim_end()),
+        }
+    }
+}
+
+/// Why a command did not succeed, and its exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad usage or bad input (exit 2); the message names the file and the problem.
+    Input(anyhow::Error),
+    /// The work failed (exit 1), e.g. no solution within the time limit.
+    Work(anyhow::Error),
+    /// The work failed (exit 1) and its report still goes to stdout (`--json`).
+    Reported(Output, anyhow::Error),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Failure::Input(_) => 2,
+            Failure::Work(_) | Failure::Reported(..) => 1,
+        }
+    }
+
+    pub fn error(&self) -> &anyhow::Error {
+        match self {
+            Failure::Input(e) | Failure::Work(e) | Failure::Reported(_, e) => e,
+        }
+    }
+
+    /// What still goes to stdout.
+    pub fn output(&self) -> Option<&Output> {
+        match self {
+            Failure::Reported(out, _) => Some(out),
+            _ => None,
+        }
+    }
+}
+
+/// Bad input: `.map_err(input)?`.
+pub(crate) fn input(e: impl Into<anyhow::Error>) -> Failure {
+    Failure::Input(e.into())
+}
+
+pub fn run(cli: Cli) -> Result<Output, Failure> {
+    match cli.command {
+        Command::Map(cmd) => map::run(cmd),
+        Command::Env(cmd) => env::run(cmd),
+    }
+}
+
+/// JSON when asked, else text.
+pub(crate) fn output(
+    json: bool,
+    value: impl serde::Serialize,
+    text: impl FnOnce() -> String,
+) -> Result<Output, Failure> {
+    if json {
+        Ok(Output::Json(
+            serde_json::to_value(value).map_err(|e| Failure::Work(e.into()))?,
+        ))
+    } else {
+        Ok(Output::Text(text()))
+    }
+}

@@ -1,0 +1,304 @@
+//! The paper's local observation: four F×F bit planes around each agent.
+//!
+//! Plane order: other agents, the agent's own goal, other agents' goals, obstacles.
+//! The agent sits at row and column ⌊(F−1)/2⌋ of the window (4 for F = 10), so the
+//! window spans offsets −⌊(F−1)/2⌋ ..= ⌈(F−1)/2⌉. Cells off the map are obstacles. An
+//! own goal outside the window is drawn on the nearest cell of the window's border.
+//! Planes are kept as bits: row k of a plane is one `u64` whose bit j is column j.
+
+use super::world::World;
+use dtzoo_mapf::{Grid, Pos};
+use thiserror::Error;
+
+/// The window side of the paper (POGEMA's is 11).
+pub const DEFAULT_SIZE: usize = 10;
+/// Largest window side (a row must fit a `u64`).
+pub const MAX_SIZE: usize = 63;
+/// Number of planes.
+pub const PLANES: usize = 4;
+
+/// The four planes, in storage order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Plane {
+    Agents = 0,
+    OwnGoal = 1,
+    OtherGoals = 2,
+    Obstacles = 3,
+}
+
+impl Plane {
+    pub const ALL: [Plane; PLANES] = [
+        Plane::Agents,
+        Plane::OwnGoal,
+        Plane::OtherGoals,
+        Plane::Obstacles,
+    ];
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("observation size {0} is not in 1..={MAX_SIZE}")]
+pub struct SizeError(pub usize);
+
+/// Observations of every agent of an episode, one block of `4 × F` rows per agent.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Observations {
+    size: usize,
+    rows: Vec<u64>,
+}
+
+impl Observations {
+    pub fn new(agents: usize, size: usize) -> Observations {
+        Observations {
+            size,
+            rows: vec![0; agents * PLANES * size],
+        }
+    }
+
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    pub fn agents(&self) -> usize {
+        self.rows.len() / (PLANES * self.size)
+    }
+
+    pub fn agent(&self, i: usize) -> Observation<'_> {
+        let n = PLANES * self.size;
+        Observation {
+            size: self.size,
+            rows: &self.rows[i * n..(i + 1) * n],
+        }
+    }
+
+    fn agent_mut(&mut self, i: usize) -> &mut [u64] {
+        let n = PLANES * self.size;
+        &mut self.rows[i * n..(i + 1) * n]
+    }
+}
+
+/// One agent's planes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Observation<'a> {
+    size: usize,
+    rows: &'a [u64],
+}
+
+impl Observation<'_> {
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// The rows of one plane.
+    pub fn plane(&self, plane: Plane) -> &[u64] {
+        let k = plane as usize * self.size;
+        &self.rows[k..k + self.size]
+    }
+
+    /// Whether cell (row, col) of the window is set in `plane`.
+    pub fn get(&self, plane: Plane, row: usize, col: usize) -> bool {
+        self.plane(plane)[row] >> col & 1 == 1
+    }
+
+    /// The planes as 0/1 floats, plane-major then row-major: `[4, F, F]`.
+    pub fn write_f32(&self, out: &mut [f32]) {
+        let f = self.size;
+        assert_eq!(out.len(), PLANES * f * f, "a [4, F, F] buffer");
+        for (k, &row) in self.rows.iter().enumerate() {
+            for j in 0..f {
+                out[k * f + j] = (row >> j & 1) as f32;
+            }
+        }
+    }
+
+    /// A plane drawn in ASCII (`#` set, `.` clear), for tests and debugging.
+    pub fn draw(&self, plane: Plane) -> Vec<String> {
+        self.plane(plane)
+            .iter()
+            .map(|&row| {
+                (0..self.size)
+                    .map(|j| if row >> j & 1 == 1 { '#' } else { '.' })
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+/// A map-sized bit layer padded by the window size on every side.
+#[derive(Debug, Clone)]
+struct Layer {
+    /// Words per padded row, plus one so a window never reads past a row.
+    stride: usize,
+    bits: Vec<u64>,
+}
+
+impl Layer {
+    fn new(height: usize, width: usize, pad: usize) -> Layer {
+        let stride = (width + 2 * pad).div_ceil(64) + 1;
+        Layer {
+            stride,
+            bits: vec![0; (height + 2 * pad) * stride],
+        }
+    }
+
+    #[inline]
+    fn set(&mut self, row: usize, col: usize, on: bool) {
+        let w = row * self.stride + col / 64;
+        if on {
+            self.bits[w] |= 1 << (col % 64);
+        } else {
+            self.bits[w] &= !(1 << (col % 64));
+        }
+    }
+
+    /// `len` bits of padded row `row` from padded column `col`.
+    #[inline]
+    fn window(&self, row: usize, col: usize, mask: u64) -> u64 {
+        let w = row * self.stride + col / 64;
+        let s = col % 64;
+        let lo = self.bits[w] >> s;
+        let hi = if s == 0 {
+            0
+        } else {
+            self.bits[w + 1] << (64 - s)
+        };
+        (lo | hi) & mask
+    }
+}
+
+/// Builds observations for a [`World`]; keeps padded bit layers of the obstacles, the
+/// agents and the goals, updated from the world at each call.
+#[derive(Debug, Clone)]
+pub struct Observer {
+    size: usize,
+    /// Offset of the window's first row and column from the agent (−4 for F = 10).
+    lo: i32,
+    pad: usize,
+    mask: u64,
+    obstacles: Layer,
+    agents: Layer,
+    goals: Layer,
+    /// Padded cells set in `agents` and `goals` by the last sync.
+    marked_agents: Vec<(u32, u32)>,
+    marked_goals: Vec<(u32, u32)>,
+}
+
+impl Observer {
+    pub fn new(grid: &Grid, size: usize) -> Result<Observer, SizeError> {
+        if size == 0 || size > MAX_SIZE {
+            return Err(SizeError(size));
+        }
+        let (h, w) = (usize::from(grid.height()), usize::from(grid.width()));
+        let pad = size;
+        let mut obstacles = Layer::new(h, w, pad);
+        for row in 0..h + 2 * pad {
+            for col in 0..w + 2 * pad {
+                let on_map = (pad..pad + h).contains(&row) && (pad..pad + w).contains(&col);
+                let blocked =
+                    !on_map || grid.is_blocked(Pos::new((row - pad) as u16, (col - pad) as u16));
+                obstacles.set(row, col, blocked);
+            }
+        }
+        Ok(Observer {
+            size,
+            lo: -((size as i32 - 1) / 2),
+            pad,
+            mask: (1u64 << size) - 1,
+            agents: Layer::new(h, w, pad),
+            goals: Layer::new(h, w, pad),
+            obstacles,
+            marked_agents: Vec::new(),
+            marked_goals: Vec::new(),
+        })
+    }
+
+    pub fn size(&self) -> usize {
+        self.size
+    }
+
+    /// The window row and column of the agent itself.
+    pub fn centre(&self) -> usize {
+        (-self.lo) as usize
+    }
+
+    /// Observations of every agent into `out` (made with [`Observations::new`] for this
+    /// world's agent count and this size). Agents that left the grid see nothing.
+    pub fn observe_all(&mut self, world: &World, out: &mut Observations) {
+        assert_eq!(out.size, self.size, "observation buffer of another size");
+        assert_eq!(
+            out.agents(),
+            world.agents(),
+            "observation buffer for another agent count"
+        );
+        self.sync(world);
+        for i in 0..world.agents() {
+            self.write(world, i, out.agent_mut(i));
+        }
+    }
+
+    /// One agent's observation into `out` (4 × F rows).
+    pub fn observe(&mut self, world: &World, agent: usize, out: &mut [u64]) {
+        self.sync(world);
+        self.write(world, agent, out);
+    }
+
+    fn sync(&mut self, world: &World) {
+        let pad = self.pad as u32;
+        for &(r, c) in &self.marked_agents {
+            self.agents.set(r as usize, c as usize, false);
+        }
+        for &(r, c) in &self.marked_goals {
+            self.goals.set(r as usize, c as usize, false);
+        }
+        self.marked_agents.clear();
+        self.marked_goals.clear();
+        for i in 0..world.agents() {
+            if !world.active()[i] {
+                continue;
+            }
+            let (p, g) = (world.positions()[i], world.goals()[i]);
+            let (pr, pc) = (u32::from(p.row) + pad, u32::from(p.col) + pad);
+            let (gr, gc) = (u32::from(g.row) + pad, u32::from(g.col) + pad);
+            self.agents.set(pr as usize, pc as usize, true);
+            self.goals.set(gr as usize, gc as usize, true);
+            self.marked_agents.push((pr, pc));
+            self.marked_goals.push((gr, gc));
+        }
+    }
+
+    fn write(&self, world: &World, i: usize, out: &mut [u64]) {
+        let f = self.size;
+        assert_eq!(out.len(), PLANES * f, "4 × F rows");
+        out.fill(0);
+        if !world.active()[i] {
+            return;
+        }
+        let p = world.positions()[i];
+        let g = world.goals()[i];
+        let top = (i32::from(p.row) + self.lo + self.pad as i32) as usize;
+        let left = (i32::from(p.col) + self.lo + self.pad as i32) as usize;
+        let (agents, rest) = out.split_at_mut(f);
+        let (own, rest) = rest.split_at_mut(f);
+        let (others, obstacles) = rest.split_at_mut(f);
+        for k in 0..f {
+            agents[k] = self.agents.window(top + k, left, self.mask);
+            others[k] = self.goals.window(top + k, left, self.mask);
+            obstacles[k] = self.obstacles.window(top + k, left, self.mask);
+        }
+        let c = self.centre();
+        agents[c] &= !(1 << c);
+        let hi = self.lo + f as i32 - 1;
+        let (dr, dc) = (
+            i32::from(g.row) - i32::from(p.row),
+            i32::from(g.col) - i32::from(p.col),
+        );
+        let (wr, wc) = (
+            (dr.clamp(self.lo, hi) - self.lo) as usize,
+            (dc.clamp(self.lo, hi) - self.lo) as usize,
+        );
+        own[wr] |= 1 << wc;
+        let inside = (self.lo..=hi).contains(&dr) && (self.lo..=hi).contains(&dc);
+        if inside {
+            others[wr] &= !(1 << wc);
+        }
+    }
+}

@@ -1,0 +1,172 @@
+//! Reward schemes: pure functions from an agent's step events to its rewards, so that
+//! one store of events serves every scheme.
+
+use super::events::StepEvent;
+use std::fmt;
+use std::str::FromStr;
+
+/// The paper's schemes (DESIGN.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum RewardScheme {
+    /// Move −0.3; wait 0 on the goal, −0.5 off it; collision (with an agent or a wall)
+    /// −5 instead; +20 instead of the move for the arrival from which the agent stays.
+    #[default]
+    Standard,
+    /// `Standard`, plus +20 to every agent at the last step of a successful episode.
+    Bonus,
+}
+
+impl RewardScheme {
+    pub const MOVE: f32 = -0.3;
+    pub const WAIT_ON_GOAL: f32 = 0.0;
+    pub const WAIT_OFF_GOAL: f32 = -0.5;
+    pub const COLLISION: f32 = -5.0;
+    pub const ARRIVAL: f32 = 20.0;
+    pub const SUCCESS_BONUS: f32 = 20.0;
+
+    /// The reward of one step seen on its own: an arrival counts +20 when it happens.
+    /// This is what a rollout lowers its return-to-go target by.
+    pub fn step_reward(self, event: StepEvent) -> f32 {
+        if event.gone() {
+            0.0
+        } else if event.cancel().is_some() {
+            Self::COLLISION
+        } else if event.arrived() {
+            Self::ARRIVAL
+        } else if event.moved() {
+            Self::MOVE
+        } else if event.on_goal() {
+            Self::WAIT_ON_GOAL
+        } else {
+            Self::WAIT_OFF_GOAL
+        }
+    }
+
+    /// Rewards of one agent's whole trajectory (`events[t]` is its step t+1) into `out`.
+    /// Only the final arrival, the one after which the agent stays on its goal (or
+    /// leaves the grid), earns +20; earlier arrivals count as moves.
+    /// `success`: whether the episode ended with every agent on its goal.
+    pub fn rewards(self, events: &[StepEvent], success: bool, out: &mut [f32]) {
+        assert_eq!(events.len(), out.len(), "one reward per event");
+        let final_arrival = final_arrival(events);
+        for (t, (&e, r)) in events.iter().zip(out.iter_mut()).enumerate() {
+            *r = self.step_reward(e);
+            if e.arrived() && Some(t) != final_arrival {
+                *r = Self::MOVE;
+            }
+        }
+        if self == RewardScheme::Bonus
+            && success
+            && let Some(last) = out.last_mut()
+        {
+            *last += Self::SUCCESS_BONUS;
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            RewardScheme::Standard => "standard",
+            RewardScheme::Bonus => "bonus",
+        }
+    }
+}
+
+/// The step at which the agent arrived for good, if it did.
+fn final_arrival(events: &[StepEvent]) -> Option<usize> {
+    let stays = |e: &StepEvent| e.on_goal() || e.gone();
+    let first_of_run = events.len() - events.iter().rev().take_while(|e| stays(e)).count();
+    events
+        .get(first_of_run)
+        .filter(|e| e.arrived())
+        .map(|_| first_of_run)
+}
+
+/// Return-to-go: `out[t]` = Σ rewards[t..].
+pub fn returns_to_go(rewards: &[f32], out: &mut [f32]) {
+    assert_eq!(rewards.len(), out.len(), "one return per reward");
+    let mut acc = 0.0;
+    for (r, g) in rewards.iter().zip(out.iter_mut()).rev() {
+        acc += r;
+        *g = acc;
+    }
+}
+
+impl FromStr for RewardScheme {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "standard" => Ok(RewardScheme::Standard),
+            "bonus" => Ok(RewardScheme::Bonus),
+            _ => Err(format!("unknown reward scheme {s:?} (standard, bonus)")),
+        }
+    }
+}
+
+impl fmt::Display for RewardScheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::events::Cancel;
+
+    fn mv() -> StepEvent {
+        StepEvent::new(true, false, None)
+    }
+    fn arrive() -> StepEvent {
+        StepEvent::new(true, true, None)
+    }
+    fn stay_on() -> StepEvent {
+        StepEvent::new(false, true, None)
+    }
+    fn stay_off() -> StepEvent {
+        StepEvent::new(false, false, None)
+    }
+    fn bump() -> StepEvent {
+        StepEvent::new(false, false, Some(Cancel::Contested))
+    }
+
+    #[test]
+    fn standard_rewards_only_the_final_arrival() {
+        let events = [
+            mv(),
+            arrive(),
+            mv(),
+            bump(),
+            stay_off(),
+            arrive(),
+            stay_on(),
+        ];
+        let mut r = [0.0; 7];
+        RewardScheme::Standard.rewards(&events, true, &mut r);
+        assert_eq!(r, [-0.3, -0.3, -0.3, -5.0, -0.5, 20.0, 0.0]);
+        let mut g = [0.0; 7];
+        returns_to_go(&r, &mut g);
+        assert!((g[0] - 13.6).abs() < 1e-5, "{g:?}");
+        assert_eq!(g[6], 0.0);
+    }
+
+    #[test]
+    fn bonus_adds_twenty_at_the_end_of_a_success() {
+        let events = [mv(), arrive(), stay_on()];
+        let mut r = [0.0; 3];
+        RewardScheme::Bonus.rewards(&events, true, &mut r);
+        assert_eq!(r, [-0.3, 20.0, 20.0]);
+        RewardScheme::Bonus.rewards(&events, false, &mut r);
+        assert_eq!(r, [-0.3, 20.0, 0.0]);
+    }
+
+    #[test]
+    fn leaving_the_goal_loses_the_arrival() {
+        let events = [arrive(), mv(), stay_off()];
+        let mut r = [0.0; 3];
+        RewardScheme::Standard.rewards(&events, false, &mut r);
+        assert_eq!(r, [-0.3, -0.3, -0.5]);
+        let finish = [mv(), arrive(), StepEvent::left_grid()];
+        RewardScheme::Standard.rewards(&finish, true, &mut r);
+        assert_eq!(r, [-0.3, 20.0, 0.0]);
+    }
+}

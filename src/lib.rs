@@ -1,0 +1,9 @@
+//! dtzoo: learned multi-agent path finding.
+//!
+//! The pipeline: instances → expert plans → a trajectory store → Decision Transformer
+//! training → a zoo of checkpoints → evaluation with an LLM fallback. This crate holds
+//! the simulator ([`env`]) and the command-line interface's library side ([`cli`]);
+//! the MAPF core is the crate [`dtzoo_mapf`].
+
+pub mod cli;
+pub mod env;

@@ -1,0 +1,19 @@
+use clap::Parser;
+use dtzoo::cli::{Cli, run};
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(out) => {
+            println!("{out}");
+            ExitCode::SUCCESS
+        }
+        Err(failure) => {
+            if let Some(out) = failure.output() {
+                println!("{out}");
+            }
+            eprintln!("error: {:#}", failure.error());
+            ExitCode::from(failure.exit_code() as u8)
+        }
+    }
+}

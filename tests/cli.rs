@@ -1,0 +1,333 @@
+//! The CLI end to end: generation, replay, bench, and bad input (exit 2, file named).
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::fs;
+use std::path::{Path, PathBuf};
+use tempfile::TempDir;
+
+fn dtzoo() -> Command {
+    Command::cargo_bin("dtzoo").expect("the binary is built")
+}
+
+const INSTANCE: &str = r#"{"name": "corridor", "grid": ["....", ".#.."], "starts": [[0,0],[0,3]], "goals": [[0,3],[1,0]], "max_steps": 16}"#;
+
+fn write(dir: &TempDir, name: &str, text: &str) -> PathBuf {
+    let path = dir.path().join(name);
+    fs::write(&path, text).unwrap();
+    path
+}
+
+fn replay_json(instance: &Path, actions: &Path) -> serde_json::Value {
+    let out = dtzoo()
+        .args(["env", "replay", "--json", "--instance"])
+        .arg(instance)
+        .arg("--actions")
+        .arg(actions)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    serde_json::from_slice(&out).expect("one JSON document")
+}
+
+#[test]
+fn replay_prints_positions_metrics_and_collisions() {
+    let dir = TempDir::new().unwrap();
+    let inst = write(&dir, "i.json", INSTANCE);
+    // Agent 1 steps down out of agent 0's way (bumping once into the wall at (1,1)),
+    // comes back up once agent 0 is home, and walks round to (1,0).
+    let actions = write(
+        &dir,
+        "a.json",
+        r#"{"actions": [[4, 2], [4, 3], [4, 3], [0, 1], [0, 3], [0, 3], [0, 2]]}"#,
+    );
+    let v = replay_json(&inst, &actions);
+    let positions = v["positions"].as_array().unwrap();
+    assert_eq!(positions.len(), 8, "the starts plus one entry a step");
+    assert_eq!(positions[0], serde_json::json!([[0, 0], [0, 3]]));
+    assert_eq!(positions[7], serde_json::json!([[0, 3], [1, 0]]));
+    let m = &v["metrics"];
+    assert_eq!(
+        (m["CSR"].as_f64(), m["SoC"].as_u64(), m["makespan"].as_u64()),
+        (Some(1.0), Some(3 + 7), Some(7))
+    );
+    assert_eq!(m["ep_length"], 7);
+    assert_eq!(v["collisions"], serde_json::json!([]));
+    assert_eq!(v["blocked"], 1);
+}
+
+#[test]
+fn replay_reports_collisions_with_their_kind() {
+    let dir = TempDir::new().unwrap();
+    let inst = write(
+        &dir,
+        "i.json",
+        r#"{"grid": ["...."], "starts": [[0,1],[0,2]], "goals": [[0,3],[0,0]], "max_steps": 4}"#,
+    );
+    let actions = write(&dir, "a.json", r#"{"actions": [[4, 3]]}"#);
+    let v = replay_json(&inst, &actions);
+    assert_eq!(
+        v["collisions"],
+        serde_json::json!([{"step": 1, "agent": 0, "kind": "swap"}, {"step": 1, "agent": 1, "kind": "swap"}])
+    );
+    assert_eq!(v["stopped_early"], true);
+    assert_eq!(
+        v["instance"], "i",
+        "the file stem names an unnamed instance"
+    );
+}
+
+#[test]
+fn map_gen_is_deterministic_and_replayable() {
+    let dir = TempDir::new().unwrap();
+    let a = dir.path().join("a.json");
+    let b = dir.path().join("b.json");
+    for out in [&a, &b] {
+        dtzoo()
+            .args([
+                "map",
+                "gen",
+                "--kind",
+                "maze",
+                "--width",
+                "15",
+                "--height",
+                "9",
+                "--density",
+                "0.3",
+                "--agents",
+                "6",
+                "--seed",
+                "5",
+                "--name",
+                "m",
+                "--out",
+            ])
+            .arg(out)
+            .assert()
+            .success()
+            .stdout(predicate::str::contains("6 agents"));
+    }
+    assert_eq!(
+        fs::read_to_string(&a).unwrap(),
+        fs::read_to_string(&b).unwrap()
+    );
+    let actions = write(&dir, "w.json", r#"{"actions": [[0,0,0,0,0,0]]}"#);
+    let v = replay_json(&a, &actions);
+    assert_eq!(v["positions"].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn map_gen_writes_movingai_files() {
+    let dir = TempDir::new().unwrap();
+    let map = dir.path().join("r.map");
+    let out = dtzoo()
+        .args([
+            "map", "gen", "--size", "12", "--agents", "4", "--json", "--out",
+        ])
+        .arg(&map)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    assert_eq!(v["agents"], 4);
+    assert!(
+        fs::read_to_string(&map)
+            .unwrap()
+            .starts_with("type octile\nheight 12\nwidth 12\nmap\n")
+    );
+    assert_eq!(
+        fs::read_to_string(map.with_extension("scen"))
+            .unwrap()
+            .lines()
+            .count(),
+        5
+    );
+}
+
+#[test]
+fn map_gen_refuses_what_does_not_fit() {
+    let dir = TempDir::new().unwrap();
+    dtzoo()
+        .args([
+            "map",
+            "gen",
+            "--size",
+            "3",
+            "--density",
+            "0",
+            "--agents",
+            "10",
+            "--out",
+        ])
+        .arg(dir.path().join("x.json"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cannot place 10 agents"));
+    dtzoo()
+        .args(["map", "gen", "--size", "3", "--agents", "1", "--out"])
+        .arg(dir.path().join("x.txt"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(".json"));
+}
+
+/// Each bad input: exit 2, the file's name and what is wrong in the message.
+#[test]
+fn bad_input_exits_2_and_names_the_problem() {
+    let dir = TempDir::new().unwrap();
+    let good_actions = write(&dir, "ok-actions.json", r#"{"actions": [[0, 0]]}"#);
+    let cases = [
+        ("ragged.json", INSTANCE.replace(".#..", ".#."), "ragged"),
+        (
+            "on-obstacle.json",
+            INSTANCE.replace("[[0,0],[0,3]]", "[[1,1],[0,3]]"),
+            "obstacle",
+        ),
+        (
+            "shared-start.json",
+            INSTANCE.replace("[[0,0],[0,3]]", "[[0,0],[0,0]]"),
+            "same start",
+        ),
+        (
+            "unreachable.json",
+            INSTANCE.replace("\"....\"", "\"..#.\""),
+            "cannot be reached",
+        ),
+        (
+            "truncated.json",
+            INSTANCE[..50].to_string(),
+            "not valid JSON",
+        ),
+        (
+            "outside.json",
+            INSTANCE.replace("[[0,3],[1,0]]", "[[0,3],[5,0]]"),
+            "outside",
+        ),
+    ];
+    for (name, text, problem) in cases {
+        let inst = write(&dir, name, &text);
+        dtzoo()
+            .args(["env", "replay", "--instance"])
+            .arg(&inst)
+            .arg("--actions")
+            .arg(&good_actions)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(name).and(predicate::str::contains(problem)));
+    }
+    let inst = write(&dir, "i.json", INSTANCE);
+    let action_cases = [
+        (
+            "seven.json",
+            r#"{"actions": [[0, 7]]}"#,
+            "actions[0][1]: 7 is not an action",
+        ),
+        (
+            "negative.json",
+            r#"{"actions": [[-1, 0]]}"#,
+            "-1 is not an action",
+        ),
+        (
+            "short.json",
+            r#"{"actions": [[0]]}"#,
+            "1 actions for 2 agents",
+        ),
+        ("cut.json", r#"{"actions": [[0, 1], [2"#, "not valid JSON"),
+    ];
+    for (name, text, problem) in action_cases {
+        let actions = write(&dir, name, text);
+        dtzoo()
+            .args(["env", "replay", "--instance"])
+            .arg(&inst)
+            .arg("--actions")
+            .arg(&actions)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(name).and(predicate::str::contains(problem)));
+    }
+    dtzoo()
+        .args([
+            "env",
+            "replay",
+            "--instance",
+            "no/such/file.json",
+            "--actions",
+        ])
+        .arg(&good_actions)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no/such/file.json"));
+}
+
+#[test]
+fn bench_prints_rates() {
+    let out = dtzoo()
+        .args([
+            "env",
+            "bench",
+            "--agents",
+            "8",
+            "--size",
+            "10",
+            "--steps",
+            "200",
+            "--min-time",
+            "0",
+            "--json",
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    assert!(v["agent_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(v["agent_steps_per_s_with_obs"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    dtzoo().args(["env", "replay"]).assert().code(2);
+    dtzoo().args(["frobnicate"]).assert().code(2);
+    dtzoo()
+        .args([
+            "env",
+            "replay",
+            "--instance",
+            "a",
+            "--actions",
+            "b",
+            "--on-target",
+            "explode",
+        ])
+        .assert()
+        .code(2);
+}
+
+#[test]
+fn help_texts() {
+    for args in [
+        vec!["--help"],
+        vec!["map", "gen", "--help"],
+        vec!["env", "replay", "--help"],
+        vec!["env", "bench", "--help"],
+    ] {
+        let out = dtzoo()
+            .args(&args)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        let name = args[..args.len() - 1].join("-");
+        insta::assert_snapshot!(
+            format!("help-{}", if name.is_empty() { "dtzoo" } else { &name }),
+            String::from_utf8(out).unwrap()
+        );
+    }
+}

@@ -331,3 +331,50 @@ fn help_texts() {
         );
     }
 }
+
+#[test]
+fn validate_judges_plans() {
+    let dir = TempDir::new().unwrap();
+    let inst = write(&dir, "i.json", INSTANCE);
+    let good = write(
+        &dir,
+        "good.json",
+        r#"{"paths": [[[0,0],[0,1],[0,2],[0,3]], [[0,3],[1,3],[1,2],[1,2],[0,2],[0,1],[0,0],[1,0]]], "soc": 10, "makespan": 7}"#,
+    );
+    let out = dtzoo()
+        .args(["map", "validate", "--json", "--instance"])
+        .arg(&inst)
+        .arg("--solution")
+        .arg(&good)
+        .assert()
+        .success();
+    let v: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(
+        v,
+        serde_json::json!({"valid": true, "soc": 10, "makespan": 7})
+    );
+    let swap = write(
+        &dir,
+        "swap.json",
+        r#"{"paths": [[[0,0],[0,1],[0,2],[0,3]], [[0,3],[0,2],[0,1],[0,0],[1,0]]], "soc": 7, "makespan": 4}"#,
+    );
+    let out = dtzoo()
+        .args(["map", "validate", "--json", "--instance"])
+        .arg(&inst)
+        .arg("--solution")
+        .arg(&swap)
+        .assert()
+        .code(1);
+    let v: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(v["valid"], false);
+    assert!(v["problem"].as_str().unwrap().contains("swap"), "{v}");
+    let cut = write(&dir, "cut.json", r#"{"paths": [[[0,0]"#);
+    dtzoo()
+        .args(["map", "validate", "--instance"])
+        .arg(&inst)
+        .arg("--solution")
+        .arg(&cut)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cut.json"));
+}

@@ -100,20 +100,26 @@ fn replay_cmd(a: ReplayArgs) -> Result<Output, Failure> {
         "unused_actions": r.unused_actions,
         "stopped_early": r.stopped_early,
     });
+    if a.json {
+        return Ok(Output::CompactJson(report));
+    }
     let m = r.metrics;
-    output(a.json, &report, || {
-        format!(
-            "{}: {} steps, CSR {}, ISR {:.3}, SoC {}, makespan {}, {} collisions, {} moves into walls",
-            instance.name(),
-            m.ep_length,
-            m.csr,
-            m.isr,
-            m.soc,
-            m.makespan,
-            m.collisions,
-            r.blocked
-        )
-    })
+    let ended = if r.stopped_early {
+        " (stopped: the actions ran out)"
+    } else {
+        ""
+    };
+    Ok(Output::Text(format!(
+        "{}: {} steps{ended}, CSR {}, ISR {:.3}, SoC {}, makespan {}, {} collisions, {} moves into walls",
+        instance.name(),
+        m.ep_length,
+        m.csr,
+        m.isr,
+        m.soc,
+        m.makespan,
+        m.collisions,
+        r.blocked
+    )))
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<Output, Failure> {

@@ -57,9 +57,10 @@ pub struct GenArgs {
     /// Height (rows), with --width.
     #[arg(long, requires = "width", conflicts_with = "size")]
     height: Option<u16>,
-    /// Share of obstacle cells, 0 to 1.
-    #[arg(long, default_value_t = 0.2)]
-    density: f64,
+    /// Share of obstacle cells, 0 to 1 [default: 0.2 for random, 0.3 for maze, the
+    /// averages of POGEMA's Random and Mazes benchmark maps].
+    #[arg(long)]
+    density: Option<f64>,
     /// Number of agents (distinct starts, distinct goals, each goal reachable).
     #[arg(long)]
     agents: usize,
@@ -106,13 +107,11 @@ fn validate(a: ValidateArgs) -> Result<Output, Failure> {
         }
         Err(problem) => {
             let error = anyhow!("{}: invalid: {problem}", path.display());
-            match output(
-                a.json,
-                json!({"valid": false, "problem": problem.to_string()}),
-                String::new,
-            )? {
-                out @ Output::Json(_) => Err(Failure::Reported(out, error)),
-                Output::Text(_) => Err(Failure::Work(error)),
+            if a.json {
+                let report = json!({"valid": false, "problem": problem.to_string()});
+                Err(Failure::Reported(Output::Json(report), error))
+            } else {
+                Err(Failure::Work(error))
             }
         }
     }
@@ -129,8 +128,12 @@ fn gen_map(a: GenArgs) -> Result<Output, Failure> {
             "the map must have at least one row and one column"
         )));
     }
-    if !(0.0..=1.0).contains(&a.density) {
-        return Err(input(anyhow!("--density {} is not in 0..1", a.density)));
+    let density = a.density.unwrap_or(match a.kind {
+        Kind::Random => 0.2,
+        Kind::Maze => 0.3,
+    });
+    if !(0.0..=1.0).contains(&density) {
+        return Err(input(anyhow!("--density {density} is not in 0..1")));
     }
     if a.agents == 0 {
         return Err(input(anyhow!("--agents must be at least 1")));
@@ -149,7 +152,7 @@ fn gen_map(a: GenArgs) -> Result<Output, Failure> {
         },
         width,
         height,
-        density: a.density,
+        density,
         agents: a.agents,
         seed: a.seed,
         max_steps: a.max_steps,

@@ -28,8 +28,10 @@ pub enum Command {
 /// What a command prints on stdout.
 #[derive(Debug)]
 pub enum Output {
-    /// Exactly one JSON document (`--json`).
+    /// Exactly one JSON document (`--json`), indented.
     Json(serde_json::Value),
+    /// One JSON document on one line: for data-heavy reports (every position of a replay).
+    CompactJson(serde_json::Value),
     /// Text for people.
     Text(String),
 }
@@ -42,6 +44,7 @@ impl fmt::Display for Output {
                 "{}",
                 serde_json::to_string_pretty(v).map_err(|_| fmt::Error)?
             ),
+            Output::CompactJson(v) => write!(f, "{v}"),
             Output::Text(t) => f.write_str(t.trim_end()),
         }
     }

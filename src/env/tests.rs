@@ -474,3 +474,18 @@ fn observations_as_floats() {
         ]
     );
 }
+
+#[test]
+fn leaving_the_goal_in_the_last_step_keeps_the_solve_time() {
+    // POGEMA's quirk: agent 0 is home from step 1, leaves in step 3 (the last), and
+    // is charged 1, not 3; ISR still sees it off its goal.
+    let grid = Grid::from_rows(&["...."]).unwrap();
+    let inst = Instance::new("q", grid, vec![p(0, 0), p(0, 3)], vec![p(0, 1), p(0, 2)], 3).unwrap();
+    let mut w = World::new(&inst, OnTarget::Nothing);
+    let mut e = vec![StepEvent::default(); 2];
+    w.step(&[R, W], &mut e).unwrap();
+    w.step(&[W, W], &mut e).unwrap();
+    assert!(w.step(&[L, W], &mut e).unwrap());
+    let m = w.metrics();
+    assert_eq!((m.isr, m.soc, m.makespan), (0.0, 1 + 3, 3));
+}

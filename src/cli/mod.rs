@@ -2,6 +2,7 @@
 //! parses, calls [`run`], prints what comes back and exits with its code.
 
 mod env;
+mod expert;
 mod map;
 
 use clap::{Parser, Subcommand};
@@ -23,6 +24,9 @@ pub enum Command {
     /// The grid-world simulator: replay actions, time it.
     #[command(subcommand)]
     Env(env::EnvCommand),
+    /// MAPF solvers that make expert data: list them, solve with them, benchmark them.
+    #[command(subcommand)]
+    Expert(expert::ExpertCommand),
 }
 
 /// What a command prints on stdout.
@@ -93,6 +97,7 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
     match cli.command {
         Command::Map(cmd) => map::run(cmd),
         Command::Env(cmd) => env::run(cmd),
+        Command::Expert(cmd) => expert::run(cmd),
     }
 }
 

@@ -6,17 +6,29 @@
 //! - [`Solution`] and [`validate`]: plans and an independent checker.
 //! - [`format`]: dtzoo JSON, MovingAI `.map`/`.scen`, POGEMA `maps.yaml`.
 //! - [`generate`]: deterministic random and maze instances.
+//! - [`Expert`]: the interface every solver implements; [`CellGraph`] and
+//!   [`hash`]: what solvers share.
+
+/// Re-exported so that expert crates draw random numbers the same way without a
+/// dependency of their own.
+pub use rand;
+pub use rand_chacha;
 
 pub mod distance;
+pub mod expert;
 pub mod format;
 pub mod generate;
+pub mod graph;
 pub mod grid;
+pub mod hash;
 pub mod instance;
 pub mod pos;
 pub mod solution;
 pub mod validate;
 
 pub use distance::{Components, DistanceField};
+pub use expert::{Budget, Clock, Expert, Guarantee, SolveError};
+pub use graph::CellGraph;
 pub use grid::{Grid, GridError};
 pub use instance::{GoalChange, Instance, InstanceError};
 pub use pos::{Action, AgentId, Pos};

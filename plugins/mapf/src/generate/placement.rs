@@ -18,52 +18,55 @@ pub enum PlacementError {
     Invalid(InstanceError),
 }
 
-/// Draws `agents` starts (distinct) and goals (distinct, never the agent's own start,
-/// in the start's connected component), uniformly among the cells that qualify.
+/// Draws `agents` starts (distinct) and goals (distinct, never the agent's own start),
+/// uniformly among the cells of the map's largest connected component: an agent shut
+/// in a small pocket could never let another pass, so smaller components stay empty.
 pub fn place_agents(
     grid: &Grid,
     agents: usize,
     rng: &mut impl Rng,
 ) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
     let components = Components::new(grid);
-    let mut members: Vec<Vec<Pos>> = vec![Vec::new(); components.count()];
-    let mut candidates: Vec<Pos> = grid.free_cells().collect();
-    for &p in &candidates {
-        if let Some(c) = components.of(p) {
-            members[c as usize].push(p);
-        }
+    let largest =
+        (0..components.count() as u32).max_by_key(|&c| (components.size(c), std::cmp::Reverse(c)));
+    let mut cells: Vec<Pos> = grid
+        .free_cells()
+        .filter(|&p| largest.is_some() && components.of(p) == largest)
+        .collect();
+    let placed = if cells.len() >= 2 {
+        agents.min(cells.len() - 1)
+    } else {
+        0
+    };
+    if placed < agents {
+        return Err(PlacementError::TooManyAgents { agents, placed });
     }
-    candidates.shuffle(rng);
+    cells.shuffle(rng);
+    let starts: Vec<Pos> = cells[..agents].to_vec();
     let mut goal_taken = vec![false; grid.cells()];
-    let (mut starts, mut goals) = (Vec::with_capacity(agents), Vec::with_capacity(agents));
-    let mut options = Vec::new();
-    for start in candidates {
-        if starts.len() == agents {
-            break;
-        }
-        let Some(component) = components.of(start) else {
-            continue;
-        };
+    let mut goals = Vec::with_capacity(agents);
+    let mut options = Vec::with_capacity(cells.len());
+    for (i, &start) in starts.iter().enumerate() {
         options.clear();
         options.extend(
-            members[component as usize]
+            cells
                 .iter()
                 .copied()
                 .filter(|&g| g != start && !goal_taken[grid.index(g)]),
         );
         if options.is_empty() {
+            // Only the agent's own start is left: trade goals with an earlier agent.
+            let j = (0..i)
+                .find(|&j| goals[j] != start)
+                .ok_or(PlacementError::TooManyAgents { agents, placed: i })?;
+            let taken = goals[j];
+            goals[j] = start;
+            goals.push(taken);
             continue;
         }
         let goal = options[rng.random_range(0..options.len() as u32) as usize];
         goal_taken[grid.index(goal)] = true;
-        starts.push(start);
         goals.push(goal);
-    }
-    if starts.len() < agents {
-        return Err(PlacementError::TooManyAgents {
-            agents,
-            placed: starts.len(),
-        });
     }
     Ok((starts, goals))
 }
@@ -74,27 +77,32 @@ mod tests {
     use crate::generate::rng;
 
     #[test]
-    fn fills_a_map_but_no_more() {
+    fn fills_a_map_but_leaves_one_cell_free() {
         let g = Grid::from_rows(&["...", "#.#"]).unwrap();
-        let (s, goals) = place_agents(&g, 4, &mut rng(1, 1)).unwrap();
-        assert_eq!(s.len(), 4);
-        assert!(s.iter().zip(&goals).all(|(a, b)| a != b));
+        for seed in 0..20 {
+            let (s, goals) = place_agents(&g, 3, &mut rng(seed, 1)).unwrap();
+            assert_eq!(s.len(), 3);
+            assert!(s.iter().zip(&goals).all(|(a, b)| a != b));
+            let distinct: std::collections::HashSet<_> = goals.iter().collect();
+            assert_eq!(distinct.len(), 3);
+        }
         assert!(matches!(
-            place_agents(&g, 5, &mut rng(1, 1)),
+            place_agents(&g, 4, &mut rng(1, 1)),
             Err(PlacementError::TooManyAgents {
-                agents: 5,
-                placed: 4
+                agents: 4,
+                placed: 3
             })
         ));
     }
 
     #[test]
-    fn never_places_across_walls() {
-        let g = Grid::from_rows(&[".#..", ".#..", "##.."]).unwrap();
+    fn uses_only_the_largest_component() {
+        let g = Grid::from_rows(&[".#...", ".#...", "##..."]).unwrap();
         let c = Components::new(&g);
+        let big = c.of(Pos::new(0, 2));
         for seed in 0..20 {
-            let (s, goals) = place_agents(&g, 3, &mut rng(seed, 1)).unwrap();
-            assert!(s.iter().zip(&goals).all(|(&a, &b)| c.connected(a, b)));
+            let (s, goals) = place_agents(&g, 5, &mut rng(seed, 1)).unwrap();
+            assert!(s.iter().chain(&goals).all(|&p| c.of(p) == big));
         }
     }
 }

@@ -1,0 +1,113 @@
+//! Conflicts between two agents' paths, and how hard each one is.
+
+use crate::mdd::Mdd;
+use crate::paths::{Path, at};
+use dtzoo_mapf::hash::FastSet;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Place {
+    /// Both on `cell` at time t.
+    Vertex { cell: u32 },
+    /// Agent `a` moves `from` → `to` while `b` moves `to` → `from`, arriving at t.
+    Edge { from: u32, to: u32 },
+}
+
+/// How a conflict's two children change the cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Class {
+    /// Both children cost more: resolving it raises the node's cost.
+    Cardinal = 0,
+    /// One child costs more.
+    SemiCardinal = 1,
+    NonCardinal = 2,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Conflict {
+    pub a: u32,
+    pub b: u32,
+    pub t: u32,
+    pub place: Place,
+    pub class: Class,
+}
+
+/// The earliest conflict of every pair of agents that has one (unclassified).
+pub fn find(paths: &[std::rc::Rc<Path>], cells: usize) -> Vec<Conflict> {
+    let horizon = paths.iter().map(|p| p.len()).max().unwrap_or(0);
+    let mut now = vec![u32::MAX; cells];
+    let mut before = vec![u32::MAX; cells];
+    let mut seen: FastSet<(u32, u32)> = FastSet::default();
+    let mut out = Vec::new();
+    for t in 0..horizon {
+        for (i, p) in paths.iter().enumerate() {
+            let c = at(p, t) as usize;
+            let j = now[c];
+            if j != u32::MAX {
+                let (a, b) = (j.min(i as u32), j.max(i as u32));
+                if seen.insert((a, b)) {
+                    out.push(Conflict {
+                        a,
+                        b,
+                        t: t as u32,
+                        place: Place::Vertex { cell: c as u32 },
+                        class: Class::NonCardinal,
+                    });
+                }
+            } else {
+                now[c] = i as u32;
+            }
+        }
+        if t > 0 {
+            for (i, p) in paths.iter().enumerate() {
+                let (u, v) = (at(p, t - 1), at(p, t));
+                if u == v {
+                    continue;
+                }
+                let j = before[v as usize];
+                let swapped = j != u32::MAX && j != i as u32 && at(&paths[j as usize], t) == u;
+                if swapped && (i as u32) < j && seen.insert((i as u32, j)) {
+                    out.push(Conflict {
+                        a: i as u32,
+                        b: j,
+                        t: t as u32,
+                        place: Place::Edge { from: u, to: v },
+                        class: Class::NonCardinal,
+                    });
+                }
+            }
+        }
+        for p in paths.iter() {
+            before[at(p, t.saturating_sub(1)) as usize] = u32::MAX;
+        }
+        for (i, p) in paths.iter().enumerate() {
+            let c = at(p, t) as usize;
+            if now[c] == i as u32 {
+                now[c] = u32::MAX;
+            }
+            before[c] = i as u32;
+        }
+    }
+    out
+}
+
+/// Whether the agent of `mdd` cannot avoid the conflict's place without a longer path.
+fn forced(mdd: &Mdd, t: u32, place: Place, side_a: bool) -> bool {
+    let t = t as usize;
+    match place {
+        Place::Vertex { cell } => mdd.single(t) == Some(cell),
+        Place::Edge { from, to } => {
+            let (u, v) = if side_a { (from, to) } else { (to, from) };
+            mdd.single(t - 1) == Some(u) && mdd.single(t) == Some(v)
+        }
+    }
+}
+
+pub fn classify(c: &mut Conflict, mdd_a: &Mdd, mdd_b: &Mdd) {
+    let fa = forced(mdd_a, c.t, c.place, true);
+    let fb = forced(mdd_b, c.t, c.place, false);
+    c.class = match (fa, fb) {
+        (true, true) => Class::Cardinal,
+        (true, false) | (false, true) => Class::SemiCardinal,
+        (false, false) => Class::NonCardinal,
+    };
+}

@@ -1,0 +1,86 @@
+//! The low level: space-time A* for one agent under its constraints. Among shortest
+//! paths it returns one with the fewest conflicts with the other agents' paths.
+
+use crate::constraint::Constraints;
+use crate::paths::{ConflictTable, Path};
+use dtzoo_mapf::hash::FastMap;
+use dtzoo_mapf::{CellGraph, Clock, SolveError};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+struct State {
+    cell: u32,
+    parent: u32,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// A shortest path from `start` that ends on `goal` for good, under `constraints`;
+/// `Ok(None)` when the constraints leave none.
+pub fn plan(
+    graph: &CellGraph,
+    dist: &[u32],
+    start: u32,
+    goal: u32,
+    constraints: &Constraints,
+    table: &ConflictTable,
+    clock: &Clock,
+) -> Result<Option<Path>, SolveError> {
+    // Past the last constraint, time no longer matters: states collapse to `steady`.
+    let steady = constraints.last + 1;
+    let settle = constraints.last_on_goal.map_or(0, |t| t + 1);
+    let h = |cell: u32, t: u32| dist[cell as usize].max(settle.saturating_sub(t));
+    let mut states = vec![State {
+        cell: start,
+        parent: NONE,
+    }];
+    // (cell, time key) → (time, conflicts) of the best state seen.
+    let mut best: FastMap<(u32, u32), (u32, u32)> = FastMap::default();
+    best.insert((start, 0), (0, 0));
+    let mut open = BinaryHeap::new();
+    open.push(Reverse((h(start, 0), 0u32, Reverse(0u32), 0u32)));
+    let mut expanded = 0u64;
+    while let Some(Reverse((_, conflicts, Reverse(t), id))) = open.pop() {
+        let cell = states[id as usize].cell;
+        let key = (cell, t.min(steady));
+        if best
+            .get(&key)
+            .is_some_and(|&(bt, bc)| (bt, bc) < (t, conflicts))
+        {
+            continue; // a better copy was expanded or is queued
+        }
+        if cell == goal && t >= settle {
+            let mut path = Vec::with_capacity(t as usize + 1);
+            let mut at = id;
+            while at != NONE {
+                path.push(states[at as usize].cell);
+                at = states[at as usize].parent;
+            }
+            path.reverse();
+            return Ok(Some(path));
+        }
+        expanded += 1;
+        if expanded.is_multiple_of(4096) && clock.timed_out() {
+            return Err(clock.timeout());
+        }
+        let t2 = t + 1;
+        for &to in graph.neighbours(cell).iter().chain(std::iter::once(&cell)) {
+            if !constraints.allows(cell, to, t2) {
+                continue;
+            }
+            let c2 = conflicts + table.conflicts(cell, to, t2);
+            let key2 = (to, t2.min(steady));
+            if best.get(&key2).is_some_and(|&old| old <= (t2, c2)) {
+                continue;
+            }
+            best.insert(key2, (t2, c2));
+            let id2 = states.len() as u32;
+            states.push(State {
+                cell: to,
+                parent: id,
+            });
+            open.push(Reverse((t2 + h(to, t2), c2, Reverse(t2), id2)));
+        }
+    }
+    Ok(None)
+}

@@ -1,0 +1,67 @@
+//! Multi-valued decision diagrams: every (cell, time) on some shortest path of an agent
+//! under its constraints. A level of width one means the agent has no choice there,
+//! which is what makes a conflict cardinal.
+
+use crate::constraint::Constraints;
+use dtzoo_mapf::CellGraph;
+use dtzoo_mapf::hash::FastSet;
+
+#[derive(Debug, Clone)]
+pub struct Mdd {
+    /// `levels[t]`: the cells the agent may be on at time t, sorted.
+    levels: Vec<Vec<u32>>,
+    goal: u32,
+}
+
+impl Mdd {
+    /// The MDD of paths of exactly `cost` moves that end on `goal` for good.
+    pub fn new(
+        graph: &CellGraph,
+        dist: &[u32],
+        start: u32,
+        goal: u32,
+        cost: usize,
+        constraints: &Constraints,
+    ) -> Mdd {
+        let mut levels: Vec<Vec<u32>> = Vec::with_capacity(cost + 1);
+        levels.push(vec![start]);
+        let mut next = FastSet::default();
+        for t in 0..cost {
+            next.clear();
+            let t2 = t as u32 + 1;
+            for &u in &levels[t] {
+                for &v in graph.neighbours(u).iter().chain(std::iter::once(&u)) {
+                    if t + 1 + dist[v as usize] as usize <= cost && constraints.allows(u, v, t2) {
+                        next.insert(v);
+                    }
+                }
+            }
+            let mut level: Vec<u32> = next.iter().copied().collect();
+            level.sort_unstable();
+            levels.push(level);
+        }
+        levels[cost].retain(|&v| v == goal);
+        for t in (0..cost).rev() {
+            let (head, tail) = levels.split_at_mut(t + 1);
+            let later = &tail[0];
+            let t2 = t as u32 + 1;
+            head[t].retain(|&u| {
+                graph
+                    .neighbours(u)
+                    .iter()
+                    .chain(std::iter::once(&u))
+                    .any(|&v| later.binary_search(&v).is_ok() && constraints.allows(u, v, t2))
+            });
+        }
+        Mdd { levels, goal }
+    }
+
+    /// The only cell at time `t`, if the agent has no choice there.
+    pub fn single(&self, t: usize) -> Option<u32> {
+        match self.levels.get(t) {
+            None => Some(self.goal), // it has settled on its goal
+            Some(level) if level.len() == 1 => Some(level[0]),
+            Some(_) => None,
+        }
+    }
+}

@@ -315,7 +315,11 @@ fn help_texts() {
         vec!["--help"],
         vec!["map", "gen", "--help"],
         vec!["env", "replay", "--help"],
+        vec!["map", "validate", "--help"],
         vec!["env", "bench", "--help"],
+        vec!["expert", "list", "--help"],
+        vec!["expert", "solve", "--help"],
+        vec!["expert", "bench", "--help"],
     ] {
         let out = dtzoo()
             .args(&args)

@@ -323,3 +323,14 @@ fn bench_reports_per_agent_count() {
     assert_eq!(groups, [4, 8]);
     assert_eq!(fs::read_dir(&out_dir).unwrap().count(), 4);
 }
+
+#[test]
+fn the_list_as_people_read_it() {
+    let dir = TempDir::new().unwrap();
+    let out = dtzoo()
+        .args(["expert", "list", "--plugins"])
+        .arg(dir.path())
+        .assert()
+        .success();
+    insta::assert_snapshot!(String::from_utf8(out.get_output().stdout.clone()).unwrap());
+}

@@ -29,7 +29,12 @@ pub enum ExpertCommand {
 #[derive(Debug, Args)]
 pub struct PluginArgs {
     /// Folder of external-expert manifests (*.toml).
-    #[arg(long, env = "DTZOO_PLUGINS", default_value = "plugins")]
+    #[arg(
+        long,
+        env = "DTZOO_PLUGINS",
+        hide_env_values = true,
+        default_value = "plugins"
+    )]
     plugins: PathBuf,
 }
 
@@ -58,7 +63,7 @@ pub struct SolveArgs {
     out: Option<PathBuf>,
     #[command(flatten)]
     plugins: PluginArgs,
-    /// Print the solution JSON (DESIGN.md's Solution, with runtime_ms).
+    /// Print the solution JSON (paths, soc, makespan, runtime_ms; see the book).
     #[arg(long)]
     json: bool,
 }

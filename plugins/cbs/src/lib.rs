@@ -20,7 +20,7 @@ mod search;
 pub use search::Options;
 
 use dtzoo_mapf::expert::require_static;
-use dtzoo_mapf::{Budget, CellGraph, Expert, Guarantee, Instance, Pos, Solution, SolveError};
+use dtzoo_mapf::{Budget, Expert, Guarantee, Instance, Problem, Solution, SolveError};
 use search::Search;
 
 #[derive(Debug, Clone)]
@@ -56,17 +56,16 @@ impl Expert for Cbs {
     fn solve(&self, instance: &Instance, budget: &Budget) -> Result<Solution, SolveError> {
         let clock = budget.start();
         require_static(self.name(), instance)?;
-        let graph = CellGraph::new(instance.grid());
-        let id = |p: Pos| graph.id(p).expect("instances start and end on free cells");
-        let starts: Vec<u32> = instance.starts().iter().map(|&p| id(p)).collect();
-        let goals: Vec<u32> = instance.goals().iter().map(|&p| id(p)).collect();
-        let dist: Vec<Vec<u32>> = goals.iter().map(|&g| graph.distances_to(g)).collect();
-        let mut search = Search::new(&graph, &dist, &starts, &goals, self.options);
+        let problem = Problem::new(instance);
+        let mut search = Search::new(
+            &problem.graph,
+            &problem.dist,
+            &problem.starts,
+            &problem.goals,
+            self.options,
+        );
         let paths = search.run(&clock)?;
-        let paths: Vec<Vec<Pos>> = paths
-            .iter()
-            .map(|p| p.iter().map(|&c| graph.pos(c)).collect())
-            .collect();
+        let paths = problem.positions(paths.iter().map(|p| p.to_vec()));
         Ok(Solution::from_paths(
             self.name(),
             paths,
@@ -79,7 +78,7 @@ impl Expert for Cbs {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dtzoo_mapf::{Grid, validate};
+    use dtzoo_mapf::{Grid, Pos, validate};
 
     fn inst(rows: &[&str], starts: &[(u16, u16)], goals: &[(u16, u16)]) -> Instance {
         let p = |v: &[(u16, u16)]| v.iter().map(|&(r, c)| Pos::new(r, c)).collect();

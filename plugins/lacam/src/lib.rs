@@ -11,9 +11,10 @@ mod search;
 use dtzoo_mapf::Clock;
 use dtzoo_mapf::expert::require_static;
 use dtzoo_mapf::generate::rng;
+use dtzoo_mapf::graph::trim_trailing_waits;
 use dtzoo_mapf::rand_chacha::ChaCha8Rng;
 use dtzoo_mapf::{
-    Budget, CellGraph, Components, Expert, Guarantee, Instance, Pos, Solution, SolveError,
+    Budget, CellGraph, Components, Expert, Guarantee, Instance, Pos, Problem, Solution, SolveError,
 };
 use refine::Refiner;
 use search::{NoPlan, Search};
@@ -98,8 +99,8 @@ impl Expert for Lacam {
     fn solve(&self, instance: &Instance, budget: &Budget) -> Result<Solution, SolveError> {
         let clock = budget.start();
         require_static(self.name(), instance)?;
-        let graph = CellGraph::new(instance.grid());
-        let id = |p: Pos| graph.id(p).expect("instances start and end on free cells");
+        let problem = Problem::new(instance);
+        let graph = &problem.graph;
         let n = instance.agents();
         let anytime = self.config.anytime && budget.time_limit.is_some();
         let mut rng = rng(self.config.seed, 11);
@@ -107,9 +108,9 @@ impl Expert for Lacam {
         let groups = groups_by_component(instance);
         let mut left = n;
         for (k, group) in groups.iter().enumerate() {
-            let starts: Vec<u32> = group.iter().map(|&i| id(instance.starts()[i])).collect();
-            let goals: Vec<u32> = group.iter().map(|&i| id(instance.goals()[i])).collect();
-            let dist: Vec<Vec<u32>> = goals.iter().map(|&g| graph.distances_to(g)).collect();
+            let starts: Vec<u32> = group.iter().map(|&i| problem.starts[i]).collect();
+            let goals: Vec<u32> = group.iter().map(|&i| problem.goals[i]).collect();
+            let dist: Vec<Vec<u32>> = group.iter().map(|&i| problem.dist[i].clone()).collect();
             // Improvement time in proportion to the agents; the largest group comes last
             // and gets what is left.
             let refine = match clock.remaining() {
@@ -120,34 +121,39 @@ impl Expert for Lacam {
             };
             left -= group.len();
             // LaCAM* improves the plan for a part of the time, LNS for the rest.
-            let search_until = match refine.remaining() {
-                Some(rest) if self.config.lns => {
-                    refine.share(rest.mul_f64(self.config.lacam_share))
-                }
-                _ => refine,
+            let (search_until, patience) = match refine.remaining() {
+                Some(rest) if self.config.lns => (
+                    refine.share(rest.mul_f64(self.config.lacam_share)),
+                    Some(refine.share(rest.mul_f64(PATIENCE))),
+                ),
+                _ => (refine, None),
             };
+            let lower_bound: u64 = starts
+                .iter()
+                .zip(&dist)
+                .map(|(&s, d)| u64::from(d[s as usize]))
+                .sum();
             let outcome = self.portfolio(
-                &graph,
+                graph,
                 &dist,
                 &starts,
                 &goals,
                 anytime,
                 &clock,
                 &search_until,
+                patience.map(|p| (2 * lower_bound.max(1), p)),
                 &mut rng,
             )?;
             let mut cells: Vec<Vec<u32>> = (0..group.len())
                 .map(|slot| {
                     let mut path: Vec<u32> = outcome.configs.iter().map(|c| c[slot]).collect();
-                    while path.len() > 1 && path[path.len() - 2] == path[path.len() - 1] {
-                        path.pop();
-                    }
+                    trim_trailing_waits(&mut path);
                     path
                 })
                 .collect();
             if anytime && self.config.lns {
                 let refiner = Refiner {
-                    graph: &graph,
+                    graph,
                     dist: &dist,
                     starts: &starts,
                     goals: &goals,
@@ -155,8 +161,8 @@ impl Expert for Lacam {
                 };
                 refiner.run(&mut cells, &refine, &mut rng);
             }
-            for (&agent, path) in group.iter().zip(cells) {
-                paths[agent] = path.into_iter().map(|c| graph.pos(c)).collect();
+            for (&agent, path) in group.iter().zip(problem.positions(cells)) {
+                paths[agent] = path;
             }
         }
         Ok(Solution::from_paths(
@@ -184,6 +190,7 @@ impl Lacam {
         anytime: bool,
         clock: &Clock,
         refine: &Clock,
+        patience: Option<(u64, Clock)>,
         rng: &mut ChaCha8Rng,
     ) -> Result<search::Outcome, SolveError> {
         let per_node = 16 * starts.len() + 160;
@@ -194,6 +201,9 @@ impl Lacam {
             let mut search = Search::new(graph, dist, goals, self.config.swap, max_nodes)
                 .with_restarts(self.config.restart_rate)
                 .with_style(reinsert, share);
+            if let Some((good_enough, clock)) = patience {
+                search = search.with_patience(good_enough, clock);
+            }
             match search.run(starts, anytime, clock, refine, rng) {
                 Ok(outcome) => return Ok(outcome),
                 Err(NoPlan::Failed(e)) => return Err(e),
@@ -203,6 +213,10 @@ impl Lacam {
         unreachable!("the rounds only end with a plan or a failure")
     }
 }
+
+/// With LNS on, the most of the improvement time LaCAM* may take while its plan costs
+/// over twice the lower bound.
+const PATIENCE: f64 = 0.6;
 
 /// Iterations of the first round of [`Lacam::portfolio`].
 const FIRST_SHARE: u64 = 20_000;

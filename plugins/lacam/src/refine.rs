@@ -72,6 +72,7 @@ impl Reservations {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 /// Space-time A* for one agent around the reservations; `None` if no path is found
 /// within `horizon` steps.
 fn plan_one(
@@ -82,6 +83,7 @@ fn plan_one(
     res: &Reservations,
     paths: &[Path],
     horizon: u32,
+    clock: &Clock,
 ) -> Option<Path> {
     let settle = res.last_visit.get(&goal).map_or(0, |&t| t + 1);
     let h = |c: u32, t: u32| dist[c as usize].max(settle.saturating_sub(t));
@@ -89,7 +91,12 @@ fn plan_one(
     let mut open = BinaryHeap::new();
     parent.insert((start, 0), u32::MAX);
     open.push(Reverse((h(start, 0), Reverse(0u32), start)));
+    let mut expanded = 0u32;
     while let Some(Reverse((_, Reverse(t), c))) = open.pop() {
+        expanded += 1;
+        if expanded.is_multiple_of(1024) && clock.timed_out() {
+            return None;
+        }
         if c == goal && t >= settle {
             let mut path = vec![c];
             let (mut cell, mut time) = (c, t);
@@ -173,6 +180,7 @@ impl Refiner<'_> {
                     &res,
                     paths,
                     horizon,
+                    clock,
                 ) {
                     Some(p) if new + cost(&p) <= old => {
                         new += cost(&p);

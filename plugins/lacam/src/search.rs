@@ -58,6 +58,8 @@ pub struct Search<'a> {
     restart_rate: f64,
     reinsert_known: bool,
     max_iterations: u64,
+    good_enough: u64,
+    patience: Option<Clock>,
 }
 
 /// Why a run ended without a plan.
@@ -88,12 +90,22 @@ impl<'a> Search<'a> {
             restart_rate: 0.0,
             reinsert_known: true,
             max_iterations: u64::MAX,
+            good_enough: u64::MAX,
+            patience: None,
         }
     }
 
     /// Chance of a restart from the root instead of a return to a known node.
     pub fn with_restarts(mut self, rate: f64) -> Self {
         self.restart_rate = rate;
+        self
+    }
+
+    /// Keep improving past the `refine` clock, up to `patience`, while the plan costs
+    /// more than `good_enough`.
+    pub fn with_patience(mut self, good_enough: u64, patience: Clock) -> Self {
+        self.good_enough = good_enough;
+        self.patience = Some(patience);
         self
     }
 
@@ -197,7 +209,15 @@ impl<'a> Search<'a> {
         loop {
             iterations += 1;
             if iterations.is_multiple_of(32)
-                && (clock.timed_out() || best.is_some() && refine.timed_out())
+                && (clock.timed_out()
+                    || best.is_some_and(|b| {
+                        // A plan far from the lower bound is worth more of LaCAM*'s
+                        // rewiring (it shortens plans of thousands of steps that LNS
+                        // cannot), up to the `patience` clock.
+                        let poor = self.nodes[b as usize].g > self.good_enough;
+                        refine.timed_out() && !poor
+                            || self.patience.as_ref().is_none_or(Clock::timed_out)
+                    }))
             {
                 break;
             }

@@ -118,3 +118,53 @@ mod tests {
         assert_eq!(d[cg.id(Pos::new(0, 0)).unwrap() as usize], 4);
     }
 }
+
+/// An instance as solvers hold it: its cell graph, starts and goals as cell ids, and
+/// every agent's distances to its goal.
+#[derive(Debug, Clone)]
+pub struct Problem {
+    pub graph: CellGraph,
+    pub starts: Vec<u32>,
+    pub goals: Vec<u32>,
+    /// `dist[i][c]`: moves from cell c to agent i's goal.
+    pub dist: Vec<Vec<u32>>,
+}
+
+impl Problem {
+    pub fn new(instance: &crate::Instance) -> Problem {
+        let graph = CellGraph::new(instance.grid());
+        let id = |p: &Pos| graph.id(*p).expect("instances start and end on free cells");
+        let starts: Vec<u32> = instance.starts().iter().map(id).collect();
+        let goals: Vec<u32> = instance.goals().iter().map(id).collect();
+        let dist = goals.iter().map(|&g| graph.distances_to(g)).collect();
+        Problem {
+            graph,
+            starts,
+            goals,
+            dist,
+        }
+    }
+
+    /// Cell paths as positions, each without its trailing waits (an agent stays on its
+    /// last cell anyway).
+    pub fn positions(&self, paths: impl IntoIterator<Item = Vec<u32>>) -> Vec<Vec<Pos>> {
+        paths
+            .into_iter()
+            .map(|mut path| {
+                trim_trailing_waits(&mut path);
+                path.into_iter().map(|c| self.pos(c)).collect()
+            })
+            .collect()
+    }
+
+    pub fn pos(&self, cell: u32) -> Pos {
+        self.graph.pos(cell)
+    }
+}
+
+/// Drops repeats of the last cell from the end of a path.
+pub fn trim_trailing_waits<T: PartialEq>(path: &mut Vec<T>) {
+    while path.len() > 1 && path[path.len() - 2] == path[path.len() - 1] {
+        path.pop();
+    }
+}

@@ -28,7 +28,7 @@ pub mod validate;
 
 pub use distance::{Components, DistanceField};
 pub use expert::{Budget, Clock, Expert, Guarantee, SolveError};
-pub use graph::CellGraph;
+pub use graph::{CellGraph, Problem};
 pub use grid::{Grid, GridError};
 pub use instance::{GoalChange, Instance, InstanceError};
 pub use pos::{Action, AgentId, Pos};

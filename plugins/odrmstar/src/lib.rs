@@ -12,7 +12,7 @@ mod joint;
 mod mstar;
 
 use dtzoo_mapf::expert::require_static;
-use dtzoo_mapf::{Budget, CellGraph, Expert, Guarantee, Instance, Pos, Solution, SolveError};
+use dtzoo_mapf::{Budget, Expert, Guarantee, Instance, Problem, Solution, SolveError};
 use joint::Joint;
 use mstar::Context;
 
@@ -99,12 +99,10 @@ impl Expert for OdrMstar {
                 "ODrM* takes at most {MAX_AGENTS} agents, not {n}"
             )));
         }
-        let graph = CellGraph::new(instance.grid());
-        let id = |p: Pos| graph.id(p).expect("instances start and end on free cells");
-        let goals: Vec<u32> = instance.goals().iter().map(|&p| id(p)).collect();
-        let dist: Vec<Vec<u32>> = goals.iter().map(|&g| graph.distances_to(g)).collect();
+        let problem = Problem::new(instance);
+        let (graph, goals, dist) = (&problem.graph, &problem.goals, &problem.dist);
         let start = Joint {
-            cells: instance.starts().iter().map(|&p| id(p)).collect(),
+            cells: problem.starts.clone().into(),
             done: 0,
         };
         let agents: Vec<u32> = (0..n as u32).collect();
@@ -117,7 +115,7 @@ impl Expert for OdrMstar {
                         (round.is_multiple_of(2), FIRST_ROUND << (round / 2).min(40))
                     }
                 };
-                let mut ctx = Context::new(&graph, &goals, &dist, self.epsilon, &clock);
+                let mut ctx = Context::new(graph, goals, dist, self.epsilon, &clock);
                 ctx.recursive = recursive;
                 ctx.max_expansions = limit;
                 match ctx.search(&agents, start.clone()) {
@@ -139,15 +137,8 @@ impl Expert for OdrMstar {
             }
             unreachable!("rounds end with a plan or a failure")
         };
-        let paths = (0..n)
-            .map(|k| {
-                let mut path: Vec<Pos> = plan.iter().map(|(j, _)| graph.pos(j.cells[k])).collect();
-                while path.len() > 1 && path[path.len() - 2] == path[path.len() - 1] {
-                    path.pop();
-                }
-                path
-            })
-            .collect();
+        let paths =
+            problem.positions((0..n).map(|k| plan.iter().map(|(j, _)| j.cells[k]).collect()));
         Ok(Solution::from_paths(
             self.name(),
             paths,
@@ -160,7 +151,7 @@ impl Expert for OdrMstar {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dtzoo_mapf::{Grid, validate};
+    use dtzoo_mapf::{Grid, Pos, validate};
 
     #[test]
     fn leaves_its_goal_when_it_must() {

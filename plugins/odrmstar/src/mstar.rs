@@ -100,7 +100,9 @@ pub struct Context<'a> {
     pub dist: &'a [Vec<u32>],
     pub epsilon: f64,
     pub clock: &'a Clock,
-    pub max_vertices: usize,
+    /// Memory bound on the joint states kept by all planners together, in bytes.
+    pub max_bytes: usize,
+    stored_bytes: usize,
     /// rM*: collision groups smaller than the planner follow sub-planners. Off: plain
     /// ODM*, every coupled agent tries every move.
     pub recursive: bool,
@@ -127,7 +129,8 @@ impl<'a> Context<'a> {
             dist,
             epsilon,
             clock,
-            max_vertices: 4_000_000,
+            max_bytes: 4 << 30,
+            stored_bytes: 0,
             recursive: true,
             expansions: 0,
             max_expansions: u64::MAX,
@@ -308,17 +311,25 @@ impl<'c, 'a> Planner<'c, 'a> {
         (g as f64 * SCALE + (self.ctx.epsilon * SCALE).round() * h as f64) as u64
     }
 
+    /// Counts memory kept; fails when the solve's bound is passed.
+    fn charge(&mut self, bytes: usize) -> Result<(), SolveError> {
+        self.ctx.stored_bytes += bytes;
+        if self.ctx.stored_bytes >= self.ctx.max_bytes {
+            return Err(SolveError::Failed(format!(
+                "ODrM* ran out of memory ({} MB of joint states, planning {} agents together)",
+                self.ctx.stored_bytes >> 20,
+                self.agents.len()
+            )));
+        }
+        Ok(())
+    }
+
     fn vertex(&mut self, joint: Joint) -> Result<u32, SolveError> {
         if let Some(&id) = self.index.get(&joint) {
             return Ok(id);
         }
-        if self.vertices.len() >= self.ctx.max_vertices {
-            return Err(SolveError::Failed(format!(
-                "ODrM* ran out of memory ({} joint states for {} agents)",
-                self.vertices.len(),
-                self.agents.len()
-            )));
-        }
+        // A vertex, its index entry and a few back pointers, roughly.
+        self.charge(2 * 4 * joint.cells.len() + 160)?;
         let id = self.vertices.len() as u32;
         self.index.insert(joint.clone(), id);
         self.vertices.push(Vertex {
@@ -563,6 +574,7 @@ impl<'c, 'a> Planner<'c, 'a> {
                         self.od_seen.insert(key, g);
                     }
                 }
+                self.charge(3 * 4 * cells.len() + 120)?;
                 let partial = Joint { cells, done };
                 let h = heuristic(&self.infos, &partial);
                 let id = self.od.len() as u32;

@@ -65,11 +65,9 @@ impl Expert for Cbs {
             self.options,
         );
         let paths = search.run(&clock)?;
-        let paths = problem.positions(paths.iter().map(|p| p.to_vec()));
-        Ok(Solution::from_paths(
+        Ok(problem.solution(
             self.name(),
-            paths,
-            instance.goals(),
+            paths.iter().map(|p| p.to_vec()),
             clock.elapsed_ms(),
         ))
     }

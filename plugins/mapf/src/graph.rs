@@ -160,6 +160,17 @@ impl Problem {
     pub fn pos(&self, cell: u32) -> Pos {
         self.graph.pos(cell)
     }
+
+    /// The solution made of cell paths, with its standard costs.
+    pub fn solution(
+        &self,
+        expert: &str,
+        paths: impl IntoIterator<Item = Vec<u32>>,
+        runtime_ms: f64,
+    ) -> crate::Solution {
+        let goals: Vec<Pos> = self.goals.iter().map(|&g| self.pos(g)).collect();
+        crate::Solution::from_paths(expert, self.positions(paths), &goals, runtime_ms)
+    }
 }
 
 /// Drops repeats of the last cell from the end of a path.

@@ -137,14 +137,8 @@ impl Expert for OdrMstar {
             }
             unreachable!("rounds end with a plan or a failure")
         };
-        let paths =
-            problem.positions((0..n).map(|k| plan.iter().map(|(j, _)| j.cells[k]).collect()));
-        Ok(Solution::from_paths(
-            self.name(),
-            paths,
-            instance.goals(),
-            clock.elapsed_ms(),
-        ))
+        let paths = (0..n).map(|k| plan.iter().map(|(j, _)| j.cells[k]).collect());
+        Ok(problem.solution(self.name(), paths, clock.elapsed_ms()))
     }
 }
 

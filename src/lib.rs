@@ -7,4 +7,9 @@
 
 pub mod cli;
 pub mod env;
+pub mod eval;
 pub mod experts;
+pub mod model;
+pub mod store;
+pub mod train;
+pub mod zoo;

@@ -320,6 +320,14 @@ fn help_texts() {
         vec!["expert", "list", "--help"],
         vec!["expert", "solve", "--help"],
         vec!["expert", "bench", "--help"],
+        vec!["collect", "--help"],
+        vec!["store", "stats", "--help"],
+        vec!["store", "merge", "--help"],
+        vec!["train", "--help"],
+        vec!["zoo", "list", "--help"],
+        vec!["zoo", "show", "--help"],
+        vec!["zoo", "remove", "--help"],
+        vec!["eval", "--help"],
     ] {
         let out = dtzoo()
             .args(&args)

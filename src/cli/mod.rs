@@ -2,8 +2,12 @@
 //! parses, calls [`run`], prints what comes back and exits with its code.
 
 mod env;
+mod eval;
 mod expert;
 mod map;
+mod store;
+mod train;
+mod zoo;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -12,6 +16,15 @@ use std::fmt;
 #[derive(Debug, Parser)]
 #[command(name = "dtzoo", version, about, propagate_version = true)]
 pub struct Cli {
+    /// Where stores, checkpoints and runs go.
+    #[arg(
+        long,
+        global = true,
+        env = "DTZOO_DATA",
+        hide_env_values = true,
+        default_value = "data"
+    )]
+    pub data_dir: std::path::PathBuf,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -27,6 +40,17 @@ pub enum Command {
     /// MAPF solvers that make expert data: list them, solve with them, benchmark them.
     #[command(subcommand)]
     Expert(expert::ExpertCommand),
+    /// Solve a recipe's instances with an expert into a trajectory store (resumable).
+    Collect(store::CollectArgs),
+    /// Trajectory stores: statistics, merging parts.
+    #[command(subcommand)]
+    Store(store::StoreCommand),
+    /// Train a Decision Transformer variant on a store and register it in the zoo.
+    Train(train::TrainArgs),
+    /// The zoo of trained models: list, show, remove.
+    Zoo(zoo::ZooArgs),
+    /// A zoo model's agents on a folder of instances: CSR, ISR, SoC by agent count.
+    Eval(eval::EvalArgs),
 }
 
 /// What a command prints on stdout.
@@ -98,6 +122,11 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
         Command::Map(cmd) => map::run(cmd),
         Command::Env(cmd) => env::run(cmd),
         Command::Expert(cmd) => expert::run(cmd),
+        Command::Collect(args) => store::collect(args, &cli.data_dir),
+        Command::Store(cmd) => store::run(cmd),
+        Command::Train(args) => train::run(args, &cli.data_dir),
+        Command::Zoo(args) => zoo::run(args, &cli.data_dir),
+        Command::Eval(args) => eval::run(args, &cli.data_dir),
     }
 }
 

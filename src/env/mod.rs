@@ -34,6 +34,7 @@ pub use events::{Cancel, StepEvent};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
+    unpack_f32,
 };
 pub use reward::{RewardScheme, returns_to_go};
 pub use world::{OnTarget, StepError, World};

@@ -110,6 +110,28 @@ impl Observation<'_> {
         }
     }
 
+    /// Bytes of a packed observation of side `size`: 4 × F × F bits.
+    pub fn packed_len(size: usize) -> usize {
+        (PLANES * size * size).div_ceil(8)
+    }
+
+    /// Appends the planes as bits, plane-major then row-major, bit k of the stream in
+    /// byte k / 8 at bit k % 8 (what the trajectory store keeps).
+    pub fn pack_into(&self, out: &mut Vec<u8>) {
+        let f = self.size;
+        let start = out.len();
+        out.resize(start + Self::packed_len(f), 0);
+        let bytes = &mut out[start..];
+        for (k, &row) in self.rows.iter().enumerate() {
+            for j in 0..f {
+                if row >> j & 1 == 1 {
+                    let bit = k * f + j;
+                    bytes[bit / 8] |= 1 << (bit % 8);
+                }
+            }
+        }
+    }
+
     /// A plane drawn in ASCII (`#` set, `.` clear), for tests and debugging.
     pub fn draw(&self, plane: Plane) -> Vec<String> {
         self.plane(plane)
@@ -120,6 +142,19 @@ impl Observation<'_> {
                     .collect()
             })
             .collect()
+    }
+}
+
+/// Writes a packed observation (see [`Observation::pack_into`]) of side `size` as the
+/// 0/1 floats of a `[4, F, F]` tensor.
+pub fn unpack_f32(bytes: &[u8], size: usize, out: &mut [f32]) {
+    let n = PLANES * size * size;
+    assert!(
+        bytes.len() >= n.div_ceil(8) && out.len() == n,
+        "a packed observation and a [4, F, F] buffer"
+    );
+    for (bit, slot) in out.iter_mut().enumerate() {
+        *slot = f32::from(bytes[bit / 8] >> (bit % 8) & 1);
     }
 }
 

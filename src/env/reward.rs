@@ -6,7 +6,8 @@ use std::fmt;
 use std::str::FromStr;
 
 /// The paper's schemes (DESIGN.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum RewardScheme {
     /// Move −0.3; wait 0 on the goal, −0.5 off it; collision (with an agent or a wall)
     /// −5 instead; +20 instead of the move for the arrival from which the agent stays.

@@ -489,3 +489,26 @@ fn leaving_the_goal_in_the_last_step_keeps_the_solve_time() {
     let m = w.metrics();
     assert_eq!((m.isr, m.soc, m.makespan), (0.0, 1 + 3, 3));
 }
+
+#[test]
+fn packed_observations_unpack_to_the_same_floats() {
+    let rows = [
+        "......#", ".......", "..#....", ".......", ".#.....", ".......",
+    ];
+    let w = world(&rows, &[p(1, 1), p(2, 3)], Some(&[p(3, 5), p(0, 0)]));
+    for size in [1, 3, 10, 11] {
+        let mut observer = Observer::new(w.grid(), size).unwrap();
+        let mut obs = Observations::new(2, size);
+        observer.observe_all(&w, &mut obs);
+        for agent in 0..2 {
+            let mut packed = Vec::new();
+            obs.agent(agent).pack_into(&mut packed);
+            assert_eq!(packed.len(), Observation::packed_len(size));
+            let (mut direct, mut unpacked) =
+                (vec![0.0; 4 * size * size], vec![0.0; 4 * size * size]);
+            obs.agent(agent).write_f32(&mut direct);
+            unpack_f32(&packed, size, &mut unpacked);
+            assert_eq!(direct, unpacked, "size {size}, agent {agent}");
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! `dtzoo collect` and `dtzoo store ...`
+
+use super::{Failure, Output, input, output};
+use crate::experts::Registry;
+use crate::store::{self, CollectOptions, Recipe, StoreError};
+use anyhow::anyhow;
+use clap::{Args, Subcommand};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct CollectArgs {
+    /// Recipe file (datasets/*.toml).
+    #[arg(long)]
+    recipe: PathBuf,
+    /// NAME, NAME:key=value,... or cmd:/path/to/solver.
+    #[arg(long)]
+    expert: String,
+    /// Store file [default: DATA_DIR/stores/RECIPE.db].
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// Instances solved at once.
+    #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+    jobs: usize,
+    /// Seconds per instance [default: the recipe's time_limit, else 1].
+    #[arg(long)]
+    time_limit: Option<f64>,
+    /// K/N: collect only the K-th of N disjoint parts (join them with `store merge`).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Start the store again if it holds another recipe or expert.
+    #[arg(long)]
+    force: bool,
+    /// Folder of external-expert manifests (*.toml).
+    #[arg(
+        long,
+        env = "DTZOO_PLUGINS",
+        hide_env_values = true,
+        default_value = "plugins"
+    )]
+    plugins: PathBuf,
+    /// Print one JSON document: counts, rate and what was skipped.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum StoreCommand {
+    /// Counts of a store: instances, solved, failed, trajectories, chunks, steps, ...
+    Stats(StatsArgs),
+    /// Join stores of one recipe (e.g. the parts of a --shard job array).
+    Merge(MergeArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct StatsArgs {
+    #[arg(long)]
+    db: PathBuf,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The merged store.
+    #[arg(long)]
+    out: PathBuf,
+    /// The parts.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Replace `--out` if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Errors in what the user gave (bad or foreign files) are exit 2, failures of SQLite
+/// while writing exit 1.
+fn store_failure(e: StoreError) -> Failure {
+    match e {
+        StoreError::Bad { .. } => Failure::Input(e.into()),
+        StoreError::Sqlite { .. } => Failure::Work(e.into()),
+    }
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
+    let parsed = text
+        .split_once('/')
+        .and_then(|(k, n)| Some((k.trim().parse().ok()?, n.trim().parse().ok()?)));
+    match parsed {
+        Some((k, n)) if 1 <= k && k <= n => Ok((k, n)),
+        _ => Err(input(anyhow!(
+            "--shard {text:?}: give K/N with 1 <= K <= N"
+        ))),
+    }
+}
+
+pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let recipe = Recipe::read(&a.recipe).map_err(input)?;
+    let expert = Registry::load(&a.plugins)
+        .map_err(input)?
+        .get(&a.expert)
+        .map_err(input)?;
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    if let Some(t) = a.time_limit.filter(|t| !(*t > 0.0 && t.is_finite())) {
+        return Err(input(anyhow!(
+            "--time-limit {t} must be a positive number of seconds"
+        )));
+    }
+    let db =
+        a.db.unwrap_or_else(|| data_dir.join("stores").join(format!("{}.db", recipe.name)));
+    let opts = CollectOptions {
+        db,
+        expert: a.expert,
+        jobs: a.jobs.max(1),
+        time_limit: a.time_limit,
+        shard,
+        force: a.force,
+        progress: !a.json,
+    };
+    let r = store::collect(&recipe, expert.as_ref(), &opts).map_err(store_failure)?;
+    for note in &r.skipped {
+        eprintln!("note: skipped {note}");
+    }
+    output(a.json, &r, || {
+        format!(
+            "{}: {} instances ({} already stored), {} solved, {} failed, {} trajectories in {:.1} s ({:.2} instances/s)\nstore: {}",
+            r.recipe,
+            r.instances,
+            r.resumed,
+            r.solved,
+            r.failed,
+            r.trajectories,
+            r.seconds,
+            r.instances_per_s,
+            r.db.display()
+        )
+    })
+}
+
+pub fn run(cmd: StoreCommand) -> Result<Output, Failure> {
+    match cmd {
+        StoreCommand::Stats(a) => {
+            let s = store::stats(&a.db).map_err(store_failure)?;
+            output(a.json, &s, || {
+                let mut t = format!(
+                    "{}: recipe {}, expert {}\n  instances {} (solved {}, failed {})\n  trajectories {}, agent-steps {}, chunks {} of {} steps\n  observations {}x{}, {:.1} MB",
+                    s.db.display(),
+                    s.recipe,
+                    s.experts.join(", "),
+                    s.instances,
+                    s.solved,
+                    s.failed,
+                    s.trajectories,
+                    s.steps,
+                    s.chunks,
+                    s.context,
+                    s.obs_size,
+                    s.obs_size,
+                    s.bytes as f64 / 1e6
+                );
+                for (why, n) in &s.failures {
+                    t += &format!("\n  failed {n}: {why}");
+                }
+                t
+            })
+        }
+        StoreCommand::Merge(a) => {
+            let r = store::merge(&a.out, &a.inputs, a.force).map_err(store_failure)?;
+            output(a.json, &r, || {
+                format!(
+                    "merged {} stores into {}: {} instances ({} duplicates left out)",
+                    r.inputs,
+                    r.out.display(),
+                    r.instances,
+                    r.duplicates
+                )
+            })
+        }
+    }
+}

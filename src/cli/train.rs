@@ -1,0 +1,135 @@
+//! `dtzoo train`
+
+use super::{Failure, Output, input, output};
+use crate::train::{self, Backend, TrainError, TrainOptions, Variant};
+use crate::zoo::{Entry, Registry};
+use anyhow::anyhow;
+use clap::Args;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// A variant of zoo/variants (base, bonus, linear, tiny, small, ...) or a .toml file.
+    #[arg(long)]
+    variant: String,
+    /// Store to train on [default: DATA_DIR/stores/RECIPE.db, RECIPE from the variant].
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// Training steps, instead of the variant's.
+    #[arg(long)]
+    steps: Option<usize>,
+    /// The model's name in the zoo [default: the variant's name].
+    #[arg(long)]
+    name: Option<String>,
+    /// flex (pure-Rust CPU), tch / tch-cuda (LibTorch; --features tch), cuda (--features cuda).
+    #[arg(long, default_value = "flex")]
+    backend: String,
+    /// Continue the run from its last checkpoint.
+    #[arg(long)]
+    resume: bool,
+    /// Start the run again if one of this name exists.
+    #[arg(long)]
+    force: bool,
+    /// Folder of variants.
+    #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
+    zoo: PathBuf,
+    /// Print one JSON document: model, variant, steps, losses, samples/s, params, ...
+    #[arg(long)]
+    json: bool,
+}
+
+fn train_failure(e: TrainError) -> Failure {
+    match e {
+        TrainError::Io { .. } => Failure::Work(e.into()),
+        TrainError::Store(crate::store::StoreError::Sqlite { .. }) => Failure::Work(e.into()),
+        _ => Failure::Input(e.into()),
+    }
+}
+
+pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let mut variant = Variant::find(&args.zoo.join("variants"), &args.variant).map_err(input)?;
+    if let Some(steps) = args.steps {
+        if steps == 0 {
+            return Err(input(anyhow!("--steps must be positive")));
+        }
+        variant.steps = steps;
+    }
+    let backend: Backend = args
+        .backend
+        .parse()
+        .map_err(|e: String| input(anyhow!(e)))?;
+    let mut registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
+    // A variant that is also a shipped model's name (small) trains as NAME-trained.
+    let name = args.name.clone().unwrap_or_else(|| {
+        if registry.is_shipped(&variant.name) {
+            let n = format!("{}-trained", variant.name);
+            eprintln!(
+                "note: `{}` is a shipped model; this one is registered as `{n}` (--name to choose)",
+                variant.name
+            );
+            n
+        } else {
+            variant.name.clone()
+        }
+    });
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+    {
+        return Err(input(anyhow!(
+            "--name `{name}`: use letters, digits, '-', '_' and '.'"
+        )));
+    }
+    if registry.is_shipped(&name) {
+        return Err(input(anyhow!(
+            "`{name}` is a shipped model's name: pick another with --name"
+        )));
+    }
+    let db = args.db.clone().unwrap_or_else(|| {
+        data_dir
+            .join("stores")
+            .join(format!("{}.db", variant.recipe))
+    });
+    if !db.is_file() {
+        return Err(input(anyhow!(
+            "{}: no such store (make it with `dtzoo collect --recipe datasets/{}.toml --expert lacam`)",
+            db.display(),
+            variant.recipe
+        )));
+    }
+    let opts = TrainOptions {
+        variant,
+        db,
+        run_dir: data_dir.join("runs").join("train").join(&name),
+        backend,
+        resume: args.resume,
+        force: args.force,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let summary = train::train(&opts).map_err(train_failure)?;
+    let card =
+        train::checkpoint::read_card(&summary.checkpoint).map_err(|e| Failure::Work(e.into()))?;
+    registry
+        .put(Entry::from_training(&name, &summary, &card))
+        .map_err(|e| Failure::Work(e.into()))?;
+    output(args.json, &summary, || {
+        let val = summary
+            .final_val_loss
+            .map_or("n/a".into(), |v| format!("{v:.4}"));
+        format!(
+            "trained `{}` (variant {}, {} parameters) for {} steps on {}\n  loss {:.4} -> {:.4}, validation {val}, {:.1} samples/s on {}\n  checkpoint {}",
+            summary.model,
+            summary.variant,
+            summary.params,
+            summary.steps,
+            summary.store.display(),
+            summary.initial_loss,
+            summary.final_loss,
+            summary.samples_per_s,
+            summary.backend,
+            summary.checkpoint.display()
+        )
+    })
+}

@@ -1,0 +1,127 @@
+//! `dtzoo zoo list|show|remove`
+
+use super::{Failure, Output, input, output};
+use crate::zoo::{Registry, ZooError};
+use clap::{Args, Subcommand};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct ZooArgs {
+    /// The repository's zoo folder (variants, shipped models, registry.toml).
+    #[arg(
+        long,
+        global = true,
+        env = "DTZOO_ZOO",
+        hide_env_values = true,
+        default_value = "zoo"
+    )]
+    zoo: PathBuf,
+    #[command(subcommand)]
+    command: ZooCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ZooCommand {
+    /// The models: shipped ones and those trained here.
+    List {
+        /// Print one JSON document.
+        #[arg(long)]
+        json: bool,
+    },
+    /// One model: variant, checkpoint, store, training figures, evaluations.
+    Show {
+        name: String,
+        /// Print one JSON document.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Forget a trained model and delete its run folder (shipped models stay).
+    Remove { name: String },
+}
+
+fn zoo_failure(e: ZooError) -> Failure {
+    match e {
+        ZooError::File { .. } | ZooError::Unknown { .. } | ZooError::Shipped(_) => {
+            Failure::Input(e.into())
+        }
+    }
+}
+
+pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let mut registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
+    match args.command {
+        ZooCommand::List { json } => {
+            let entries = registry.entries();
+            let rows: Vec<_> = entries
+                .iter()
+                .map(|e| {
+                    json!({
+                        "name": e.name, "variant": e.variant, "shipped": e.shipped, "params": e.params,
+                        "path": e.path, "steps": e.training.get("steps"), "best_val_loss": e.training.get("best_val_loss"),
+                    })
+                })
+                .collect();
+            output(json, &rows, || {
+                if entries.is_empty() {
+                    return "the zoo is empty: `dtzoo train --variant tiny` adds a model".into();
+                }
+                let mut t = format!(
+                    "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+                    "name", "variant", "params", "shipped", "steps", "checkpoint"
+                );
+                for e in &entries {
+                    let steps = e
+                        .training
+                        .get("steps")
+                        .map_or("-".into(), |v| v.to_string());
+                    t += &format!(
+                        "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+                        e.name,
+                        e.variant,
+                        e.params,
+                        if e.shipped { "yes" } else { "no" },
+                        steps,
+                        e.path.display()
+                    );
+                }
+                t
+            })
+        }
+        ZooCommand::Show { name, json } => {
+            let e = registry.get(&name).map_err(zoo_failure)?.clone();
+            output(json, &e, || {
+                let mut t = format!(
+                    "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
+                    e.name,
+                    e.variant,
+                    e.params,
+                    if e.shipped { ", shipped" } else { "" },
+                    e.path.display(),
+                    e.store,
+                    e.store_fingerprint
+                );
+                for (k, v) in &e.training {
+                    t += &format!("  {k} = {v}\n");
+                }
+                for (suite, v) in &e.eval {
+                    t += &format!("  eval {suite}: {v}\n");
+                }
+                t
+            })
+        }
+        ZooCommand::Remove { name } => {
+            let e = registry.remove(&name).map_err(zoo_failure)?;
+            // The checkpoint is RUN/final: remove the whole run folder when it is one.
+            let run = e
+                .path
+                .parent()
+                .filter(|p| p.join("checkpoint").exists() || p.join("log.jsonl").exists());
+            if let Some(run) = run {
+                std::fs::remove_dir_all(run)
+                    .map_err(|err| Failure::Work(anyhow::anyhow!("{}: {err}", run.display())))?;
+            }
+            Ok(Output::Text(format!("removed `{}`", e.name)))
+        }
+    }
+}

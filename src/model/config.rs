@@ -1,0 +1,111 @@
+//! What a model is made of: the `[model]` table of a variant.
+
+use serde::{Deserialize, Serialize};
+
+/// How one step's (4, F, F) observation becomes a token.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoder {
+    /// Two 3×3 convolutions (the second with stride 2), then a linear layer: the paper's.
+    Conv,
+    /// One linear layer over the flattened planes: the original DT's state encoder.
+    Linear,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    #[serde(default = "default_encoder")]
+    pub encoder: Encoder,
+    /// Width of every token.
+    #[serde(default = "default_d_model")]
+    pub d_model: usize,
+    #[serde(default = "default_layers")]
+    pub layers: usize,
+    #[serde(default = "default_heads")]
+    pub heads: usize,
+    /// Steps per sequence (K); the transformer sees 3K tokens.
+    #[serde(default = "default_context")]
+    pub context: usize,
+    /// Observation window (F).
+    #[serde(default = "default_obs_size")]
+    pub obs_size: usize,
+    /// Timesteps with their own embedding; later steps share the last one.
+    #[serde(default = "default_max_timestep")]
+    pub max_timestep: usize,
+    #[serde(default)]
+    pub dropout: f64,
+    /// Returns-to-go are divided by this before their token.
+    #[serde(default = "default_rtg_scale")]
+    pub rtg_scale: f64,
+}
+
+fn default_encoder() -> Encoder {
+    Encoder::Conv
+}
+fn default_d_model() -> usize {
+    128
+}
+fn default_layers() -> usize {
+    6
+}
+fn default_heads() -> usize {
+    8
+}
+fn default_context() -> usize {
+    50
+}
+fn default_obs_size() -> usize {
+    10
+}
+fn default_max_timestep() -> usize {
+    512
+}
+fn default_rtg_scale() -> f64 {
+    20.0
+}
+
+impl Default for ModelConfig {
+    /// The paper's size: d = 128, 6 layers, 8 heads, K = 50, conv encoder.
+    fn default() -> Self {
+        ModelConfig {
+            encoder: default_encoder(),
+            d_model: default_d_model(),
+            layers: default_layers(),
+            heads: default_heads(),
+            context: default_context(),
+            obs_size: default_obs_size(),
+            max_timestep: default_max_timestep(),
+            dropout: 0.0,
+            rtg_scale: default_rtg_scale(),
+        }
+    }
+}
+
+impl ModelConfig {
+    /// Why this configuration cannot be built, if it cannot.
+    pub fn check(&self) -> Result<(), String> {
+        if self.d_model == 0 || self.layers == 0 || self.heads == 0 || self.context == 0 {
+            return Err("d_model, layers, heads and context must be positive".into());
+        }
+        if !self.d_model.is_multiple_of(self.heads) {
+            return Err(format!(
+                "d_model {} is not a multiple of heads {}",
+                self.d_model, self.heads
+            ));
+        }
+        if !(1..=63).contains(&self.obs_size) {
+            return Err(format!("obs_size {} is outside 1..=63", self.obs_size));
+        }
+        if self.max_timestep == 0 {
+            return Err("max_timestep must be positive".into());
+        }
+        if !(self.rtg_scale.is_finite() && self.rtg_scale > 0.0) {
+            return Err(format!("rtg_scale {} must be positive", self.rtg_scale));
+        }
+        if !(0.0..1.0).contains(&self.dropout) {
+            return Err(format!("dropout {} is outside [0, 1)", self.dropout));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,353 @@
+//! The Decision Transformer in one file, nanoGPT-style: an observation encoder,
+//! pre-norm transformer blocks with causal self-attention, and the model that
+//! interleaves (return-to-go, observation, action) tokens per step.
+
+use super::config::{Encoder, ModelConfig};
+use crate::env::PLANES;
+use burn::module::Module;
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{
+    Dropout, DropoutConfig, Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear,
+    LinearConfig, PaddingConfig2d,
+};
+use burn::tensor::activation::{gelu, log_softmax, relu};
+use burn::tensor::module::attention;
+use burn::tensor::ops::AttentionModuleOptions;
+use burn::tensor::{Bool, Device, Int, Tensor};
+
+/// Number of actions (wait, up, down, left, right).
+pub const ACTIONS: usize = 5;
+
+/// One step's (4, F, F) planes → a d-wide token.
+#[derive(Module, Debug)]
+pub struct ObsEncoder {
+    conv1: Option<Conv2d>,
+    conv2: Option<Conv2d>,
+    linear: Linear,
+}
+
+impl ObsEncoder {
+    pub fn new(config: &ModelConfig, device: &Device) -> ObsEncoder {
+        let f = config.obs_size;
+        match config.encoder {
+            Encoder::Conv => {
+                let reduced = (f - 1) / 2 + 1;
+                ObsEncoder {
+                    conv1: Some(
+                        Conv2dConfig::new([PLANES, 16], [3, 3])
+                            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                            .init(device),
+                    ),
+                    conv2: Some(
+                        Conv2dConfig::new([16, 32], [3, 3])
+                            .with_stride([2, 2])
+                            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                            .init(device),
+                    ),
+                    linear: LinearConfig::new(32 * reduced * reduced, config.d_model).init(device),
+                }
+            }
+            Encoder::Linear => ObsEncoder {
+                conv1: None,
+                conv2: None,
+                linear: LinearConfig::new(PLANES * f * f, config.d_model).init(device),
+            },
+        }
+    }
+
+    /// `[N, 4·F·F]` → `[N, d]`.
+    pub fn forward(&self, x: Tensor<2>, obs_size: usize) -> Tensor<2> {
+        let n = x.dims()[0];
+        match (&self.conv1, &self.conv2) {
+            (Some(c1), Some(c2)) => {
+                let x = x.reshape([n, PLANES, obs_size, obs_size]);
+                let x = relu(c2.forward(relu(c1.forward(x))));
+                relu(self.linear.forward(x.flatten::<2>(1, 3)))
+            }
+            _ => relu(self.linear.forward(x)),
+        }
+    }
+}
+
+/// Causal multi-head self-attention with one fused q/k/v projection.
+#[derive(Module, Debug)]
+pub struct Attention {
+    qkv: Linear,
+    proj: Linear,
+    heads: usize,
+}
+
+impl Attention {
+    pub fn new(d: usize, heads: usize, device: &Device) -> Attention {
+        Attention {
+            qkv: LinearConfig::new(d, 3 * d).init(device),
+            proj: LinearConfig::new(d, d).init(device),
+            heads,
+        }
+    }
+
+    /// `[B, T, d]` → `[B, T, d]`; token t sees tokens 0..=t.
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let [b, t, d] = x.dims();
+        let h = self.heads;
+        // [B, T, 3, H, d/h] → [3, B, H, T, d/h]
+        let qkv = self
+            .qkv
+            .forward(x)
+            .reshape([b, t, 3, h, d / h])
+            .permute([2, 0, 3, 1, 4]);
+        let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, t, d / h]);
+        let options = AttentionModuleOptions {
+            is_causal: true,
+            ..Default::default()
+        };
+        let y = attention(part(0), part(1), part(2), None, None, options);
+        self.proj.forward(y.swap_dims(1, 2).reshape([b, t, d]))
+    }
+}
+
+/// A pre-norm transformer block: x + attn(ln(x)), then x + mlp(ln(x)).
+#[derive(Module, Debug)]
+pub struct Block {
+    ln1: LayerNorm,
+    attn: Attention,
+    ln2: LayerNorm,
+    fc: Linear,
+    fc_out: Linear,
+    dropout: Dropout,
+}
+
+impl Block {
+    pub fn new(config: &ModelConfig, device: &Device) -> Block {
+        let d = config.d_model;
+        Block {
+            ln1: LayerNormConfig::new(d).init(device),
+            attn: Attention::new(d, config.heads, device),
+            ln2: LayerNormConfig::new(d).init(device),
+            fc: LinearConfig::new(d, 4 * d).init(device),
+            fc_out: LinearConfig::new(4 * d, d).init(device),
+            dropout: DropoutConfig::new(config.dropout).init(),
+        }
+    }
+
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let x = x.clone() + self.dropout.forward(self.attn.forward(self.ln1.forward(x)));
+        let m = self
+            .fc_out
+            .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
+        x + self.dropout.forward(m)
+    }
+}
+
+/// What the model reads: B sequences of K steps.
+#[derive(Debug, Clone)]
+pub struct Input {
+    /// `[B, K, 4·F·F]`, 0/1.
+    pub observations: Tensor<3>,
+    /// `[B, K, 1]`, unscaled.
+    pub returns_to_go: Tensor<3>,
+    /// `[B, K]`: the action taken at each step (its token follows the observation's,
+    /// so the prediction at step t never sees action t).
+    pub actions: Tensor<2, Int>,
+    /// `[B, K]`: each step's index in its episode.
+    pub timesteps: Tensor<2, Int>,
+}
+
+#[derive(Module, Debug)]
+pub struct DecisionTransformer {
+    encoder: ObsEncoder,
+    embed_rtg: Linear,
+    embed_action: Embedding,
+    embed_timestep: Embedding,
+    ln_in: LayerNorm,
+    dropout: Dropout,
+    blocks: Vec<Block>,
+    ln_out: LayerNorm,
+    head: Linear,
+    obs_size: usize,
+    max_timestep: usize,
+    rtg_scale: f64,
+}
+
+impl DecisionTransformer {
+    pub fn new(config: &ModelConfig, device: &Device) -> DecisionTransformer {
+        let d = config.d_model;
+        DecisionTransformer {
+            encoder: ObsEncoder::new(config, device),
+            embed_rtg: LinearConfig::new(1, d).init(device),
+            embed_action: EmbeddingConfig::new(ACTIONS, d).init(device),
+            embed_timestep: EmbeddingConfig::new(config.max_timestep, d).init(device),
+            ln_in: LayerNormConfig::new(d).init(device),
+            dropout: DropoutConfig::new(config.dropout).init(),
+            blocks: (0..config.layers)
+                .map(|_| Block::new(config, device))
+                .collect(),
+            ln_out: LayerNormConfig::new(d).init(device),
+            head: LinearConfig::new(d, ACTIONS).init(device),
+            obs_size: config.obs_size,
+            max_timestep: config.max_timestep,
+            rtg_scale: config.rtg_scale,
+        }
+    }
+
+    /// Action logits `[B, K, 5]`, read from each step's observation token.
+    pub fn forward(&self, input: Input) -> Tensor<3> {
+        let [b, k, n] = input.observations.dims();
+        let time = self
+            .embed_timestep
+            .forward(input.timesteps.clamp_max(self.max_timestep as i64 - 1));
+        let obs = self
+            .encoder
+            .forward(input.observations.reshape([b * k, n]), self.obs_size);
+        let d = obs.dims()[1];
+        let obs = obs.reshape([b, k, d]);
+        let rtg = self
+            .embed_rtg
+            .forward(input.returns_to_go.div_scalar(self.rtg_scale));
+        let act = self.embed_action.forward(input.actions);
+        // [B, K, 3, d] → [B, 3K, d]: R_0, s_0, a_0, R_1, ...
+        let tokens =
+            Tensor::stack::<4>(vec![rtg + time.clone(), obs + time.clone(), act + time], 2)
+                .reshape([b, 3 * k, d]);
+        let mut x = self.dropout.forward(self.ln_in.forward(tokens));
+        for block in &self.blocks {
+            x = block.forward(x);
+        }
+        let x = self
+            .ln_out
+            .forward(x)
+            .reshape([b, k, 3, d])
+            .narrow(2, 1, 1)
+            .reshape([b, k, d]);
+        self.head.forward(x)
+    }
+
+    /// Mean cross-entropy over the real (`mask` true) steps, and how many of them the
+    /// arg-max action got right.
+    pub fn loss(&self, input: Input, mask: Tensor<2, Bool>) -> (Tensor<1>, Tensor<1, Int>) {
+        let targets = input.actions.clone();
+        let logits = self.forward(input);
+        let correct = logits
+            .clone()
+            .argmax(2)
+            .squeeze_dim::<2>(2)
+            .equal(targets.clone())
+            .bool_and(mask.clone())
+            .int()
+            .sum();
+        let picked = log_softmax(logits, 2)
+            .gather(2, targets.unsqueeze_dim(2))
+            .squeeze_dim::<2>(2);
+        let mask = mask.float();
+        let loss = -(picked * mask.clone()).sum() / mask.sum().clamp_min(1.0);
+        (loss, correct)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::tensor::TensorData;
+
+    fn tiny() -> ModelConfig {
+        ModelConfig {
+            d_model: 16,
+            layers: 2,
+            heads: 2,
+            context: 6,
+            max_timestep: 32,
+            ..ModelConfig::default()
+        }
+    }
+
+    fn input(c: &ModelConfig, seed: u64, device: &Device) -> Input {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (b, k, n) = (3, c.context, PLANES * c.obs_size * c.obs_size);
+        let obs: Vec<f32> = (0..b * k * n)
+            .map(|_| f32::from(rng.random_bool(0.3)))
+            .collect();
+        let rtg: Vec<f32> = (0..b * k).map(|_| rng.random_range(-30.0..20.0)).collect();
+        let act: Vec<i64> = (0..b * k).map(|_| rng.random_range(0..5)).collect();
+        let time: Vec<i64> = (0..b * k).map(|i| (i % k) as i64).collect();
+        Input {
+            observations: Tensor::from_data(TensorData::new(obs, [b, k, n]), device),
+            returns_to_go: Tensor::from_data(TensorData::new(rtg, [b, k, 1]), device),
+            actions: Tensor::from_data(TensorData::new(act, [b, k]), device),
+            timesteps: Tensor::from_data(TensorData::new(time, [b, k]), device),
+        }
+    }
+
+    fn values(t: Tensor<3>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    #[test]
+    fn the_paper_size_and_the_variants_count_their_parameters() {
+        let device = Device::flex();
+        let paper = DecisionTransformer::new(&ModelConfig::default(), &device).num_params();
+        // d = 128, 6 layers, K = 50: the paper's "about 1.3 M".
+        assert_eq!(paper, 1_364_981);
+        let linear = ModelConfig {
+            encoder: Encoder::Linear,
+            ..ModelConfig::default()
+        };
+        assert_eq!(
+            DecisionTransformer::new(&linear, &device).num_params(),
+            1_308_549
+        );
+    }
+
+    #[test]
+    fn a_step_never_sees_its_own_action_or_anything_later() {
+        let device = Device::flex();
+        let c = tiny();
+        let model = DecisionTransformer::new(&c, &device);
+        let a = input(&c, 1, &device);
+        let mut b = a.clone();
+        // Change step 3's action and everything of steps 4 and 5.
+        let other = input(&c, 2, &device);
+        b.actions = b
+            .actions
+            .slice_assign([0..3, 3..6], other.actions.clone().slice([0..3, 3..6]));
+        b.observations = b
+            .observations
+            .slice_assign([0..3, 4..6], other.observations.clone().slice([0..3, 4..6]));
+        b.returns_to_go = b.returns_to_go.slice_assign(
+            [0..3, 4..6],
+            other.returns_to_go.clone().slice([0..3, 4..6]),
+        );
+        let (la, lb) = (model.forward(a), model.forward(b));
+        let before = |t: Tensor<3>| values(t.slice([0..3, 0..4]));
+        assert_eq!(
+            before(la.clone()),
+            before(lb.clone()),
+            "steps 0..=3 do not change"
+        );
+        assert_ne!(
+            values(la.slice([0..3, 4..6])),
+            values(lb.slice([0..3, 4..6])),
+            "steps 4, 5 do"
+        );
+    }
+
+    #[test]
+    fn the_loss_ignores_padded_steps() {
+        let device = Device::flex();
+        let c = tiny();
+        let model = DecisionTransformer::new(&c, &device);
+        let a = input(&c, 3, &device);
+        let mut b = a.clone();
+        let other = input(&c, 4, &device);
+        b.actions = b
+            .actions
+            .slice_assign([0..3, 4..6], other.actions.slice([0..3, 4..6]));
+        let mask: Vec<bool> = (0..3 * c.context).map(|i| i % c.context < 4).collect();
+        let mask =
+            || Tensor::<2, Bool>::from_data(TensorData::new(mask.clone(), [3, c.context]), &device);
+        let (loss_a, right_a) = model.loss(a, mask());
+        let (loss_b, right_b) = model.loss(b, mask());
+        assert_eq!(loss_a.into_scalar::<f32>(), loss_b.into_scalar::<f32>());
+        assert_eq!(right_a.into_scalar::<i64>(), right_b.into_scalar::<i64>());
+    }
+}

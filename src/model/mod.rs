@@ -1,0 +1,8 @@
+//! The Decision Transformer (DESIGN.md): return-to-go, observation and action tokens,
+//! a causal transformer, the action read from the observation token.
+
+mod config;
+mod dt;
+
+pub use config::{Encoder, ModelConfig};
+pub use dt::{Attention, Block, DecisionTransformer, Input, ObsEncoder};

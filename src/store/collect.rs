@@ -1,0 +1,327 @@
+//! `dtzoo collect`: solve a recipe's instances in parallel and store what the experts'
+//! plans do in the simulator. One transaction per instance: a run killed at any moment
+//! loses at most the instances in flight, and rerunning the same command resumes.
+
+use super::recipe::{InstanceSpec, Recipe};
+use super::record::{Episode, record};
+use super::schema::{self, Context, StoreError};
+use crate::experts::solve_checked;
+use dtzoo_mapf::format::json::instance_to_string;
+use dtzoo_mapf::{Budget, Expert, Solution};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use rusqlite::{Connection, params};
+use serde::Serialize;
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+#[derive(Debug, Clone)]
+pub struct CollectOptions {
+    pub db: PathBuf,
+    /// The expert as named on the command line (`lacam`, `odrmstar:eps=2`, ...).
+    pub expert: String,
+    pub jobs: usize,
+    /// Overrides the recipe's time limit per instance.
+    pub time_limit: Option<f64>,
+    /// `(k, n)`: collect the instances whose index is k - 1 modulo n.
+    pub shard: Option<(usize, usize)>,
+    /// Start the store again if it holds another recipe or expert.
+    pub force: bool,
+    pub progress: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CollectReport {
+    pub db: PathBuf,
+    pub recipe: String,
+    pub expert: String,
+    /// Instances of the recipe (of this shard).
+    pub instances: usize,
+    /// Already in the store when the run began.
+    pub resumed: usize,
+    pub solved: usize,
+    pub failed: usize,
+    pub trajectories: usize,
+    pub seconds: f64,
+    pub instances_per_s: f64,
+    /// Combinations of the recipe left out, with why.
+    pub skipped: Vec<String>,
+}
+
+/// One instance's outcome, ready to be written.
+struct Outcome {
+    key: String,
+    name: String,
+    width: u16,
+    height: u16,
+    agents: usize,
+    obstacles: usize,
+    instance: String,
+    result: Result<(Solution, Episode), String>,
+}
+
+/// Opens (or makes) the store for `recipe` and `expert`: a store of another recipe or
+/// expert is refused unless `force`, which starts it again.
+fn prepare(
+    recipe: &Recipe,
+    opts: &CollectOptions,
+    skipped: &[String],
+) -> Result<Connection, StoreError> {
+    let path = opts.db.as_path();
+    if path.exists() {
+        if opts.force {
+            for suffix in ["", "-wal", "-shm"] {
+                let p = PathBuf::from(format!("{}{suffix}", path.display()));
+                if p.exists() {
+                    std::fs::remove_file(&p).map_err(|e| StoreError::bad(&p, e.to_string()))?;
+                }
+            }
+        } else {
+            let conn = schema::open(path, false)?;
+            let same = |key: &str, want: &str| -> Result<(), StoreError> {
+                match schema::meta(&conn, path, key)? {
+                    Some(v) if v == want => Ok(()),
+                    Some(v) => Err(StoreError::bad(
+                        path,
+                        format!(
+                            "holds {key} {:?}, not {want:?}; give --force to start it again",
+                            first_line(&v)
+                        ),
+                    )),
+                    None => Err(StoreError::bad(
+                        path,
+                        format!("has no `{key}` in its meta table"),
+                    )),
+                }
+            };
+            same("recipe_name", &recipe.name)?;
+            same("recipe", &recipe.text)?;
+            same("expert", &opts.expert)?;
+            return Ok(conn);
+        }
+    }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| StoreError::bad(dir, e.to_string()))?;
+    }
+    let created = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    schema::create(
+        path,
+        &[
+            ("recipe_name", recipe.name.clone()),
+            ("recipe", recipe.text.clone()),
+            ("expert", opts.expert.clone()),
+            ("context", recipe.context.to_string()),
+            ("obs_size", recipe.obs_size.to_string()),
+            ("max_steps", recipe.max_steps.to_string()),
+            ("trim_after_arrival", recipe.trim_after_arrival.to_string()),
+            (
+                "skipped",
+                serde_json::to_string(skipped).unwrap_or_default(),
+            ),
+            ("created_unix", created.to_string()),
+            ("dtzoo_version", env!("CARGO_PKG_VERSION").to_string()),
+        ],
+    )
+}
+
+fn first_line(s: &str) -> String {
+    let line = s.lines().next().unwrap_or("");
+    if s.lines().count() > 1 {
+        format!("{line} ...")
+    } else {
+        line.to_string()
+    }
+}
+
+/// Makes, solves and records one instance.
+fn run_one(spec: &InstanceSpec, recipe: &Recipe, expert: &dyn Expert, budget: &Budget) -> Outcome {
+    let (instance, result) = match spec.make(recipe.max_steps) {
+        Err(why) => (None, Err(format!("cannot make the instance: {why}"))),
+        Ok(inst) => {
+            let result = solve_checked(expert, &inst, budget)
+                .map_err(|e| e.to_string())
+                .and_then(|sol| {
+                    record(&inst, &sol, recipe.obs_size, recipe.trim_after_arrival)
+                        .map(|ep| (sol, ep))
+                });
+            (Some(inst), result)
+        }
+    };
+    let grid = instance.as_ref().map(|i| i.grid());
+    Outcome {
+        key: spec.key.clone(),
+        name: instance
+            .as_ref()
+            .map_or_else(|| spec.key.clone(), |i| i.name().to_string()),
+        width: grid.map_or(0, |g| g.width()),
+        height: grid.map_or(0, |g| g.height()),
+        agents: instance.as_ref().map_or(0, |i| i.agents()),
+        obstacles: grid.map_or(0, |g| g.obstacle_count()),
+        instance: instance
+            .as_ref()
+            .map(instance_to_string)
+            .unwrap_or_default(),
+        result,
+    }
+}
+
+/// Writes one instance and its trajectories in one transaction.
+fn write(
+    conn: &mut Connection,
+    path: &Path,
+    expert: &str,
+    o: &Outcome,
+) -> Result<usize, StoreError> {
+    let tx = conn.transaction().at(path)?;
+    let (status, reason, soc, makespan, runtime, steps, success) = match &o.result {
+        Ok((sol, ep)) => (
+            "solved",
+            None,
+            Some(sol.soc as i64),
+            Some(sol.makespan as i64),
+            Some(sol.runtime_ms),
+            ep.steps,
+            ep.success,
+        ),
+        Err(why) => ("failed", Some(why.as_str()), None, None, None, 0, false),
+    };
+    tx.execute(
+        "INSERT INTO instances (key, name, width, height, agents, obstacles, status, reason, expert, soc, makespan,
+                                runtime_ms, steps, success, instance)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)",
+        params![
+            o.key, o.name, o.width, o.height, o.agents as i64, o.obstacles as i64, status, reason, expert, soc, makespan,
+            runtime, steps, success, o.instance
+        ],
+    )
+    .at(path)?;
+    let id = tx.last_insert_rowid();
+    let mut written = 0;
+    if let Ok((_, ep)) = &o.result {
+        let mut insert = tx
+            .prepare_cached(
+                "INSERT INTO trajectories (instance_id, agent, length, actions, events, observations)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            )
+            .at(path)?;
+        for tr in ep.trajectories.iter().filter(|t| !t.is_empty()) {
+            insert
+                .execute(params![
+                    id,
+                    tr.agent,
+                    tr.len() as i64,
+                    tr.actions,
+                    tr.events,
+                    tr.observations
+                ])
+                .at(path)?;
+            written += 1;
+        }
+    }
+    tx.commit().at(path)?;
+    Ok(written)
+}
+
+/// Collects `recipe` with `expert` into the store of `opts`.
+pub fn collect(
+    recipe: &Recipe,
+    expert: &dyn Expert,
+    opts: &CollectOptions,
+) -> Result<CollectReport, StoreError> {
+    let started = Instant::now();
+    let plan = recipe
+        .plan()
+        .map_err(|e| StoreError::bad(&opts.db, e.to_string()))?;
+    let specs: Vec<InstanceSpec> = plan
+        .specs
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| opts.shard.is_none_or(|(k, n)| i % n == k - 1))
+        .map(|(_, s)| s)
+        .collect();
+    let mut conn = prepare(recipe, opts, &plan.skipped)?;
+    let path = opts.db.as_path();
+    let done: HashSet<String> = {
+        let mut stmt = conn.prepare("SELECT key FROM instances").at(path)?;
+        stmt.query_map([], |r| r.get(0))
+            .at(path)?
+            .collect::<Result<_, _>>()
+            .at(path)?
+    };
+    let todo: Vec<&InstanceSpec> = specs.iter().filter(|s| !done.contains(&s.key)).collect();
+    let resumed = specs.len() - todo.len();
+    let budget = Budget::seconds(opts.time_limit.unwrap_or(recipe.time_limit));
+    let bar = if opts.progress {
+        ProgressBar::new(todo.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} instances, {msg} [{elapsed} < {eta}]")
+            .expect("a valid template"),
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()
+        .map_err(|e| StoreError::bad(path, e.to_string()))?;
+    let (tx, rx) = mpsc::sync_channel::<Outcome>(4 * opts.jobs.max(1));
+    let (mut solved, mut failed, mut trajectories) = (0, 0, 0);
+    let mut write_error = None;
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, spec| {
+                    if stop.load(Ordering::Relaxed) {
+                        return; // the writer stopped on an error
+                    }
+                    let _ = tx.send(run_one(spec, recipe, expert, &budget));
+                });
+            });
+        });
+        for outcome in rx {
+            match write(&mut conn, path, &opts.expert, &outcome) {
+                Ok(n) => {
+                    trajectories += n;
+                    if outcome.result.is_ok() {
+                        solved += 1
+                    } else {
+                        failed += 1
+                    }
+                }
+                Err(e) => {
+                    write_error = Some(e);
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+            }
+            let rate = (solved + failed) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!("{failed} failed, {rate:.1}/s"));
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    Ok(CollectReport {
+        db: opts.db.clone(),
+        recipe: recipe.name.clone(),
+        expert: opts.expert.clone(),
+        instances: specs.len(),
+        resumed,
+        solved,
+        failed,
+        trajectories,
+        seconds,
+        instances_per_s: (solved + failed) as f64 / seconds.max(1e-9),
+        skipped: plan.skipped,
+    })
+}

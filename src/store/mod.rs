@@ -1,0 +1,17 @@
+//! The SQLite trajectory store: recipes, collection, and reading chunks for training.
+
+mod admin;
+mod chunk;
+mod collect;
+mod dataset;
+pub mod recipe;
+mod record;
+mod schema;
+
+pub use admin::{MergeReport, StoreStats, merge, stats};
+pub use chunk::{Chunk, ReadOptions, Split, TrajectoryStore};
+pub use collect::{CollectOptions, CollectReport, collect};
+pub use dataset::{ChunkDataset, DtBatch, DtBatcher};
+pub use recipe::{Recipe, RecipeError};
+pub use record::{Episode, Trajectory, record};
+pub use schema::{SCHEMA_VERSION, StoreError};

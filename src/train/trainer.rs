@@ -1,0 +1,531 @@
+//! The training loop: AdamW with warm-up and cosine decay on chunks of a store,
+//! validation on held-out instances, resumable checkpoints and a JSON-lines log.
+
+use super::backend::Backend;
+use super::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError};
+use super::variant::Variant;
+use crate::model::{DecisionTransformer, Input};
+use crate::store::{
+    self, Chunk, DtBatch, DtBatcher, ReadOptions, Split, StoreError, TrajectoryStore,
+};
+use burn::data::dataloader::batcher::Batcher;
+use burn::grad_clipping::GradientClippingConfig;
+use burn::module::Module;
+use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
+use burn::tensor::Device;
+use dtzoo_mapf::hash::FastHasher;
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::hash::Hasher;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Store(#[from] StoreError),
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// Bad input that is not a file's: an empty split, a run that exists.
+    #[error("{0}")]
+    Input(String),
+    #[error("{}: {problem}", path.display())]
+    Io { path: PathBuf, problem: String },
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Io {
+        path: path.to_path_buf(),
+        problem: e.to_string(),
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    pub variant: Variant,
+    pub db: PathBuf,
+    /// The run's folder: checkpoint/, final/, best/, log.jsonl.
+    pub run_dir: PathBuf,
+    pub backend: Backend,
+    /// Continue from the run's last checkpoint.
+    pub resume: bool,
+    /// Start the run again if its folder holds one.
+    pub force: bool,
+    pub progress: bool,
+}
+
+/// What `dtzoo train --json` prints.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrainSummary {
+    pub model: String,
+    pub variant: String,
+    pub backend: String,
+    pub steps: usize,
+    /// Steps this invocation ran (fewer than `steps` after `--resume`).
+    pub steps_run: usize,
+    pub batch_size: usize,
+    pub params: usize,
+    pub initial_loss: f64,
+    pub final_loss: f64,
+    pub final_val_loss: Option<f64>,
+    pub final_val_accuracy: Option<f64>,
+    pub best_val_loss: Option<f64>,
+    pub best_step: Option<usize>,
+    pub samples_per_s: f64,
+    pub seconds: f64,
+    pub train_chunks: usize,
+    pub val_chunks: usize,
+    pub peak_rss_mb: Option<f64>,
+    pub checkpoint: PathBuf,
+    pub store: PathBuf,
+    pub store_fingerprint: String,
+}
+
+/// Where a run stands, saved with each checkpoint.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct RunState {
+    step: usize,
+    initial_loss: Option<f64>,
+    /// Mean training loss over the last logging window.
+    last_loss: Option<f64>,
+    best_val_loss: Option<f64>,
+    best_step: Option<usize>,
+    last_val: Option<(f64, f64)>,
+    /// Bytes of log.jsonl that belong to the steps up to `step`.
+    log_bytes: u64,
+    /// Seconds spent training so far (all invocations).
+    seconds: f64,
+}
+
+/// One line of log.jsonl.
+#[derive(Debug, Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+enum LogLine {
+    Train {
+        step: usize,
+        loss: f64,
+        accuracy: f64,
+        lr: f64,
+        samples_per_s: f64,
+        seconds: f64,
+    },
+    Validation {
+        step: usize,
+        loss: f64,
+        accuracy: f64,
+        seconds: f64,
+    },
+}
+
+/// The store's identity: recipe, experts and contents (not its path).
+pub fn store_fingerprint(db: &Path) -> Result<String, StoreError> {
+    let s = store::stats(db)?;
+    let mut h = FastHasher::default();
+    for part in [
+        s.recipe.as_str(),
+        &s.experts.join(","),
+        &s.instances.to_string(),
+        &s.trajectories.to_string(),
+        &s.steps.to_string(),
+    ] {
+        h.write(part.as_bytes());
+        h.write_u8(0);
+    }
+    Ok(format!("{:016x}", h.finish()))
+}
+
+/// The chunk indices of step `step`: consecutive slices of one seeded permutation per
+/// epoch, so that any step's batch is known without replaying the ones before it.
+fn batch_indices(
+    seed: u64,
+    n: usize,
+    batch: usize,
+    step: usize,
+    perm: &mut (u64, usize, Vec<usize>),
+) -> Vec<usize> {
+    let mut out = Vec::with_capacity(batch);
+    let mut pos = step * batch;
+    while out.len() < batch {
+        let epoch = pos / n;
+        if (perm.0, perm.1, perm.2.len()) != (seed, epoch, n) {
+            perm.2 = (0..n).collect();
+            perm.2.shuffle(&mut ChaCha8Rng::seed_from_u64(
+                seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ epoch as u64,
+            ));
+            (perm.0, perm.1) = (seed, epoch);
+        }
+        out.push(perm.2[pos % n]);
+        pos += 1;
+    }
+    out
+}
+
+fn read_chunks(store: &TrajectoryStore, indices: &[usize]) -> Result<Vec<Chunk>, StoreError> {
+    indices.iter().map(|&i| store.get(i)).collect()
+}
+
+fn input(batch: DtBatch) -> (Input, burn::tensor::Tensor<2, burn::tensor::Bool>) {
+    let input = Input {
+        observations: batch.observations,
+        returns_to_go: batch.returns_to_go,
+        actions: batch.actions,
+        timesteps: batch.timesteps,
+    };
+    (input, batch.mask)
+}
+
+/// Mean loss and accuracy over (at most `limit`) chunks of `store`, weighted by real steps.
+pub fn evaluate(
+    model: &DecisionTransformer,
+    store: &TrajectoryStore,
+    batch: usize,
+    limit: usize,
+    device: &Device,
+) -> Result<(f64, f64), StoreError> {
+    let n = store.len().min(limit);
+    // A fixed stride through the split, so every evaluation reads the same chunks.
+    let stride = (store.len() / n.max(1)).max(1);
+    let indices: Vec<usize> = (0..n).map(|i| i * stride).collect();
+    let (mut loss_sum, mut correct, mut steps) = (0.0, 0i64, 0usize);
+    for part in indices.chunks(batch) {
+        let chunks = read_chunks(store, part)?;
+        let real: usize = chunks
+            .iter()
+            .map(|c| c.mask.iter().filter(|&&m| m).count())
+            .sum();
+        let (inp, mask) = input(DtBatcher.batch(chunks, device));
+        let (loss, right) = model.loss(inp, mask);
+        loss_sum += f64::from(loss.into_scalar::<f32>()) * real as f64;
+        correct += right.into_scalar::<i64>();
+        steps += real;
+    }
+    let steps = steps.max(1) as f64;
+    Ok((loss_sum / steps, correct as f64 / steps))
+}
+
+/// Peak resident memory of this process (Linux), in MB.
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn save_state(dir: &Path, state: &RunState) -> Result<(), TrainError> {
+    let path = dir.join("state.json");
+    let tmp = dir.join("state.json.tmp");
+    std::fs::write(
+        &tmp,
+        serde_json::to_string_pretty(state).map_err(|e| io(&tmp, e))?,
+    )
+    .map_err(|e| io(&tmp, e))?;
+    std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
+}
+
+/// Saves weights, optimiser and state so that `--resume` continues exactly here.
+fn checkpoint_all(
+    dir: &Path,
+    model: &DecisionTransformer,
+    optim: &ModuleOptimizer,
+    card: &Card,
+    state: &RunState,
+) -> Result<(), TrainError> {
+    // Into a fresh folder, then swapped in: a kill at any moment leaves either the old
+    // checkpoint or the new one, never a mix of weights and optimiser state.
+    let tmp = dir.with_extension("tmp");
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+    }
+    checkpoint::save(&tmp, &model.valid(), card)?;
+    let optim_path = tmp.join("optim.bpk");
+    optim.save(&optim_path).map_err(|e| io(&optim_path, e))?;
+    save_state(&tmp, state)?;
+    let old = dir.with_extension("old");
+    if dir.exists() {
+        if old.exists() {
+            std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
+        }
+        std::fs::rename(dir, &old).map_err(|e| io(dir, e))?;
+    }
+    std::fs::rename(&tmp, dir).map_err(|e| io(dir, e))?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
+    }
+    Ok(())
+}
+
+fn optimizer(v: &Variant) -> ModuleOptimizer {
+    AdamWConfig::new()
+        .with_weight_decay(v.optim.weight_decay as f32)
+        .with_grad_clipping(Some(GradientClippingConfig::Norm(v.optim.grad_clip as f32)))
+        .init()
+}
+
+/// Trains `opts.variant` on `opts.db`; returns the summary and leaves the final model
+/// in `RUN/final` (and the best by validation loss in `RUN/best`).
+pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
+    let v = &opts.variant;
+    let read = |split| ReadOptions {
+        context: Some(v.model.context),
+        scheme: v.reward,
+        split,
+    };
+    let train_store = TrajectoryStore::open(
+        &opts.db,
+        read(Split::Train {
+            validation: v.validation,
+        }),
+    )?;
+    let val_store = TrajectoryStore::open(
+        &opts.db,
+        read(Split::Validation {
+            validation: v.validation,
+        }),
+    )?;
+    if train_store.is_empty() {
+        return Err(TrainError::Input(format!(
+            "{}: no training chunks (is it empty?)",
+            opts.db.display()
+        )));
+    }
+    if train_store.obs_size() != v.model.obs_size {
+        return Err(TrainError::Input(format!(
+            "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
+            opts.db.display(),
+            train_store.obs_size(),
+            v.name,
+            v.model.obs_size
+        )));
+    }
+    let fingerprint = store_fingerprint(&opts.db)?;
+    let plain = opts.backend.device().map_err(TrainError::Input)?;
+    let device = plain.clone().autodiff();
+    let ckpt_dir = opts.run_dir.join("checkpoint");
+    let log_path = opts.run_dir.join("log.jsonl");
+
+    if opts.run_dir.exists() && !opts.resume {
+        if !opts.force && ckpt_dir.exists() {
+            return Err(TrainError::Input(format!(
+                "{} holds a run already: `--resume` to continue it, `--force` to start again",
+                opts.run_dir.display()
+            )));
+        }
+        std::fs::remove_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
+    }
+    std::fs::create_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
+
+    device.seed(v.seed);
+    let (mut model, mut optim, mut state) = if opts.resume && ckpt_dir.join("state.json").is_file()
+    {
+        let (model, card) = checkpoint::load(&ckpt_dir, Some(v), &device)?;
+        if card.variant != *v {
+            return Err(TrainError::Input(format!(
+                "{}: the run was started with another `{}` variant; `--force` to start again",
+                ckpt_dir.display(),
+                v.name
+            )));
+        }
+        if card.store_fingerprint != fingerprint {
+            return Err(TrainError::Input(format!(
+                "{}: the run was trained on another store ({}); `--force` to start again",
+                ckpt_dir.display(),
+                card.store
+            )));
+        }
+        let optim_path = ckpt_dir.join("optim.bpk");
+        let optim = optimizer(v)
+            .load(&optim_path)
+            .map_err(|e| io(&optim_path, e))?;
+        let state_path = ckpt_dir.join("state.json");
+        let text = std::fs::read_to_string(&state_path).map_err(|e| io(&state_path, e))?;
+        let state: RunState = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
+        (model, optim, state)
+    } else {
+        (
+            DecisionTransformer::new(&v.model, &device),
+            optimizer(v),
+            RunState::default(),
+        )
+    };
+    // The log keeps exactly the lines of the steps the checkpoint holds.
+    let mut log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .map_err(|e| io(&log_path, e))?;
+    log.set_len(state.log_bytes).map_err(|e| io(&log_path, e))?;
+
+    let params = model.num_params();
+    let card = |step: usize| Card {
+        format: CARD_FORMAT.into(),
+        version: CARD_VERSION,
+        variant: v.clone(),
+        params,
+        step,
+        store: opts.db.display().to_string(),
+        store_fingerprint: fingerprint.clone(),
+    };
+    let total = v.steps;
+    let start_step = state.step;
+    let bar = if opts.progress {
+        ProgressBar::new(total as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} train {bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(start_step as u64);
+    let mut perm = (0, usize::MAX, Vec::new());
+    let started = Instant::now();
+    let seconds_before = state.seconds;
+    let (mut window_loss, mut window_correct, mut window_steps, mut window_n) =
+        (0.0f64, 0i64, 0usize, 0usize);
+    let mut window_start = Instant::now();
+    const LOG_EVERY: usize = 10;
+    let write_line = |log: &mut std::fs::File, line: &LogLine| -> Result<u64, TrainError> {
+        let text = serde_json::to_string(line).map_err(|e| io(&log_path, e))?;
+        writeln!(log, "{text}").map_err(|e| io(&log_path, e))?;
+        log.flush().map_err(|e| io(&log_path, e))?;
+        log.metadata()
+            .map(|m| m.len())
+            .map_err(|e| io(&log_path, e))
+    };
+
+    for step in start_step..total {
+        let indices = batch_indices(v.seed, train_store.len(), v.batch_size, step, &mut perm);
+        let chunks = read_chunks(&train_store, &indices)?;
+        let real: usize = chunks
+            .iter()
+            .map(|c| c.mask.iter().filter(|&&m| m).count())
+            .sum();
+        let (inp, mask) = input(DtBatcher.batch(chunks, &device));
+        let (loss, correct) = model.loss(inp, mask);
+        let loss_value = f64::from(loss.clone().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.backward(), &model);
+        let lr = v.optim.lr_at(step, total);
+        model = optim.step(lr, model, grads);
+        if state.initial_loss.is_none() {
+            state.initial_loss = Some(loss_value);
+        }
+        window_loss += loss_value;
+        window_correct += correct.into_scalar::<i64>();
+        window_steps += real;
+        window_n += 1;
+        let done = step + 1;
+        bar.set_position(done as u64);
+
+        if done % LOG_EVERY == 0 || done == total {
+            let secs = window_start.elapsed().as_secs_f64();
+            let rate = (window_n * v.batch_size) as f64 / secs.max(1e-9);
+            let mean = window_loss / window_n as f64;
+            state.last_loss = Some(mean);
+            state.log_bytes = write_line(
+                &mut log,
+                &LogLine::Train {
+                    step: done,
+                    loss: mean,
+                    accuracy: window_correct as f64 / window_steps.max(1) as f64,
+                    lr,
+                    samples_per_s: rate,
+                    seconds: seconds_before + started.elapsed().as_secs_f64(),
+                },
+            )?;
+            bar.set_message(format!("loss {mean:.4}  {rate:.0} samples/s"));
+            (window_loss, window_correct, window_steps, window_n) = (0.0, 0, 0, 0);
+            window_start = Instant::now();
+        }
+        if (done % v.eval_every == 0 || done == total) && !val_store.is_empty() {
+            let plain_model = model.valid();
+            let (val_loss, val_acc) = evaluate(
+                &plain_model,
+                &val_store,
+                v.batch_size,
+                v.eval_chunks,
+                &plain,
+            )?;
+            state.last_val = Some((val_loss, val_acc));
+            state.log_bytes = write_line(
+                &mut log,
+                &LogLine::Validation {
+                    step: done,
+                    loss: val_loss,
+                    accuracy: val_acc,
+                    seconds: seconds_before + started.elapsed().as_secs_f64(),
+                },
+            )?;
+            if state.best_val_loss.is_none_or(|b| val_loss < b) {
+                state.best_val_loss = Some(val_loss);
+                state.best_step = Some(done);
+                checkpoint::save(&opts.run_dir.join("best"), &plain_model, &card(done))?;
+            }
+            window_start = Instant::now();
+        }
+        if done % v.checkpoint_every == 0 || done == total {
+            state.step = done;
+            state.seconds = seconds_before + started.elapsed().as_secs_f64();
+            checkpoint_all(&ckpt_dir, &model, &optim, &card(done), &state)?;
+            window_start = Instant::now();
+        }
+    }
+    bar.finish_and_clear();
+    let final_dir = opts.run_dir.join("final");
+    checkpoint::save(&final_dir, &model.valid(), &card(total))?;
+    let run_seconds = started.elapsed().as_secs_f64();
+    let steps_run = total - start_step;
+    Ok(TrainSummary {
+        model: opts
+            .run_dir
+            .file_name()
+            .map_or_else(|| v.name.clone(), |n| n.to_string_lossy().into_owned()),
+        variant: v.name.clone(),
+        backend: opts.backend.to_string(),
+        steps: total,
+        steps_run,
+        batch_size: v.batch_size,
+        params,
+        initial_loss: state.initial_loss.unwrap_or(f64::NAN),
+        final_loss: state.last_loss.unwrap_or(f64::NAN),
+        final_val_loss: state.last_val.map(|x| x.0),
+        final_val_accuracy: state.last_val.map(|x| x.1),
+        best_val_loss: state.best_val_loss,
+        best_step: state.best_step,
+        samples_per_s: (steps_run * v.batch_size) as f64 / run_seconds.max(1e-9),
+        seconds: seconds_before + run_seconds,
+        train_chunks: train_store.len(),
+        val_chunks: val_store.len(),
+        peak_rss_mb: peak_rss_mb(),
+        checkpoint: final_dir,
+        store: opts.db.clone(),
+        store_fingerprint: fingerprint,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batches_cover_each_epoch_once_and_any_step_is_reproducible() {
+        let mut perm = (0, usize::MAX, Vec::new());
+        let mut seen: Vec<usize> = (0..10)
+            .flat_map(|s| batch_indices(3, 40, 4, s, &mut perm))
+            .collect();
+        seen.sort();
+        assert_eq!(seen, (0..40).collect::<Vec<_>>());
+        let later = batch_indices(3, 40, 4, 17, &mut perm);
+        let mut fresh = (0, usize::MAX, Vec::new());
+        assert_eq!(batch_indices(3, 40, 4, 17, &mut fresh), later);
+        assert_ne!(
+            batch_indices(4, 40, 4, 17, &mut fresh),
+            later,
+            "another seed, another order"
+        );
+    }
+}

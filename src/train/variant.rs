@@ -1,0 +1,268 @@
+//! Variants (`zoo/variants/NAME.toml`): everything that makes one trained model differ
+//! from another — encoder, reward scheme, context, size, optimiser, schedule, seed.
+
+use crate::env::RewardScheme;
+use crate::model::ModelConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+#[error("{}: {problem}", path.display())]
+pub struct VariantError {
+    pub path: PathBuf,
+    pub problem: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OptimConfig {
+    /// Peak learning rate (after warm-up).
+    #[serde(default = "default_lr")]
+    pub lr: f64,
+    /// The cosine decay ends at `lr * min_lr_ratio`.
+    #[serde(default = "default_min_lr_ratio")]
+    pub min_lr_ratio: f64,
+    #[serde(default = "default_warmup")]
+    pub warmup_steps: usize,
+    #[serde(default = "default_weight_decay")]
+    pub weight_decay: f64,
+    /// Gradients are scaled to at most this L2 norm.
+    #[serde(default = "default_grad_clip")]
+    pub grad_clip: f64,
+}
+
+fn default_lr() -> f64 {
+    6e-4
+}
+fn default_min_lr_ratio() -> f64 {
+    0.1
+}
+fn default_warmup() -> usize {
+    100
+}
+fn default_weight_decay() -> f64 {
+    0.1
+}
+fn default_grad_clip() -> f64 {
+    1.0
+}
+
+impl Default for OptimConfig {
+    fn default() -> Self {
+        OptimConfig {
+            lr: default_lr(),
+            min_lr_ratio: default_min_lr_ratio(),
+            warmup_steps: default_warmup(),
+            weight_decay: default_weight_decay(),
+            grad_clip: default_grad_clip(),
+        }
+    }
+}
+
+impl OptimConfig {
+    /// Linear warm-up to `lr`, then cosine decay to `lr * min_lr_ratio` at `total`.
+    pub fn lr_at(&self, step: usize, total: usize) -> f64 {
+        if step < self.warmup_steps {
+            return self.lr * (step + 1) as f64 / self.warmup_steps as f64;
+        }
+        let span = total.saturating_sub(self.warmup_steps).max(1);
+        let progress = ((step - self.warmup_steps) as f64 / span as f64).min(1.0);
+        let min = self.lr * self.min_lr_ratio;
+        min + 0.5 * (self.lr - min) * (1.0 + (std::f64::consts::PI * progress).cos())
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// The recipe whose store it trains on by default (`data/stores/RECIPE.db`).
+    #[serde(default = "default_recipe")]
+    pub recipe: String,
+    #[serde(default)]
+    pub reward: RewardScheme,
+    #[serde(default)]
+    pub model: ModelConfig,
+    #[serde(default)]
+    pub optim: OptimConfig,
+    #[serde(default = "default_batch")]
+    pub batch_size: usize,
+    #[serde(default = "default_steps")]
+    pub steps: usize,
+    #[serde(default)]
+    pub seed: u64,
+    /// Share of the store's instances held out for validation.
+    #[serde(default = "default_validation")]
+    pub validation: f64,
+    /// Validation loss every this many steps (and at the end).
+    #[serde(default = "default_eval_every")]
+    pub eval_every: usize,
+    /// Chunks read for one validation loss (at most; all when the split is smaller).
+    #[serde(default = "default_eval_chunks")]
+    pub eval_chunks: usize,
+    /// A resumable checkpoint every this many steps (and at the end).
+    #[serde(default = "default_checkpoint_every")]
+    pub checkpoint_every: usize,
+}
+
+fn default_recipe() -> String {
+    "small".into()
+}
+fn default_batch() -> usize {
+    32
+}
+fn default_steps() -> usize {
+    10_000
+}
+fn default_validation() -> f64 {
+    0.1
+}
+fn default_eval_every() -> usize {
+    500
+}
+fn default_eval_chunks() -> usize {
+    512
+}
+fn default_checkpoint_every() -> usize {
+    500
+}
+
+impl Variant {
+    /// Reads `DIR/NAME.toml`, or the file itself when `name` is a path to one.
+    pub fn find(dir: &Path, name: &str) -> Result<Variant, VariantError> {
+        let path = if name.ends_with(".toml") {
+            PathBuf::from(name)
+        } else {
+            dir.join(format!("{name}.toml"))
+        };
+        if !path.is_file() {
+            let known = Variant::names(dir).join(", ");
+            return Err(VariantError {
+                path,
+                problem: format!("no such variant (known: {known})"),
+            });
+        }
+        Variant::read(&path)
+    }
+
+    pub fn read(path: &Path) -> Result<Variant, VariantError> {
+        let bad = |problem: String| VariantError {
+            path: path.to_path_buf(),
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let v: Variant = toml::from_str(&text).map_err(|e| bad(e.message().to_string()))?;
+        v.check().map_err(bad)?;
+        Ok(v)
+    }
+
+    /// The variants of `dir`, by name.
+    pub fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| {
+                e.path()
+                    .file_stem()
+                    .filter(|_| e.path().extension().is_some_and(|x| x == "toml"))
+                    .map(|s| s.to_string_lossy().into_owned())
+            })
+            .collect();
+        names.sort();
+        names
+    }
+
+    pub fn check(&self) -> Result<(), String> {
+        self.model.check()?;
+        let o = &self.optim;
+        let lr_ok = o.lr > 0.0 && o.lr.is_finite() && (0.0..=1.0).contains(&o.min_lr_ratio);
+        if !lr_ok || o.weight_decay < 0.0 || o.grad_clip <= 0.0 {
+            return Err(
+                "optim: lr > 0, 0 <= min_lr_ratio <= 1, weight_decay >= 0, grad_clip > 0".into(),
+            );
+        }
+        if self.batch_size == 0
+            || self.steps == 0
+            || self.eval_every == 0
+            || self.checkpoint_every == 0
+            || self.eval_chunks == 0
+        {
+            return Err(
+                "batch_size, steps, eval_every, eval_chunks and checkpoint_every must be positive"
+                    .into(),
+            );
+        }
+        if !(0.0..1.0).contains(&self.validation) {
+            return Err(format!("validation {} is outside [0, 1)", self.validation));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_schedule_warms_up_then_decays_to_its_floor() {
+        let o = OptimConfig {
+            lr: 1.0,
+            min_lr_ratio: 0.1,
+            warmup_steps: 10,
+            ..OptimConfig::default()
+        };
+        assert!((o.lr_at(0, 100) - 0.1).abs() < 1e-12);
+        assert!((o.lr_at(9, 100) - 1.0).abs() < 1e-12);
+        assert!((o.lr_at(10, 100) - 1.0).abs() < 1e-12);
+        assert!((o.lr_at(55, 100) - 0.55).abs() < 1e-12);
+        assert!((o.lr_at(100, 100) - 0.1).abs() < 1e-12);
+        assert!((o.lr_at(500, 100) - 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn shipped_variants_parse_and_bad_ones_say_why() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("zoo/variants");
+        for name in ["base", "bonus", "linear", "tiny", "small"] {
+            let v = Variant::find(&dir, name).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(v.name, name);
+        }
+        let base = Variant::find(&dir, "base").unwrap();
+        assert_eq!(
+            base.model,
+            ModelConfig::default(),
+            "base is the paper's size"
+        );
+        assert_eq!(base.reward, RewardScheme::Standard);
+        assert_eq!(
+            Variant::find(&dir, "bonus").unwrap().reward,
+            RewardScheme::Bonus
+        );
+        let err = Variant::find(&dir, "nope").unwrap_err().to_string();
+        assert!(
+            err.contains("no such variant") && err.contains("base"),
+            "{err}"
+        );
+        let t = tempfile::tempdir().unwrap();
+        for (text, problem) in [
+            ("name = \"x\"\ncolour = 1\n", "unknown field"),
+            (
+                "name = \"x\"\n[model]\nd_model = 100\nheads = 8\n",
+                "multiple of heads",
+            ),
+            ("name = \"x\"\nvalidation = 1.5\n", "validation"),
+            ("name = \"x\"\nreward = \"gold\"\n", "unknown variant"),
+        ] {
+            let p = t.path().join("v.toml");
+            std::fs::write(&p, text).unwrap();
+            let err = Variant::read(&p).unwrap_err().to_string();
+            assert!(
+                err.contains("v.toml") && err.contains(problem),
+                "{text}: {err}"
+            );
+        }
+    }
+}

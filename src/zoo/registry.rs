@@ -1,0 +1,267 @@
+//! Reading, merging and writing the two registry files.
+
+use crate::train::{Card, TrainSummary};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ZooError {
+    #[error("{}: {problem}", path.display())]
+    File { path: PathBuf, problem: String },
+    #[error("no model `{name}` in the zoo (known: {known})")]
+    Unknown { name: String, known: String },
+    #[error("`{0}` is a shipped model: it lives in the repository's zoo/ and is not removed")]
+    Shipped(String),
+}
+
+fn file(path: &Path, problem: impl ToString) -> ZooError {
+    ZooError::File {
+        path: path.to_path_buf(),
+        problem: problem.to_string(),
+    }
+}
+
+/// One checkpoint of the zoo.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Entry {
+    pub name: String,
+    pub variant: String,
+    /// The checkpoint folder (card.json + model.bpk); relative paths are relative to
+    /// the registry file's folder.
+    pub path: PathBuf,
+    #[serde(default)]
+    pub shipped: bool,
+    pub params: usize,
+    pub store: String,
+    pub store_fingerprint: String,
+    /// Training figures: steps, losses, samples/s, seconds, backend.
+    #[serde(default)]
+    pub training: BTreeMap<String, toml::Value>,
+    /// Evaluation results by suite, added by `dtzoo eval`.
+    #[serde(default)]
+    pub eval: BTreeMap<String, toml::Value>,
+}
+
+impl Entry {
+    /// The entry for a finished training run.
+    pub fn from_training(name: &str, summary: &TrainSummary, card: &Card) -> Entry {
+        let mut training = BTreeMap::new();
+        let mut put = |k: &str, v: toml::Value| {
+            training.insert(k.to_string(), v);
+        };
+        put("steps", toml::Value::Integer(summary.steps as i64));
+        put(
+            "batch_size",
+            toml::Value::Integer(summary.batch_size as i64),
+        );
+        put("backend", toml::Value::String(summary.backend.clone()));
+        put("initial_loss", toml::Value::Float(summary.initial_loss));
+        put("final_loss", toml::Value::Float(summary.final_loss));
+        if let Some(x) = summary.final_val_loss {
+            put("final_val_loss", toml::Value::Float(x));
+        }
+        if let Some(x) = summary.final_val_accuracy {
+            put("final_val_accuracy", toml::Value::Float(x));
+        }
+        if let Some(x) = summary.best_val_loss {
+            put("best_val_loss", toml::Value::Float(x));
+        }
+        put("samples_per_s", toml::Value::Float(summary.samples_per_s));
+        put("seconds", toml::Value::Float(summary.seconds));
+        Entry {
+            name: name.to_string(),
+            variant: card.variant.name.clone(),
+            path: summary.checkpoint.clone(),
+            shipped: false,
+            params: card.params,
+            store: card.store.clone(),
+            store_fingerprint: card.store_fingerprint.clone(),
+            training,
+            eval: BTreeMap::new(),
+        }
+    }
+}
+
+#[derive(Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RegistryFile {
+    #[serde(default, rename = "model")]
+    models: Vec<Entry>,
+}
+
+fn read_file(path: &Path, shipped: bool) -> Result<Vec<Entry>, ZooError> {
+    if !path.exists() {
+        return Ok(Vec::new());
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| file(path, e))?;
+    let f: RegistryFile = toml::from_str(&text).map_err(|e| file(path, e.message()))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    Ok(f.models
+        .into_iter()
+        .map(|mut e| {
+            e.shipped = shipped;
+            if e.path.is_relative() {
+                e.path = normalise(&base.join(&e.path));
+            }
+            e
+        })
+        .collect())
+}
+
+/// `a/b/../c` → `a/c`, without touching the file system.
+fn normalise(path: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in path.components() {
+        match c {
+            std::path::Component::ParentDir if out.file_name().is_some() => {
+                out.pop();
+            }
+            std::path::Component::CurDir => {}
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// Both registry files, merged.
+#[derive(Debug)]
+pub struct Registry {
+    shipped_file: PathBuf,
+    data_file: PathBuf,
+    shipped: Vec<Entry>,
+    trained: Vec<Entry>,
+}
+
+impl Registry {
+    /// `zoo_dir/registry.toml` (shipped) and `data_dir/zoo/registry.toml` (trained).
+    pub fn open(zoo_dir: &Path, data_dir: &Path) -> Result<Registry, ZooError> {
+        let shipped_file = zoo_dir.join("registry.toml");
+        let data_file = data_dir.join("zoo").join("registry.toml");
+        let shipped = read_file(&shipped_file, true)?;
+        let trained = read_file(&data_file, false)?;
+        Ok(Registry {
+            shipped_file,
+            data_file,
+            shipped,
+            trained,
+        })
+    }
+
+    /// Shipped models first, then trained ones, each by name.
+    pub fn entries(&self) -> Vec<&Entry> {
+        let mut s: Vec<&Entry> = self.shipped.iter().collect();
+        s.sort_by(|a, b| a.name.cmp(&b.name));
+        let mut t: Vec<&Entry> = self
+            .trained
+            .iter()
+            .filter(|e| !self.shipped.iter().any(|s| s.name == e.name))
+            .collect();
+        t.sort_by(|a, b| a.name.cmp(&b.name));
+        s.extend(t);
+        s
+    }
+
+    pub fn get(&self, name: &str) -> Result<&Entry, ZooError> {
+        self.shipped
+            .iter()
+            .chain(&self.trained)
+            .find(|e| e.name == name)
+            .ok_or_else(|| ZooError::Unknown {
+                name: name.to_string(),
+                known: self
+                    .entries()
+                    .iter()
+                    .map(|e| e.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
+    /// Whether `name` is taken by a shipped model.
+    pub fn is_shipped(&self, name: &str) -> bool {
+        self.shipped.iter().any(|e| e.name == name)
+    }
+
+    /// Adds or replaces a trained entry, and writes the data registry.
+    pub fn put(&mut self, entry: Entry) -> Result<(), ZooError> {
+        if self.is_shipped(&entry.name) {
+            return Err(ZooError::Shipped(entry.name));
+        }
+        self.trained.retain(|e| e.name != entry.name);
+        self.trained.push(entry);
+        self.write()
+    }
+
+    /// Removes a trained entry (and returns it); the caller deletes its files.
+    pub fn remove(&mut self, name: &str) -> Result<Entry, ZooError> {
+        if self.is_shipped(name) {
+            return Err(ZooError::Shipped(name.to_string()));
+        }
+        let i = self
+            .trained
+            .iter()
+            .position(|e| e.name == name)
+            .ok_or_else(|| ZooError::Unknown {
+                name: name.to_string(),
+                known: self
+                    .entries()
+                    .iter()
+                    .map(|e| e.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
+        let e = self.trained.remove(i);
+        self.write()?;
+        Ok(e)
+    }
+
+    /// Records evaluation results of a model under `suite`.
+    pub fn put_eval(
+        &mut self,
+        name: &str,
+        suite: &str,
+        value: toml::Value,
+    ) -> Result<(), ZooError> {
+        if let Some(e) = self.trained.iter_mut().find(|e| e.name == name) {
+            e.eval.insert(suite.to_string(), value);
+            return self.write();
+        }
+        Err(ZooError::Unknown {
+            name: name.to_string(),
+            known: "trained models only".into(),
+        })
+    }
+
+    pub fn shipped_file(&self) -> &Path {
+        &self.shipped_file
+    }
+
+    fn write(&self) -> Result<(), ZooError> {
+        let path = &self.data_file;
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| file(dir, e))?;
+        }
+        let mut models = self.trained.clone();
+        models.sort_by(|a, b| a.name.cmp(&b.name));
+        // Paths relative to the registry's folder, so the data folder can move.
+        let base = path.parent().unwrap_or(Path::new("."));
+        for m in &mut models {
+            if let Ok(rest) = m.path.strip_prefix(base) {
+                m.path = rest.to_path_buf();
+            } else if let Some(rest) = base.parent().and_then(|up| m.path.strip_prefix(up).ok()) {
+                m.path = Path::new("..").join(rest);
+            }
+        }
+        let text = toml::to_string_pretty(&RegistryFile { models }).map_err(|e| file(path, e))?;
+        let tmp = path.with_extension("toml.tmp");
+        std::fs::write(
+            &tmp,
+            format!("# Models trained here (`dtzoo train`); `dtzoo zoo list` shows them.\n{text}"),
+        )
+        .map_err(|e| file(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| file(path, e))
+    }
+}

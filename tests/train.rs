@@ -1,0 +1,396 @@
+//! Training end to end: the tiny variant learns, registers in the zoo, reloads to the
+//! same predictions, resumes after SIGKILL to the same model, and refuses bad input.
+
+use assert_cmd::Command;
+use burn::tensor::Device;
+use dtzoo::store::{ReadOptions, Split, TrajectoryStore};
+use dtzoo::train::{Variant, checkpoint, evaluate};
+use predicates::prelude::*;
+use serde_json::Value;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+use tempfile::TempDir;
+
+fn dtzoo(data: &Path) -> Command {
+    let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
+    c.arg("--data-dir").arg(data);
+    c
+}
+
+/// A data folder with the tiny recipe collected into data/stores/tiny.db.
+fn tiny_data() -> TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    dtzoo(dir.path())
+        .args([
+            "collect",
+            "--recipe",
+            "datasets/tiny.toml",
+            "--expert",
+            "lacam-first",
+            "--json",
+        ])
+        .assert()
+        .success();
+    dir
+}
+
+fn json(out: &[u8]) -> Value {
+    serde_json::from_slice(out).expect("one JSON document")
+}
+
+#[test]
+fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
+    let data = tiny_data();
+    let out = dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let s = json(&out);
+    for key in [
+        "model",
+        "variant",
+        "steps",
+        "initial_loss",
+        "final_loss",
+        "samples_per_s",
+        "params",
+    ] {
+        assert!(s.get(key).is_some(), "summary lacks {key}: {s}");
+    }
+    assert_eq!(s["steps"], 150);
+    let (first, last) = (
+        s["initial_loss"].as_f64().unwrap(),
+        s["final_loss"].as_f64().unwrap(),
+    );
+    assert!(
+        last <= 0.8 * first,
+        "loss {first} -> {last}: not down by 20 %"
+    );
+
+    // The log: one line per 10 steps and the validations, losses going down.
+    let log = fs::read_to_string(data.path().join("runs/train/tiny/log.jsonl")).unwrap();
+    let lines: Vec<Value> = log
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.iter().filter(|l| l["kind"] == "train").count(), 15);
+    assert_eq!(
+        lines.iter().filter(|l| l["kind"] == "validation").count(),
+        3
+    );
+
+    // Registered, not shipped; shown; the reloaded checkpoint gives the validation
+    // figures the run reported, to the last bit of its arithmetic.
+    let list = json(
+        &dtzoo(data.path())
+            .args(["zoo", "list", "--json"])
+            .assert()
+            .success()
+            .get_output()
+            .stdout,
+    );
+    let entry = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["name"] == "tiny")
+        .expect("tiny is listed");
+    assert_eq!(entry["shipped"], false);
+    assert_eq!(entry["variant"], "tiny");
+    let show = json(
+        &dtzoo(data.path())
+            .args(["zoo", "show", "tiny", "--json"])
+            .assert()
+            .success()
+            .get_output()
+            .stdout,
+    );
+    let ckpt = PathBuf::from(show["path"].as_str().unwrap());
+    let device = Device::flex();
+    let variant = Variant::find(Path::new("zoo/variants"), "tiny").unwrap();
+    let (model, card) = checkpoint::load(&ckpt, Some(&variant), &device).unwrap();
+    assert_eq!(card.params, s["params"].as_u64().unwrap() as usize);
+    let read = ReadOptions {
+        context: Some(variant.model.context),
+        scheme: variant.reward,
+        split: Split::Validation {
+            validation: variant.validation,
+        },
+    };
+    let val = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
+    let (loss, acc) = evaluate(
+        &model,
+        &val,
+        variant.batch_size,
+        variant.eval_chunks,
+        &device,
+    )
+    .unwrap();
+    assert_eq!(loss, s["final_val_loss"].as_f64().unwrap());
+    assert_eq!(acc, s["final_val_accuracy"].as_f64().unwrap());
+
+    // Its agents act: the same episodes from the registry name and from the folder,
+    // every run (greedy acting from reloaded weights is deterministic).
+    let suite = data.path().join("suite");
+    fs::create_dir_all(&suite).unwrap();
+    for seed in ["1", "2"] {
+        dtzoo(data.path())
+            .args([
+                "map",
+                "gen",
+                "--kind",
+                "random",
+                "--size",
+                "8",
+                "--density",
+                "0.1",
+                "--agents",
+                "3",
+                "--max-steps",
+                "32",
+                "--seed",
+                seed,
+                "--out",
+            ])
+            .arg(suite.join(format!("s{seed}.json")))
+            .assert()
+            .success();
+    }
+    let eval = |model: &str| {
+        let out = dtzoo(data.path())
+            .args(["eval", "--model", model, "--json", "--suite"])
+            .arg(&suite)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        let mut v = json(&out);
+        v.as_object_mut().unwrap().remove("seconds");
+        v.as_object_mut().unwrap().remove("model");
+        v
+    };
+    let first = eval("tiny");
+    assert_eq!(first["rows"][0]["agents"], 3);
+    assert_eq!(first["rows"][0]["episodes"], 2);
+    let csr = first["rows"][0]["CSR"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&csr));
+    assert_eq!(first, eval("tiny"));
+    assert_eq!(first, eval(ckpt.to_str().unwrap()));
+
+    // A run of that name exists: refused without --resume or --force.
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--resume"));
+    // Removed: gone from the list, its run folder deleted.
+    dtzoo(data.path())
+        .args(["zoo", "remove", "tiny"])
+        .assert()
+        .success();
+    assert!(!data.path().join("runs/train/tiny").exists());
+    dtzoo(data.path())
+        .args(["zoo", "show", "tiny"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no model `tiny`"));
+}
+
+#[test]
+fn a_killed_training_resumes_to_the_same_model() {
+    let data = tiny_data();
+    let text = fs::read_to_string("zoo/variants/tiny.toml")
+        .unwrap()
+        .replace("checkpoint_every = 50", "checkpoint_every = 20")
+        .replace("steps = 150", "steps = 80");
+    let variant = data.path().join("resumable.toml");
+    fs::write(&variant, text).unwrap();
+    let v = variant.to_str().unwrap();
+    dtzoo(data.path())
+        .args(["train", "--variant", v, "--name", "whole", "--json"])
+        .assert()
+        .success();
+
+    // The same run, killed once its first checkpoint is on disk, then resumed.
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let mut child = std::process::Command::new(&bin)
+        .arg("--data-dir")
+        .arg(data.path())
+        .args(["train", "--variant", v, "--name", "cut", "--json"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let state = data.path().join("runs/train/cut/checkpoint/state.json");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while !state.exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let saved: Value = serde_json::from_str(&fs::read_to_string(&state).unwrap()).unwrap();
+    let at = saved["step"].as_u64().unwrap();
+    assert!(at < 80, "killed before the end (at step {at})");
+    let out = dtzoo(data.path())
+        .args([
+            "train",
+            "--variant",
+            v,
+            "--name",
+            "cut",
+            "--resume",
+            "--json",
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let s = json(&out);
+    assert_eq!(s["steps_run"].as_u64().unwrap(), 80 - at);
+
+    // Same weights: the same validation loss to the last bit (the files differ in
+    // their parameter ids, which are drawn per process).
+    let device = Device::flex();
+    let resumable = Variant::read(&variant).unwrap();
+    let read = ReadOptions {
+        context: Some(resumable.model.context),
+        scheme: resumable.reward,
+        split: Split::All,
+    };
+    let store = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
+    let figures = |name: &str| {
+        let (model, _) = checkpoint::load(
+            &data.path().join(format!("runs/train/{name}/final")),
+            Some(&resumable),
+            &device,
+        )
+        .unwrap();
+        evaluate(&model, &store, 16, usize::MAX, &device).unwrap()
+    };
+    assert_eq!(
+        figures("whole"),
+        figures("cut"),
+        "resumed weights differ from an uninterrupted run's"
+    );
+    let losses = |name: &str| -> Vec<String> {
+        fs::read_to_string(data.path().join(format!("runs/train/{name}/log.jsonl")))
+            .unwrap()
+            .lines()
+            .map(|l| {
+                let v: Value = serde_json::from_str(l).unwrap();
+                format!("{} {} {}", v["kind"], v["step"], v["loss"])
+            })
+            .collect()
+    };
+    assert_eq!(
+        losses("whole"),
+        losses("cut"),
+        "the log holds each step once, as uninterrupted"
+    );
+}
+
+#[test]
+fn bad_variants_stores_backends_and_checkpoints_exit_2() {
+    let data = tiny_data();
+    dtzoo(data.path())
+        .args(["train", "--variant", "nope"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no such variant").and(predicate::str::contains("tiny")));
+    dtzoo(data.path())
+        .args(["train", "--variant", "base"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("paper.db").and(predicate::str::contains("dtzoo collect")),
+        );
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--backend", "tpu"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("unknown backend"));
+    if !cfg!(feature = "tch") {
+        dtzoo(data.path())
+            .args(["train", "--variant", "tiny", "--backend", "tch"])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("--features tch"));
+    }
+    let junk = data.path().join("junk.db");
+    fs::write(&junk, "not sqlite at all").unwrap();
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--db"])
+        .arg(&junk)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("junk.db"));
+
+    // A run whose checkpoint was damaged: --resume names the file, no panic.
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--steps", "20", "--json"])
+        .assert()
+        .success();
+    let weights = data.path().join("runs/train/tiny/checkpoint/model.bpk");
+    let bytes = fs::read(&weights).unwrap();
+    fs::write(&weights, &bytes[..bytes.len() / 3]).unwrap();
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--steps", "40", "--resume"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("model.bpk").and(predicate::str::contains("panicked").not()),
+        );
+    // Another variant resumed into that run: refused.
+    dtzoo(data.path())
+        .args([
+            "train",
+            "--variant",
+            "small",
+            "--name",
+            "tiny",
+            "--resume",
+            "--db",
+        ])
+        .arg(data.path().join("stores/tiny.db"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("differs"));
+}
+
+#[test]
+fn the_shipped_model_is_listed_loads_and_stays() {
+    let data = tempfile::tempdir().unwrap();
+    let list = json(
+        &dtzoo(data.path())
+            .args(["zoo", "list", "--json"])
+            .assert()
+            .success()
+            .get_output()
+            .stdout,
+    );
+    let small = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["name"] == "small")
+        .expect("the shipped model");
+    assert_eq!(small["shipped"], true);
+    assert_eq!(small["variant"], "small");
+    let variant = Variant::find(Path::new("zoo/variants"), "small").unwrap();
+    let (_, card) = checkpoint::load(Path::new("zoo/small"), Some(&variant), &Device::flex())
+        .expect("zoo/small loads");
+    assert_eq!(card.params, small["params"].as_u64().unwrap() as usize);
+    dtzoo(data.path())
+        .args(["zoo", "remove", "small"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("shipped"));
+    assert!(Path::new("zoo/small/model.bpk").exists());
+}

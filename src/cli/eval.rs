@@ -28,6 +28,10 @@ pub struct EvalArgs {
     /// At most this many instances (in name order; 0: all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
+    /// Acting option: never choose a move into an obstacle the agent sees (the paper's
+    /// agents may).
+    #[arg(long)]
+    mask_walls: bool,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
     backend: String,
@@ -106,7 +110,8 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
                 .map_err(|_| input(anyhow!("--target `{v}`: a number or `auto`")))?,
         ),
     };
-    let mut policy = DtPolicy::new(model, device, &config, card.variant.reward, 0.0);
+    let mut policy = DtPolicy::new(model, device, &config, card.variant.reward, 0.0)
+        .with_mask_walls(args.mask_walls);
     let started = std::time::Instant::now();
     let bar = if std::io::stderr().is_terminal() {
         ProgressBar::new(files.len() as u64)

@@ -3,7 +3,7 @@
 //! are one batch per step; each return-to-go target starts at `target` and is lowered
 //! by every reward the agent receives (DESIGN.md).
 
-use crate::env::{Observations, PLANES, RewardScheme, StepEvent};
+use crate::env::{Observations, PLANES, Plane, RewardScheme, StepEvent};
 use crate::model::{DecisionTransformer, Input};
 use burn::tensor::{Device, Tensor, TensorData};
 use dtzoo_mapf::Action;
@@ -38,6 +38,24 @@ impl Target {
     }
 }
 
+/// The most likely action (by `logits`, one per action) that does not move into an
+/// obstacle of the agent's window; cells off the map are obstacles there.
+fn best_free_action(view: &crate::env::Observation<'_>, logits: &[f32]) -> i64 {
+    let c = (view.size() - 1) / 2;
+    let free = |action: Action| {
+        let (dr, dc) = action.delta();
+        let (r, col) = (c as i32 + dr, c as i32 + dc);
+        let inside =
+            r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
+        !inside || !view.get(Plane::Obstacles, r as usize, col as usize)
+    };
+    Action::ALL
+        .into_iter()
+        .filter(|&action| free(action))
+        .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
+        .map_or(0, |x| i64::from(x.index()))
+}
+
 pub struct DtPolicy {
     model: DecisionTransformer,
     device: Device,
@@ -58,6 +76,8 @@ pub struct DtPolicy {
     steps: Vec<i64>,
     /// Each agent's current return-to-go.
     returns: Vec<f32>,
+    /// Never choose a move into an obstacle (or off the map) the agent can see.
+    mask_walls: bool,
 }
 
 impl DtPolicy {
@@ -86,7 +106,14 @@ impl DtPolicy {
             actions: Vec::new(),
             steps: Vec::new(),
             returns: Vec::new(),
+            mask_walls: false,
         }
+    }
+
+    /// Acting option: the best action among those not into a visible obstacle.
+    pub fn with_mask_walls(mut self, on: bool) -> DtPolicy {
+        self.mask_walls = on;
+        self
     }
 
     /// Forgets the histories: a new episode begins, each agent starting from its own
@@ -156,12 +183,23 @@ impl DtPolicy {
         };
         // The prediction at the newest step; positions after it are ignored (causal).
         let logits = self.model.forward(input).narrow(1, slot, 1);
-        let best: Vec<i64> = logits
-            .argmax(2)
-            .into_data()
-            .convert::<i64>()
-            .try_to_vec::<i64>()
-            .unwrap_or_default();
+        let best: Vec<i64> = if self.mask_walls {
+            let values: Vec<f32> = logits
+                .into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .unwrap_or_default();
+            (0..agents)
+                .map(|a| best_free_action(&observations.agent(a), &values[a * 5..(a + 1) * 5]))
+                .collect()
+        } else {
+            logits
+                .argmax(2)
+                .into_data()
+                .convert::<i64>()
+                .try_to_vec::<i64>()
+                .unwrap_or_default()
+        };
         for (a, o) in out.iter_mut().enumerate().take(agents) {
             let i = best.get(a).copied().unwrap_or(0);
             *o = Action::from_index(i as u8).unwrap_or(Action::Wait);
@@ -283,5 +321,55 @@ mod tests {
             .try_to_vec::<i64>()
             .unwrap();
         assert_eq!(whole, stepwise);
+    }
+
+    /// With `mask_walls`, an agent in a corridor never bumps into the walls it sees,
+    /// whatever the (random) model prefers.
+    #[test]
+    fn masked_agents_never_walk_into_visible_walls() {
+        let device = Device::flex();
+        let config = ModelConfig {
+            d_model: 16,
+            layers: 1,
+            heads: 2,
+            context: 8,
+            max_timestep: 64,
+            ..ModelConfig::default()
+        };
+        for seed in 0..6 {
+            device.seed(seed);
+            let model = DecisionTransformer::new(&config, &device);
+            let spec = GenSpec {
+                kind: MapKind::Maze,
+                width: 9,
+                height: 9,
+                density: 0.3,
+                agents: 2,
+                seed,
+                max_steps: 40,
+            };
+            let instance = dtzoo_mapf::generate::instance(&spec, "m").expect("an instance");
+            let mut policy =
+                DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard, 0.0)
+                    .with_mask_walls(true);
+            policy.reset_with(&[10.0, 10.0]);
+            let mut world = World::new(&instance, OnTarget::Nothing);
+            let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
+            let mut obs = Observations::new(2, config.obs_size);
+            let mut events = vec![StepEvent::default(); 2];
+            let mut joint = vec![Action::Wait; 2];
+            while !world.is_done() {
+                observer.observe_all(&world, &mut obs);
+                policy.act(&obs, &mut joint);
+                world.step(&joint, &mut events).unwrap();
+                policy.observe(&events);
+                assert!(
+                    events
+                        .iter()
+                        .all(|e| e.cancel() != Some(crate::env::Cancel::Blocked)),
+                    "seed {seed}: a masked agent hit a wall"
+                );
+            }
+        }
     }
 }

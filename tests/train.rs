@@ -182,6 +182,31 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
     assert!((0.0..=1.0).contains(&csr));
     assert_eq!(first, eval("tiny"));
     assert_eq!(first, eval(ckpt.to_str().unwrap()));
+    for extra in [["--target", "replan"], ["--target", "12.5"]] {
+        let out = dtzoo(data.path())
+            .args([
+                "eval",
+                "--model",
+                "tiny",
+                "--mask-walls",
+                "--json",
+                "--suite",
+            ])
+            .arg(&suite)
+            .args(extra)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        assert_eq!(json(&out)["rows"][0]["episodes"], 2);
+    }
+    dtzoo(data.path())
+        .args(["eval", "--model", "tiny", "--target", "lots", "--suite"])
+        .arg(&suite)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--target"));
 
     // A run of that name exists: refused without --resume or --force.
     dtzoo(data.path())

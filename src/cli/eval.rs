@@ -21,8 +21,8 @@ pub struct EvalArgs {
     /// A folder of instance files (*.json), e.g. from shared/tools/pogema_export.py.
     #[arg(long)]
     suite: PathBuf,
-    /// Each agent's starting return-to-go: a number, or `auto` (what its own shortest
-    /// path would earn: 20 - 0.3 (d - 1)).
+    /// Each agent's starting return-to-go: a number, `auto` (what its own shortest path
+    /// would earn: 20 - 0.3 (d - 1)), or `replan` (that, from where it stands, every step).
     #[arg(long, default_value = "auto")]
     target: String,
     /// At most this many instances (in name order; 0: all).
@@ -105,6 +105,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
     let config = card.variant.model.clone();
     let target = match args.target.as_str() {
         "auto" => Target::ShortestPath,
+        "replan" => Target::Replan,
         v => Target::Fixed(
             v.parse()
                 .map_err(|_| input(anyhow!("--target `{v}`: a number or `auto`")))?,

@@ -16,6 +16,9 @@ pub enum Target {
     /// What the agent's own shortest path would earn under the standard scheme:
     /// +20 for the arrival, −0.3 for each of the other moves (the data's typical R̂₀).
     ShortestPath,
+    /// [`Target::ShortestPath`] from where the agent stands, again at every step (0 on
+    /// its goal): the return-to-go never drifts with the collisions and waits behind it.
+    Replan,
 }
 
 impl Target {
@@ -23,7 +26,7 @@ impl Target {
         (0..instance.agents())
             .map(|i| match self {
                 Target::Fixed(v) => v,
-                Target::ShortestPath => {
+                Target::ShortestPath | Target::Replan => {
                     let field = dtzoo_mapf::distance::DistanceField::new(
                         instance.grid(),
                         instance.goals()[i],
@@ -205,6 +208,11 @@ impl DtPolicy {
             *o = Action::from_index(i as u8).unwrap_or(Action::Wait);
             self.actions[a * k + slot] = i;
         }
+    }
+
+    /// Sets every agent's current return-to-go (for [`Target::Replan`]).
+    pub fn set_returns(&mut self, returns: &[f32]) {
+        self.returns.copy_from_slice(returns);
     }
 
     /// Replaces the actions `act` chose for the newest step by those actually taken (an

@@ -40,6 +40,24 @@ fn json(out: &[u8]) -> Value {
     serde_json::from_slice(out).expect("one JSON document")
 }
 
+/// The `zoo list --json` entry of `name`.
+fn listed(data: &Path, name: &str) -> Value {
+    let out = dtzoo(data)
+        .args(["zoo", "list", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let list = json(&out);
+    list.as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["name"] == name)
+        .unwrap_or_else(|| panic!("{name} is not listed"))
+        .clone()
+}
+
 #[test]
 fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
     let data = tiny_data();
@@ -86,20 +104,7 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
 
     // Registered, not shipped; shown; the reloaded checkpoint gives the validation
     // figures the run reported, to the last bit of its arithmetic.
-    let list = json(
-        &dtzoo(data.path())
-            .args(["zoo", "list", "--json"])
-            .assert()
-            .success()
-            .get_output()
-            .stdout,
-    );
-    let entry = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|e| e["name"] == "tiny")
-        .expect("tiny is listed");
+    let entry = listed(data.path(), "tiny");
     assert_eq!(entry["shipped"], false);
     assert_eq!(entry["variant"], "tiny");
     let show = json(
@@ -392,20 +397,7 @@ fn bad_variants_stores_backends_and_checkpoints_exit_2() {
 #[test]
 fn the_shipped_model_is_listed_loads_and_stays() {
     let data = tempfile::tempdir().unwrap();
-    let list = json(
-        &dtzoo(data.path())
-            .args(["zoo", "list", "--json"])
-            .assert()
-            .success()
-            .get_output()
-            .stdout,
-    );
-    let small = list
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|e| e["name"] == "small")
-        .expect("the shipped model");
+    let small = listed(data.path(), "small");
     assert_eq!(small["shipped"], true);
     assert_eq!(small["variant"], "small");
     let variant = Variant::find(Path::new("zoo/variants"), "small").unwrap();

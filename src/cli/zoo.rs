@@ -1,7 +1,7 @@
 //! `dtzoo zoo list|show|remove`
 
 use super::{Failure, Output, input, output};
-use crate::zoo::{Registry, ZooError};
+use crate::zoo::Registry;
 use clap::{Args, Subcommand};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -38,14 +38,6 @@ pub enum ZooCommand {
     },
     /// Forget a trained model and delete its run folder (shipped models stay).
     Remove { name: String },
-}
-
-fn zoo_failure(e: ZooError) -> Failure {
-    match e {
-        ZooError::File { .. } | ZooError::Unknown { .. } | ZooError::Shipped(_) => {
-            Failure::Input(e.into())
-        }
-    }
 }
 
 pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
@@ -89,7 +81,7 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
             })
         }
         ZooCommand::Show { name, json } => {
-            let e = registry.get(&name).map_err(zoo_failure)?.clone();
+            let e = registry.get(&name).map_err(input)?.clone();
             output(json, &e, || {
                 let mut t = format!(
                     "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
@@ -111,7 +103,7 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
             })
         }
         ZooCommand::Remove { name } => {
-            let e = registry.remove(&name).map_err(zoo_failure)?;
+            let e = registry.remove(&name).map_err(input)?;
             // The checkpoint is RUN/final: remove the whole run folder when it is one.
             let run = e
                 .path

@@ -4,7 +4,7 @@
 //! by every reward the agent receives (DESIGN.md).
 
 use crate::env::{Observations, PLANES, Plane, RewardScheme, StepEvent};
-use crate::model::{DecisionTransformer, Input};
+use crate::model::{ACTIONS, DecisionTransformer, Input};
 use burn::tensor::{Device, Tensor, TensorData};
 use dtzoo_mapf::Action;
 
@@ -21,6 +21,15 @@ pub enum Target {
     Replan,
 }
 
+/// What an agent `d` steps from its goal earns by walking there: +20 for the arrival,
+/// −0.3 for each of the other moves; 0 on its goal (or with no way there).
+pub fn shortest_path_return(d: Option<u32>) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
+    }
+}
+
 impl Target {
     pub fn for_instance(self, instance: &dtzoo_mapf::Instance) -> Vec<f32> {
         (0..instance.agents())
@@ -31,10 +40,7 @@ impl Target {
                         instance.grid(),
                         instance.goals()[i],
                     );
-                    match field.get(instance.starts()[i]) {
-                        Some(0) | None => 0.0,
-                        Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
-                    }
+                    shortest_path_return(field.get(instance.starts()[i]))
                 }
             })
             .collect()
@@ -193,7 +199,12 @@ impl DtPolicy {
                 .try_to_vec::<f32>()
                 .unwrap_or_default();
             (0..agents)
-                .map(|a| best_free_action(&observations.agent(a), &values[a * 5..(a + 1) * 5]))
+                .map(|a| {
+                    best_free_action(
+                        &observations.agent(a),
+                        &values[a * ACTIONS..(a + 1) * ACTIONS],
+                    )
+                })
                 .collect()
         } else {
             logits

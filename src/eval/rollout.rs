@@ -1,9 +1,7 @@
 //! One episode of DT agents on an instance.
 
-use super::policy::{DtPolicy, Target};
-use crate::env::{
-    EpisodeMetrics, Observations, Observer, OnTarget, RewardScheme, StepEvent, World,
-};
+use super::policy::{DtPolicy, Target, shortest_path_return};
+use crate::env::{EpisodeMetrics, Observations, Observer, OnTarget, StepEvent, World};
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::{Action, Instance};
 use serde::Serialize;
@@ -44,10 +42,7 @@ pub fn rollout(
         observer.observe_all(&world, &mut obs);
         if !fields.is_empty() {
             for ((r, f), &p) in returns.iter_mut().zip(&fields).zip(world.positions()) {
-                *r = match f.get(p) {
-                    Some(0) | None => 0.0,
-                    Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
-                };
+                *r = shortest_path_return(f.get(p));
             }
             policy.set_returns(&returns);
         }

@@ -165,6 +165,14 @@ fn batch_indices(
     out
 }
 
+/// Steps of `chunks` that are not padding.
+fn real_steps(chunks: &[Chunk]) -> usize {
+    chunks
+        .iter()
+        .map(|c| c.mask.iter().filter(|&&m| m).count())
+        .sum()
+}
+
 fn read_chunks(store: &TrajectoryStore, indices: &[usize]) -> Result<Vec<Chunk>, StoreError> {
     indices.iter().map(|&i| store.get(i)).collect()
 }
@@ -194,10 +202,7 @@ pub fn evaluate(
     let (mut loss_sum, mut correct, mut steps) = (0.0, 0i64, 0usize);
     for part in indices.chunks(batch) {
         let chunks = read_chunks(store, part)?;
-        let real: usize = chunks
-            .iter()
-            .map(|c| c.mask.iter().filter(|&&m| m).count())
-            .sum();
+        let real = real_steps(&chunks);
         let (inp, mask) = input(DtBatcher.batch(chunks, device));
         let (loss, right) = model.loss(inp, mask);
         loss_sum += f64::from(loss.into_scalar::<f32>()) * real as f64;
@@ -401,10 +406,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     for step in start_step..total {
         let indices = batch_indices(v.seed, train_store.len(), v.batch_size, step, &mut perm);
         let chunks = read_chunks(&train_store, &indices)?;
-        let real: usize = chunks
-            .iter()
-            .map(|c| c.mask.iter().filter(|&&m| m).count())
-            .sum();
+        let real = real_steps(&chunks);
         let (inp, mask) = input(DtBatcher.batch(chunks, &device));
         let (loss, correct) = model.loss(inp, mask);
         let loss_value = f64::from(loss.clone().into_scalar::<f32>());

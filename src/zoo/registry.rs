@@ -129,7 +129,6 @@ fn normalise(path: &Path) -> PathBuf {
 /// Both registry files, merged.
 #[derive(Debug)]
 pub struct Registry {
-    shipped_file: PathBuf,
     data_file: PathBuf,
     shipped: Vec<Entry>,
     trained: Vec<Entry>,
@@ -143,7 +142,6 @@ impl Registry {
         let shipped = read_file(&shipped_file, true)?;
         let trained = read_file(&data_file, false)?;
         Ok(Registry {
-            shipped_file,
             data_file,
             shipped,
             trained,
@@ -169,15 +167,15 @@ impl Registry {
             .iter()
             .chain(&self.trained)
             .find(|e| e.name == name)
-            .ok_or_else(|| ZooError::Unknown {
-                name: name.to_string(),
-                known: self
-                    .entries()
-                    .iter()
-                    .map(|e| e.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
+            .ok_or_else(|| self.unknown(name))
+    }
+
+    fn unknown(&self, name: &str) -> ZooError {
+        let known: Vec<&str> = self.entries().iter().map(|e| e.name.as_str()).collect();
+        ZooError::Unknown {
+            name: name.to_string(),
+            known: known.join(", "),
+        }
     }
 
     /// Whether `name` is taken by a shipped model.
@@ -204,39 +202,10 @@ impl Registry {
             .trained
             .iter()
             .position(|e| e.name == name)
-            .ok_or_else(|| ZooError::Unknown {
-                name: name.to_string(),
-                known: self
-                    .entries()
-                    .iter()
-                    .map(|e| e.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })?;
+            .ok_or_else(|| self.unknown(name))?;
         let e = self.trained.remove(i);
         self.write()?;
         Ok(e)
-    }
-
-    /// Records evaluation results of a model under `suite`.
-    pub fn put_eval(
-        &mut self,
-        name: &str,
-        suite: &str,
-        value: toml::Value,
-    ) -> Result<(), ZooError> {
-        if let Some(e) = self.trained.iter_mut().find(|e| e.name == name) {
-            e.eval.insert(suite.to_string(), value);
-            return self.write();
-        }
-        Err(ZooError::Unknown {
-            name: name.to_string(),
-            known: "trained models only".into(),
-        })
-    }
-
-    pub fn shipped_file(&self) -> &Path {
-        &self.shipped_file
     }
 
     fn write(&self) -> Result<(), ZooError> {

@@ -328,6 +328,10 @@ fn help_texts() {
         vec!["zoo", "show", "--help"],
         vec!["zoo", "remove", "--help"],
         vec!["eval", "--help"],
+        vec!["compare", "--help"],
+        vec!["runs", "--help"],
+        vec!["render", "--help"],
+        vec!["quickstart", "--help"],
     ] {
         let out = dtzoo()
             .args(&args)

@@ -176,14 +176,15 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
             .stdout
             .clone();
         let mut v = json(&out);
-        v.as_object_mut().unwrap().remove("seconds");
-        v.as_object_mut().unwrap().remove("model");
+        for k in ["seconds", "model", "run"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
         v
     };
     let first = eval("tiny");
-    assert_eq!(first["rows"][0]["agents"], 3);
-    assert_eq!(first["rows"][0]["episodes"], 2);
-    let csr = first["rows"][0]["CSR"].as_f64().unwrap();
+    assert_eq!(first["by_agents"][0]["agents"], 3);
+    assert_eq!(first["by_agents"][0]["episodes"], 2);
+    let csr = first["by_agents"][0]["CSR"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&csr));
     assert_eq!(first, eval("tiny"));
     assert_eq!(first, eval(ckpt.to_str().unwrap()));
@@ -204,7 +205,7 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
             .get_output()
             .stdout
             .clone();
-        assert_eq!(json(&out)["rows"][0]["episodes"], 2);
+        assert_eq!(json(&out)["by_agents"][0]["episodes"], 2);
     }
     dtzoo(data.path())
         .args(["eval", "--model", "tiny", "--target", "lots", "--suite"])

@@ -1,99 +1,187 @@
-//! `dtzoo eval`: a zoo model's agents on a folder of instances.
+//! `dtzoo eval`: a zoo model's agents on a suite, every episode into the run store.
 
 use super::{Failure, Output, input, output};
-use crate::eval::{DtPolicy, EpisodeReport, Target, rollout};
+use crate::eval::report::{self, Row};
+use crate::eval::runs::{NewRun, RunInfo};
+use crate::eval::{Acting, Choice, RunStore, Target, Window, evaluate, suite};
 use crate::train::{Backend, checkpoint};
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
-use dtzoo_mapf::format::json::read_instance;
-use indicatif::ProgressBar;
+use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use std::collections::BTreeMap;
+use serde_json::json;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// A model of the zoo (`dtzoo zoo list`), or a checkpoint folder (RUN/best, ...).
-    #[arg(long)]
-    model: String,
-    /// A folder of instance files (*.json), e.g. from shared/tools/pogema_export.py.
-    #[arg(long)]
-    suite: PathBuf,
+/// How to act and where to look: what `eval`, `compare` and `quickstart` share.
+#[derive(Debug, Clone, Args)]
+pub struct ActingArgs {
     /// Each agent's starting return-to-go: a number, `auto` (what its own shortest path
-    /// would earn: 20 - 0.3 (d - 1)), or `replan` (that, from where it stands, every step).
+    /// would earn: 20 - 0.3 (d - 1), again after a goal change), or `replan` (that,
+    /// from where it stands, at every step).
     #[arg(long, default_value = "auto")]
     target: String,
-    /// At most this many instances (in name order; 0: all).
-    #[arg(long, default_value_t = 0)]
-    limit: usize,
+    /// What a full history of K steps keeps: `chunked` (nothing: histories restart
+    /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
+    /// `sliding` (the last K-1: the whole context recomputed every step).
+    #[arg(long, default_value = "chunked")]
+    window: String,
     /// Acting option: never choose a move into an obstacle the agent sees (the paper's
     /// agents may).
     #[arg(long)]
     mask_walls: bool,
+    /// Sample actions from the model's distribution (seeded by --seed) instead of
+    /// taking the most likely.
+    #[arg(long)]
+    sample: bool,
+    /// Softmax temperature for --sample.
+    #[arg(long, default_value_t = 1.0)]
+    temperature: f32,
+    /// Seed of --sample (episode i uses seed + i).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Episodes of one agent count played together as one batch.
+    #[arg(long, default_value_t = 16)]
+    wave: usize,
+    /// At most this many instances of the suite (in order; 0: all).
+    #[arg(long, default_value_t = 0)]
+    limit: usize,
+    /// The folder holding POGEMA's benchmark instances, `random/` and `mazes/`, as
+    /// shared/tools/pogema_export.py writes them (for `pogema-random`, `pogema-mazes`).
+    #[arg(long, env = "DTZOO_POGEMA", hide_env_values = true)]
+    pub(crate) pogema: Option<PathBuf>,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
     backend: String,
     /// The repository's zoo folder.
     #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
-    zoo: PathBuf,
-    /// Print one JSON document: by agent count and per episode.
+    pub(crate) zoo: PathBuf,
+}
+
+impl ActingArgs {
+    fn acting(&self) -> Result<Acting, Failure> {
+        let target = match self.target.as_str() {
+            "auto" => Target::ShortestPath,
+            "replan" => Target::Replan,
+            v => Target::Fixed(
+                v.parse()
+                    .map_err(|_| input(anyhow!("--target `{v}`: a number, `auto` or `replan`")))?,
+            ),
+        };
+        let window: Window = self.window.parse().map_err(|e: String| input(anyhow!(e)))?;
+        if self.sample && (self.temperature.is_nan() || self.temperature <= 0.0) {
+            return Err(input(anyhow!("--temperature must be above 0")));
+        }
+        Ok(Acting {
+            target,
+            window,
+            choice: Choice {
+                mask_walls: self.mask_walls,
+                temperature: self.sample.then_some(self.temperature),
+            },
+            seed: self.seed,
+            wave: self.wave.max(1),
+        })
+    }
+
+    /// What the run store keeps as the run's options (runs with equal options compare).
+    pub(crate) fn options(&self) -> serde_json::Value {
+        json!({
+            "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
+            "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
+            "seed": if self.sample { Some(self.seed) } else { None }, "limit": self.limit,
+        })
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A model of the zoo (`dtzoo zoo list`), or a checkpoint folder (RUN/best, ...).
+    #[arg(long, required_unless_present = "resume")]
+    model: Option<String>,
+    /// A folder of instance files (*.json), or a built-in: random-N, maze-N (N×N maps,
+    /// 4 to 32 agents), dynamic (the paper's goal changes), pogema-random, pogema-mazes
+    /// (with --pogema).
+    #[arg(long, required_unless_present = "resume")]
+    suite: Option<String>,
+    /// Continue an interrupted run: its model, suite and options, the missing episodes.
+    #[arg(long, conflicts_with_all = ["model", "suite"])]
+    resume: Option<i64>,
+    #[command(flatten)]
+    acting: ActingArgs,
+    /// Print one JSON document.
     #[arg(long)]
     json: bool,
 }
 
+/// What `eval --json` prints.
 #[derive(Debug, Serialize)]
-struct Row {
-    agents: usize,
-    episodes: usize,
+pub struct EvalReport {
+    pub run: i64,
+    pub model: String,
+    pub suite: String,
+    pub episodes: usize,
     #[serde(rename = "CSR")]
-    csr: f64,
+    pub csr: f64,
     #[serde(rename = "ISR")]
-    isr: f64,
+    pub isr: Option<f64>,
     #[serde(rename = "SoC")]
-    soc: f64,
-    makespan: f64,
-    collisions: f64,
+    pub soc: f64,
+    pub makespan: f64,
+    #[serde(rename = "CR")]
+    pub cr: Option<f64>,
+    pub by_agents: Vec<Row>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub dynamic: Vec<report::DynamicRow>,
+    pub options: serde_json::Value,
+    pub seconds: f64,
 }
 
-#[derive(Debug, Serialize)]
-struct Report {
-    model: String,
-    suite: PathBuf,
-    target: String,
-    rows: Vec<Row>,
-    episodes: Vec<EpisodeReport>,
-    seconds: f64,
+/// The run store of a data folder.
+pub(crate) fn run_store(data_dir: &Path) -> Result<RunStore, Failure> {
+    RunStore::open(&data_dir.join("runs.db")).map_err(input)
 }
 
-fn instances(dir: &Path, limit: usize) -> Result<Vec<PathBuf>, Failure> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|e| input(anyhow!("{}: {e}", dir.display())))?
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .collect();
-    files.sort();
-    if limit > 0 {
-        files.truncate(limit);
-    }
-    if files.is_empty() {
-        return Err(input(anyhow!(
-            "{}: no instance files (*.json)",
-            dir.display()
-        )));
-    }
-    Ok(files)
+/// The report of a stored run.
+pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, Failure> {
+    let episodes = store.episodes(info.id).map_err(input)?;
+    let (rows, all) = report::by_agents(&episodes);
+    Ok(EvalReport {
+        run: info.id,
+        model: info.model.clone(),
+        suite: info.suite.clone(),
+        episodes: all.episodes,
+        csr: all.csr,
+        isr: all.isr,
+        soc: all.soc,
+        makespan: all.makespan,
+        cr: all.cr,
+        by_agents: rows,
+        dynamic: report::dynamic_rows(&episodes),
+        options: info.options.clone(),
+        seconds: info.seconds,
+    })
 }
 
-pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let path = Path::new(&args.model);
+/// Evaluates `model` on `suite_name` (or resumes run `resume`), storing every episode;
+/// returns the run's id.
+pub(crate) fn evaluate_model(
+    model_name: &str,
+    suite_name: &str,
+    resume: Option<i64>,
+    args: &ActingArgs,
+    data_dir: &Path,
+    quiet: bool,
+) -> Result<i64, Failure> {
+    let acting = args.acting()?;
+    let path = Path::new(model_name);
     let checkpoint_dir = if path.join(checkpoint::CARD_FILE).is_file() {
         path.to_path_buf()
     } else {
         let registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
-        registry.get(&args.model).map_err(input)?.path.clone()
+        registry.get(model_name).map_err(input)?.path.clone()
     };
     let backend: Backend = args
         .backend
@@ -101,83 +189,144 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
         .map_err(|e: String| input(anyhow!(e)))?;
     let device = backend.device().map_err(|e| input(anyhow!(e)))?;
     let (model, card) = checkpoint::load(&checkpoint_dir, None, &device).map_err(input)?;
-    let files = instances(&args.suite, args.limit)?;
-    let config = card.variant.model.clone();
-    let target = match args.target.as_str() {
-        "auto" => Target::ShortestPath,
-        "replan" => Target::Replan,
-        v => Target::Fixed(
-            v.parse()
-                .map_err(|_| input(anyhow!("--target `{v}`: a number or `auto`")))?,
-        ),
+    let mut suite = suite::resolve(suite_name, args.pogema.as_deref()).map_err(input)?;
+    if args.limit > 0 {
+        suite.instances.truncate(args.limit);
+    }
+    let mut store = run_store(data_dir)?;
+    let (run, todo) = match resume {
+        Some(id) => {
+            let done = store.done_episodes(id).map_err(input)?;
+            let todo: Vec<usize> = (0..suite.instances.len())
+                .filter(|i| done.binary_search(i).is_err())
+                .collect();
+            (id, todo)
+        }
+        None => {
+            let id = store
+                .create(&NewRun {
+                    model: model_name,
+                    checkpoint: &checkpoint_dir.display().to_string(),
+                    variant: &card.variant.name,
+                    suite: suite_name,
+                    pogema: suite.pogema.as_deref(),
+                    options: &args.options(),
+                    episodes: suite.instances.len(),
+                })
+                .map_err(input)?;
+            (id, (0..suite.instances.len()).collect())
+        }
     };
-    let mut policy = DtPolicy::new(model, device, &config, card.variant.reward, 0.0)
-        .with_mask_walls(args.mask_walls);
-    let started = std::time::Instant::now();
-    let bar = if std::io::stderr().is_terminal() {
-        ProgressBar::new(files.len() as u64)
+    let bar = if !quiet && std::io::stderr().is_terminal() {
+        ProgressBar::new(todo.len() as u64)
     } else {
         ProgressBar::hidden()
     };
-    let mut episodes = Vec::with_capacity(files.len());
-    for f in &files {
-        let inst = read_instance(f).map_err(input)?;
-        episodes.push(
-            rollout(&inst, &mut policy, target, config.obs_size)
-                .map_err(|e| Failure::Work(anyhow!("{}: {e}", f.display())))?,
-        );
-        bar.inc(1);
-    }
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} episodes ({per_sec}, eta {eta})",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_prefix(format!("run {run}: {model_name} on {suite_name}"));
+    let started = std::time::Instant::now();
+    let config = card.variant.model.clone();
+    let instances = suite.instances.clone();
+    let store_lock = Mutex::new(&mut store);
+    let on_wave = |episodes: &[crate::eval::Episode]| -> Result<(), String> {
+        let mut s = store_lock
+            .lock()
+            .map_err(|_| "run store lock".to_string())?;
+        s.put(run, &instances, episodes)
+            .map_err(|e| e.to_string())?;
+        bar.inc(episodes.len() as u64);
+        Ok(())
+    };
+    evaluate(
+        &suite.instances,
+        &todo,
+        &model,
+        &device,
+        &config,
+        card.variant.reward,
+        &acting,
+        &on_wave,
+    )
+    .map_err(|e| {
+        Failure::Work(anyhow!(
+            "run {run}: {e} (resume with `dtzoo eval --resume {run}`)"
+        ))
+    })?;
     bar.finish_and_clear();
-    let mut groups: BTreeMap<usize, Vec<&EpisodeReport>> = BTreeMap::new();
-    for e in &episodes {
-        groups.entry(e.agents).or_default().push(e);
-    }
-    let rows: Vec<Row> = groups
+    store
+        .finish(run, started.elapsed().as_secs_f64())
+        .map_err(|e| Failure::Work(e.into()))?;
+    Ok(run)
+}
+
+/// The text of a run's report.
+pub(crate) fn report_text(r: &EvalReport) -> String {
+    let body: Vec<Vec<String>> = r
+        .by_agents
         .iter()
-        .map(|(&agents, es)| {
-            let m = |f: &dyn Fn(&EpisodeReport) -> f64| {
-                es.iter().map(|e| f(e)).sum::<f64>() / es.len() as f64
-            };
-            Row {
-                agents,
-                episodes: es.len(),
-                csr: m(&|e| e.metrics.csr),
-                isr: m(&|e| e.metrics.isr),
-                soc: m(&|e| e.metrics.soc as f64),
-                makespan: m(&|e| e.metrics.makespan as f64),
-                collisions: m(&|e| e.metrics.collisions as f64),
-            }
+        .map(|row| {
+            vec![
+                row.agents.to_string(),
+                row.episodes.to_string(),
+                format!("{:.3}", row.csr),
+                row.isr.map_or("-".into(), |v| format!("{v:.3}")),
+                format!("{:.1}", row.soc),
+                format!("{:.1}", row.makespan),
+                row.cr.map_or("-".into(), |v| format!("{v:.3}")),
+            ]
         })
         .collect();
-    let report = Report {
-        model: args.model.clone(),
-        suite: args.suite.clone(),
-        target: args.target.clone(),
-        rows,
-        episodes,
-        seconds: started.elapsed().as_secs_f64(),
-    };
-    output(args.json, &report, || {
-        let mut t = format!(
-            "{} on {} ({:.1} s)\n{:>6} {:>8} {:>6} {:>6} {:>8} {:>8} {:>10}\n",
-            report.model,
-            report.suite.display(),
-            report.seconds,
-            "agents",
-            "episodes",
-            "CSR",
-            "ISR",
-            "SoC",
-            "makespan",
-            "collisions"
-        );
-        for r in &report.rows {
-            t += &format!(
-                "{:>6} {:>8} {:>6.3} {:>6.3} {:>8.1} {:>8.1} {:>10.1}\n",
-                r.agents, r.episodes, r.csr, r.isr, r.soc, r.makespan, r.collisions
-            );
+    let mut t = format!(
+        "run {}: {} on {} ({} episodes, {:.1} s)\n",
+        r.run, r.model, r.suite, r.episodes, r.seconds
+    );
+    t += &report::table(
+        &["agents", "episodes", "CSR", "ISR", "SoC", "makespan", "CR"],
+        &body,
+        false,
+    );
+    if !r.dynamic.is_empty() {
+        t += "\ngoal changes (MS: makespan, SR: success rate, CR: collision rate)\n";
+        t += &report::dynamic_table(&r.dynamic, false);
+    }
+    t
+}
+
+pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let (model, suite, acting) = match args.resume {
+        Some(id) => {
+            let info = run_store(data_dir)?.run(id).map_err(input)?;
+            let mut acting = args.acting.clone();
+            let o = &info.options;
+            let text =
+                |k: &str, d: &str| o.get(k).and_then(|v| v.as_str()).unwrap_or(d).to_string();
+            acting.target = text("target", "auto");
+            acting.window = text("window", "chunked");
+            acting.mask_walls = o
+                .get("mask_walls")
+                .and_then(|v| v.as_bool())
+                .unwrap_or(false);
+            acting.sample = o.get("sample").and_then(|v| v.as_bool()).unwrap_or(false);
+            acting.temperature =
+                o.get("temperature").and_then(|v| v.as_f64()).unwrap_or(1.0) as f32;
+            acting.seed = o.get("seed").and_then(|v| v.as_u64()).unwrap_or(0);
+            acting.limit = o.get("limit").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
+            (info.model, info.suite, acting)
         }
-        t
-    })
+        None => (
+            args.model.clone().unwrap_or_default(),
+            args.suite.clone().unwrap_or_default(),
+            args.acting.clone(),
+        ),
+    };
+    let id = evaluate_model(&model, &suite, args.resume, &acting, data_dir, args.json)?;
+    let store = run_store(data_dir)?;
+    let info = store.run(id).map_err(input)?;
+    let report = report_of(&store, &info)?;
+    output(args.json, &report, || report_text(&report))
 }

@@ -1,10 +1,13 @@
 //! The command line: clap definitions and the code behind each command. `main.rs` only
 //! parses, calls [`run`], prints what comes back and exits with its code.
 
+mod compare;
 mod env;
 mod eval;
 mod expert;
 mod map;
+mod quickstart;
+mod runs;
 mod store;
 mod train;
 mod zoo;
@@ -49,8 +52,19 @@ pub enum Command {
     Train(train::TrainArgs),
     /// The zoo of trained models: list, show, remove.
     Zoo(zoo::ZooArgs),
-    /// A zoo model's agents on a folder of instances: CSR, ISR, SoC by agent count.
+    /// A zoo model's agents on a suite: every episode into the run store, CSR, ISR, SoC,
+    /// makespan, CR by agent count.
     Eval(eval::EvalArgs),
+    /// Runs side by side (with POGEMA's published baselines and plots); --variants A,B
+    /// evaluates what is missing.
+    Compare(compare::CompareArgs),
+    /// The evaluation runs in the run store.
+    Runs(runs::RunsArgs),
+    /// An episode of a run as an animated SVG.
+    Render(runs::RenderArgs),
+    /// The whole pipeline in minutes: collect tiny, train tiny, evaluate it and the
+    /// shipped model, compare.
+    Quickstart(quickstart::QuickstartArgs),
 }
 
 /// What a command prints on stdout.
@@ -127,6 +141,10 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
         Command::Train(args) => train::run(args, &cli.data_dir),
         Command::Zoo(args) => zoo::run(args, &cli.data_dir),
         Command::Eval(args) => eval::run(args, &cli.data_dir),
+        Command::Compare(args) => compare::run(args, &cli.data_dir),
+        Command::Runs(args) => runs::list(args, &cli.data_dir),
+        Command::Render(args) => runs::render(args, &cli.data_dir),
+        Command::Quickstart(args) => quickstart::run(args, &cli.data_dir),
     }
 }
 

@@ -300,6 +300,15 @@ impl World {
         self.on_target
     }
 
+    /// The step (counting the first as 1) from which agent `i` has stood on its goal
+    /// without a break; `None` while it is off its goal.
+    pub fn solve_time(&self, i: usize) -> Option<u64> {
+        match self.solved_since[i] {
+            UNSOLVED => None,
+            s => Some(u64::from(s) + 1),
+        }
+    }
+
     /// Collisions among agents so far.
     pub fn collisions(&self) -> u64 {
         self.collisions

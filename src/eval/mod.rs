@@ -1,8 +1,16 @@
 //! Evaluation: Decision Transformer agents acting in the simulator, each from its own
-//! observation window and history.
+//! observation window and history; suites of instances; the run store; reports and
+//! renders.
 
+pub mod plot;
 mod policy;
+pub mod render;
+pub mod report;
 mod rollout;
+pub mod runs;
+pub mod suite;
 
-pub use policy::{DtPolicy, Target};
-pub use rollout::{EpisodeReport, rollout};
+pub use policy::{Choice, DtPolicy, Target, Window, shortest_path_return};
+pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
+pub use runs::{RunInfo, RunStore};
+pub use suite::Suite;

@@ -1,12 +1,63 @@
-//! Decentralised acting with a trained Decision Transformer: every agent keeps its own
-//! last K steps (observation, return-to-go, action, timestep); all agents of an episode
-//! are one batch per step; each return-to-go target starts at `target` and is lowered
-//! by every reward the agent receives (DESIGN.md).
+//! Decentralised acting with a trained Decision Transformer: every agent (a *lane*)
+//! keeps its own history of at most K steps (observation, return-to-go, action,
+//! timestep); the agents of one or several episodes are one batch per step; each
+//! return-to-go starts at a target and is lowered by every reward the agent receives
+//! (DESIGN.md). A key/value cache makes a step cost its new tokens only.
 
-use crate::env::{Observations, PLANES, Plane, RewardScheme, StepEvent};
-use crate::model::{ACTIONS, DecisionTransformer, Input};
-use burn::tensor::{Device, Tensor, TensorData};
+use crate::env::{Observation, Observations, PLANES, Plane, RewardScheme, StepEvent};
+use crate::model::{ACTIONS, DecisionTransformer, Input, KvCache};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use dtzoo_mapf::Action;
+use rand::Rng;
+use std::fmt;
+use std::str::FromStr;
+
+/// What an agent's history keeps when its K steps are full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Window {
+    /// The last K − 1 steps: every prediction sees K steps (the whole context is
+    /// recomputed at each step from then on).
+    Sliding,
+    /// Nothing: a new history every K steps, as training cuts trajectories into chunks
+    /// of K (each step costs its new tokens only).
+    #[default]
+    Chunked,
+    /// The last K/2 steps: histories of K/2..K steps, recomputed every K/2 steps.
+    Half,
+}
+
+impl Window {
+    /// Steps kept when a history of `k` steps is full.
+    pub fn keep(self, k: usize) -> usize {
+        match self {
+            Window::Sliding => k - 1,
+            Window::Chunked => 0,
+            Window::Half => k / 2,
+        }
+    }
+}
+
+impl FromStr for Window {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sliding" => Ok(Window::Sliding),
+            "chunked" => Ok(Window::Chunked),
+            "half" => Ok(Window::Half),
+            _ => Err(format!("unknown window `{s}` (chunked, half, sliding)")),
+        }
+    }
+}
+
+impl fmt::Display for Window {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Window::Sliding => "sliding",
+            Window::Chunked => "chunked",
+            Window::Half => "half",
+        })
+    }
+}
 
 /// Where each agent's return-to-go starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,22 +98,57 @@ impl Target {
     }
 }
 
-/// The most likely action (by `logits`, one per action) that does not move into an
-/// obstacle of the agent's window; cells off the map are obstacles there.
-fn best_free_action(view: &crate::env::Observation<'_>, logits: &[f32]) -> i64 {
+/// Whether `action` keeps clear of the obstacles in the agent's window (waiting always
+/// does; cells off the map are obstacles there).
+fn is_free(view: &Observation<'_>, action: Action) -> bool {
     let c = (view.size() - 1) / 2;
-    let free = |action: Action| {
-        let (dr, dc) = action.delta();
-        let (r, col) = (c as i32 + dr, c as i32 + dc);
-        let inside =
-            r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
-        !inside || !view.get(Plane::Obstacles, r as usize, col as usize)
-    };
-    Action::ALL
-        .into_iter()
-        .filter(|&action| free(action))
-        .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
-        .map_or(0, |x| i64::from(x.index()))
+    let (dr, dc) = action.delta();
+    let (r, col) = (c as i32 + dr, c as i32 + dc);
+    let inside = r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
+    !inside || !view.get(Plane::Obstacles, r as usize, col as usize)
+}
+
+/// How an agent turns its logits into an action.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Choice {
+    /// Never a move into an obstacle the agent sees (the paper's agents may).
+    pub mask_walls: bool,
+    /// Sample from softmax(logits / temperature) instead of taking the most likely.
+    pub temperature: Option<f32>,
+}
+
+impl Choice {
+    /// The action for one agent: greedy, or sampled with `rng` when a temperature is set.
+    pub fn pick(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
+        let allowed = |a: Action| !self.mask_walls || is_free(view, a);
+        match self.temperature {
+            None => Action::ALL
+                .into_iter()
+                .filter(|&a| allowed(a))
+                .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
+                .unwrap_or(Action::Wait),
+            Some(temp) => {
+                let temp = temp.max(1e-3);
+                let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let mut weights = [0.0f32; ACTIONS];
+                for a in Action::ALL {
+                    if allowed(a) {
+                        weights[a.index() as usize] =
+                            ((logits[a.index() as usize] - top) / temp).exp();
+                    }
+                }
+                let total: f32 = weights.iter().sum();
+                let mut u = rng.random::<f32>() * total;
+                for a in Action::ALL {
+                    u -= weights[a.index() as usize];
+                    if u < 0.0 {
+                        return a;
+                    }
+                }
+                Action::Wait
+            }
+        }
+    }
 }
 
 pub struct DtPolicy {
@@ -72,32 +158,29 @@ pub struct DtPolicy {
     obs_len: usize,
     max_timestep: usize,
     scheme: RewardScheme,
-    target: f32,
-    agents: usize,
-    /// Steps in each agent's history (≤ context).
+    window: Window,
+    lanes: usize,
+    /// Steps in each lane's history (≤ context).
     len: usize,
-    /// The episode step of the newest history entry's observation.
+    /// The episode step of the next observation.
     t: usize,
-    /// `[agents, K, obs_len]`, `[agents, K]`, ...: oldest first.
+    /// `[lanes, K, obs_len]`, `[lanes, K]`, ...: oldest first.
     obs: Vec<f32>,
     rtg: Vec<f32>,
     actions: Vec<i64>,
     steps: Vec<i64>,
-    /// Each agent's current return-to-go.
+    /// Each lane's current return-to-go.
     returns: Vec<f32>,
-    /// Never choose a move into an obstacle (or off the map) the agent can see.
-    mask_walls: bool,
+    /// Keys and values of the history's tokens (its last action's excepted).
+    cache: KvCache,
 }
 
 impl DtPolicy {
-    /// `model` acting for episodes of `agents` agents; `target` is the return-to-go each
-    /// agent starts with.
     pub fn new(
         model: DecisionTransformer,
         device: Device,
         config: &crate::model::ModelConfig,
         scheme: RewardScheme,
-        target: f32,
     ) -> DtPolicy {
         DtPolicy {
             model,
@@ -106,8 +189,8 @@ impl DtPolicy {
             obs_len: PLANES * config.obs_size * config.obs_size,
             max_timestep: config.max_timestep,
             scheme,
-            target,
-            agents: 0,
+            window: Window::default(),
+            lanes: 0,
             len: 0,
             t: 0,
             obs: Vec::new(),
@@ -115,135 +198,173 @@ impl DtPolicy {
             actions: Vec::new(),
             steps: Vec::new(),
             returns: Vec::new(),
-            mask_walls: false,
+            cache: KvCache::default(),
         }
     }
 
-    /// Acting option: the best action among those not into a visible obstacle.
-    pub fn with_mask_walls(mut self, on: bool) -> DtPolicy {
-        self.mask_walls = on;
+    /// What a full history keeps (see [`Window`]).
+    pub fn with_window(mut self, window: Window) -> DtPolicy {
+        self.window = window;
         self
     }
 
-    /// Forgets the histories: a new episode begins, each agent starting from its own
-    /// return-to-go target (see [`Target`]).
-    pub fn reset_with(&mut self, targets: &[f32]) {
-        self.reset(targets.len());
-        self.returns.copy_from_slice(targets);
-    }
-
-    /// Forgets the histories: a new episode of `agents` agents begins.
-    pub fn reset(&mut self, agents: usize) {
-        let k = self.context;
-        self.agents = agents;
+    /// Forgets the histories: new episodes begin, one lane per agent, each starting from
+    /// its return-to-go target.
+    pub fn reset(&mut self, targets: &[f32]) {
+        let (k, lanes) = (self.context, targets.len());
+        self.lanes = lanes;
         self.len = 0;
         self.t = 0;
-        self.obs = vec![0.0; agents * k * self.obs_len];
-        self.rtg = vec![0.0; agents * k];
-        self.actions = vec![0; agents * k];
-        self.steps = vec![0; agents * k];
-        self.returns = vec![self.target; agents];
+        self.obs = vec![0.0; lanes * k * self.obs_len];
+        self.rtg = vec![0.0; lanes * k];
+        self.actions = vec![0; lanes * k];
+        self.steps = vec![0; lanes * k];
+        self.returns = targets.to_vec();
+        self.cache.clear();
     }
 
-    /// Shifts every history one step left when it is full.
+    pub fn lanes(&self) -> usize {
+        self.lanes
+    }
+
+    /// Makes room for the new step when the histories are full, keeping what the
+    /// window keeps; the cache then has to be rebuilt from the kept steps.
     fn push_slot(&mut self) -> usize {
         let k = self.context;
-        if self.len < k {
-            self.len += 1;
-            return self.len - 1;
+        if self.len == k {
+            let keep = self.window.keep(k);
+            let n = self.obs_len;
+            for a in 0..self.lanes {
+                let from = k - keep;
+                self.obs
+                    .copy_within((a * k + from) * n..(a + 1) * k * n, a * k * n);
+                self.rtg.copy_within(a * k + from..(a + 1) * k, a * k);
+                self.actions.copy_within(a * k + from..(a + 1) * k, a * k);
+                self.steps.copy_within(a * k + from..(a + 1) * k, a * k);
+            }
+            self.len = keep;
+            self.cache.clear();
         }
-        for a in 0..self.agents {
-            self.obs.copy_within(
-                a * k * self.obs_len + self.obs_len..(a + 1) * k * self.obs_len,
-                a * k * self.obs_len,
-            );
-            self.rtg.copy_within(a * k + 1..(a + 1) * k, a * k);
-            self.actions.copy_within(a * k + 1..(a + 1) * k, a * k);
-            self.steps.copy_within(a * k + 1..(a + 1) * k, a * k);
-        }
-        k - 1
+        self.len += 1;
+        self.len - 1
     }
 
-    /// The joint action for the current observations (greedy: each agent's most likely
-    /// action).
-    pub fn act(&mut self, observations: &Observations, out: &mut [Action]) {
-        let (k, n, agents) = (self.context, self.obs_len, self.agents);
-        assert_eq!(
-            observations.agents(),
-            agents,
-            "reset() with the episode's agent count first"
+    /// Slots `from..to` of every lane as model input.
+    fn input(&self, from: usize, to: usize) -> Input {
+        let (k, n, lanes, s) = (self.context, self.obs_len, self.lanes, to - from);
+        let mut obs = Vec::with_capacity(lanes * s * n);
+        let (mut rtg, mut act, mut time) = (
+            Vec::with_capacity(lanes * s),
+            Vec::with_capacity(lanes * s),
+            Vec::with_capacity(lanes * s),
         );
-        let slot = self.push_slot();
-        for a in 0..agents {
-            let at = a * k + slot;
-            observations
-                .agent(a)
-                .write_f32(&mut self.obs[at * n..(at + 1) * n]);
-            self.rtg[at] = self.returns[a];
-            self.actions[at] = 0;
-            self.steps[at] = self.t.min(self.max_timestep - 1) as i64;
+        for a in 0..lanes {
+            obs.extend_from_slice(&self.obs[(a * k + from) * n..(a * k + to) * n]);
+            rtg.extend_from_slice(&self.rtg[a * k + from..a * k + to]);
+            act.extend_from_slice(&self.actions[a * k + from..a * k + to]);
+            time.extend_from_slice(&self.steps[a * k + from..a * k + to]);
         }
         let d = &self.device;
-        let input = Input {
-            observations: Tensor::from_data(TensorData::new(self.obs.clone(), [agents, k, n]), d),
-            returns_to_go: Tensor::from_data(TensorData::new(self.rtg.clone(), [agents, k, 1]), d),
-            actions: Tensor::from_data(TensorData::new(self.actions.clone(), [agents, k]), d),
-            timesteps: Tensor::from_data(TensorData::new(self.steps.clone(), [agents, k]), d),
-        };
-        // The prediction at the newest step; positions after it are ignored (causal).
-        let logits = self.model.forward(input).narrow(1, slot, 1);
-        let best: Vec<i64> = if self.mask_walls {
-            let values: Vec<f32> = logits
-                .into_data()
-                .convert::<f32>()
-                .try_to_vec::<f32>()
-                .unwrap_or_default();
-            (0..agents)
-                .map(|a| {
-                    best_free_action(
-                        &observations.agent(a),
-                        &values[a * ACTIONS..(a + 1) * ACTIONS],
-                    )
-                })
-                .collect()
-        } else {
-            logits
-                .argmax(2)
-                .into_data()
-                .convert::<i64>()
-                .try_to_vec::<i64>()
-                .unwrap_or_default()
-        };
-        for (a, o) in out.iter_mut().enumerate().take(agents) {
-            let i = best.get(a).copied().unwrap_or(0);
-            *o = Action::from_index(i as u8).unwrap_or(Action::Wait);
-            self.actions[a * k + slot] = i;
+        Input {
+            observations: Tensor::from_data(TensorData::new(obs, [lanes, s, n]), d),
+            returns_to_go: Tensor::from_data(TensorData::new(rtg, [lanes, s, 1]), d),
+            actions: Tensor::from_data(TensorData::new(act, [lanes, s]), d),
+            timesteps: Tensor::from_data(TensorData::new(time, [lanes, s]), d),
         }
     }
 
-    /// Sets every agent's current return-to-go (for [`Target::Replan`]).
-    pub fn set_returns(&mut self, returns: &[f32]) {
-        self.returns.copy_from_slice(returns);
+    /// Every lane's action logits (`[lanes × 5]`) for the current observations, given
+    /// as one [`Observations`] per episode in lane order. Call [`DtPolicy::record`]
+    /// with the actions taken before the next call.
+    pub fn logits(&mut self, observations: &[&Observations]) -> Vec<f32> {
+        let (k, n) = (self.context, self.obs_len);
+        let given: usize = observations.iter().map(|o| o.agents()).sum();
+        assert_eq!(given, self.lanes, "reset() with one target per agent first");
+        let slot = self.push_slot();
+        let mut lane = 0;
+        for o in observations {
+            for i in 0..o.agents() {
+                let at = lane * k + slot;
+                o.agent(i).write_f32(&mut self.obs[at * n..(at + 1) * n]);
+                self.rtg[at] = self.returns[lane];
+                self.actions[at] = 0;
+                self.steps[at] = self.t.min(self.max_timestep - 1) as i64;
+                lane += 1;
+            }
+        }
+        let logits = if self.cache.is_empty() {
+            let input = self.input(0, slot + 1);
+            self.model.forward_step(input, 0, &mut self.cache)
+        } else {
+            let input = self.input(slot - 1, slot + 1);
+            self.model.forward_step(input, 2, &mut self.cache)
+        };
+        logits
+            .into_data()
+            .convert::<f32>()
+            .try_to_vec::<f32>()
+            .unwrap_or_else(|_| vec![0.0; self.lanes * ACTIONS])
     }
 
-    /// Replaces the actions `act` chose for the newest step by those actually taken (an
-    /// LLM's, an expert's): the histories then hold what happened.
-    pub fn record_actions(&mut self, joint: &[Action]) {
+    /// The actions taken at the newest step (the DT's, an LLM's, an expert's): the
+    /// histories hold what happened.
+    pub fn record(&mut self, joint: &[Action]) {
         if self.len == 0 {
             return;
         }
         let slot = self.len - 1;
-        for (a, &action) in joint.iter().enumerate().take(self.agents) {
+        for (a, &action) in joint.iter().enumerate().take(self.lanes) {
             self.actions[a * self.context + slot] = i64::from(action.index());
         }
     }
 
-    /// Tells the policy what the joint action did: lowers each return-to-go by its reward.
+    /// Sets one lane's current return-to-go (replanned targets, new goals).
+    pub fn set_return(&mut self, lane: usize, value: f32) {
+        self.returns[lane] = value;
+    }
+
+    /// Tells the policy what the joint action did: lowers each return-to-go by its
+    /// reward, and the next step begins.
     pub fn observe(&mut self, events: &[StepEvent]) {
         for (r, &e) in self.returns.iter_mut().zip(events) {
             *r -= self.scheme.step_reward(e);
         }
         self.t += 1;
+    }
+
+    /// Keeps the lanes whose `keep` is true (the agents of episodes still running).
+    pub fn retain(&mut self, keep: &[bool]) {
+        if keep.iter().all(|&x| x) {
+            return;
+        }
+        let (k, n) = (self.context, self.obs_len);
+        let rows: Vec<usize> = (0..self.lanes).filter(|&a| keep[a]).collect();
+        for (to, &from) in rows.iter().enumerate() {
+            if to != from {
+                self.obs
+                    .copy_within(from * k * n..(from + 1) * k * n, to * k * n);
+                self.rtg.copy_within(from * k..(from + 1) * k, to * k);
+                self.actions.copy_within(from * k..(from + 1) * k, to * k);
+                self.steps.copy_within(from * k..(from + 1) * k, to * k);
+                self.returns[to] = self.returns[from];
+            }
+        }
+        let lanes = rows.len();
+        self.obs.truncate(lanes * k * n);
+        self.rtg.truncate(lanes * k);
+        self.actions.truncate(lanes * k);
+        self.steps.truncate(lanes * k);
+        self.returns.truncate(lanes);
+        self.lanes = lanes;
+        if lanes == 0 {
+            self.cache.clear();
+        } else if !self.cache.is_empty() {
+            let index: Vec<i64> = rows.iter().map(|&r| r as i64).collect();
+            self.cache.select(Tensor::<1, Int>::from_data(
+                TensorData::new(index, [lanes]),
+                &self.device,
+            ));
+        }
     }
 }
 
@@ -253,18 +374,23 @@ mod tests {
     use crate::env::{Observer, OnTarget, World};
     use crate::model::ModelConfig;
     use dtzoo_mapf::generate::{GenSpec, MapKind};
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
 
-    /// Acting step by step (histories, return-to-go bookkeeping, the newest slot) must
-    /// predict what the model predicts on the whole sequence at once, as in training.
+    fn argmax(v: &[f32]) -> i64 {
+        (0..v.len()).max_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap() as i64
+    }
+
+    /// Acting step by step (histories, the cache, the window, return-to-go bookkeeping)
+    /// must predict what the model predicts on the whole history at once, as in
+    /// training: for every window, past the context's length too.
     #[test]
-    fn acting_step_by_step_predicts_what_the_model_predicts_on_the_sequence() {
+    fn acting_step_by_step_predicts_what_the_model_predicts_on_the_history() {
         let device = Device::flex();
         let config = ModelConfig {
             d_model: 16,
             layers: 2,
             heads: 2,
-            context: 12,
+            context: 6,
             max_timestep: 64,
             ..ModelConfig::default()
         };
@@ -280,70 +406,175 @@ mod tests {
         };
         let instance = dtzoo_mapf::generate::instance(&spec, "t").expect("an instance");
         let n = instance.agents();
-        let mut policy = DtPolicy::new(
+        let olen = PLANES * config.obs_size * config.obs_size;
+        let t_max = 16;
+        for window in [Window::Sliding, Window::Chunked, Window::Half] {
+            let mut policy = DtPolicy::new(
+                model.clone(),
+                device.clone(),
+                &config,
+                RewardScheme::Standard,
+            )
+            .with_window(window);
+            let targets = [15.0f32, 17.0, 19.0];
+            policy.reset(&targets);
+            let mut world = World::new(&instance, OnTarget::Nothing);
+            let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
+            let mut obs = Observations::new(n, config.obs_size);
+            let mut events = vec![StepEvent::default(); n];
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+            let (mut seq_obs, mut seq_rtg, mut seq_act) = (
+                vec![0.0f32; n * t_max * olen],
+                vec![0.0f32; n * t_max],
+                vec![0i64; n * t_max],
+            );
+            let mut returns = targets.to_vec();
+            let mut len = 0;
+            for t in 0..t_max {
+                observer.observe_all(&world, &mut obs);
+                let logits = policy.logits(&[&obs]);
+                let joint: Vec<Action> = (0..n)
+                    .map(|_| Action::ALL[rng.random_range(0..5)])
+                    .collect();
+                policy.record(&joint);
+                for a in 0..n {
+                    let at = a * t_max + t;
+                    obs.agent(a)
+                        .write_f32(&mut seq_obs[at * olen..(at + 1) * olen]);
+                    seq_rtg[at] = returns[a];
+                    seq_act[at] = i64::from(joint[a].index());
+                }
+                // The history the window leaves: steps start..=t.
+                if len == config.context {
+                    len = window.keep(config.context);
+                }
+                len += 1;
+                let start = t + 1 - len;
+                let pick = |v: &[f32], w: usize| -> Vec<f32> {
+                    (0..n)
+                        .flat_map(|a| v[(a * t_max + start) * w..(a * t_max + t + 1) * w].to_vec())
+                        .collect()
+                };
+                let steps: Vec<i64> = (0..n).flat_map(|_| start as i64..=t as i64).collect();
+                let input = Input {
+                    observations: Tensor::from_data(
+                        TensorData::new(pick(&seq_obs, olen), [n, len, olen]),
+                        &device,
+                    ),
+                    returns_to_go: Tensor::from_data(
+                        TensorData::new(pick(&seq_rtg, 1), [n, len, 1]),
+                        &device,
+                    ),
+                    actions: Tensor::from_data(
+                        TensorData::new(
+                            (0..n)
+                                .flat_map(|a| {
+                                    seq_act[a * t_max + start..a * t_max + t + 1].to_vec()
+                                })
+                                .collect::<Vec<_>>(),
+                            [n, len],
+                        ),
+                        &device,
+                    ),
+                    timesteps: Tensor::from_data(TensorData::new(steps, [n, len]), &device),
+                };
+                let whole: Vec<f32> = model
+                    .forward(input)
+                    .narrow(1, len - 1, 1)
+                    .into_data()
+                    .try_to_vec::<f32>()
+                    .unwrap();
+                for a in 0..n {
+                    let (got, want) = (
+                        &logits[a * ACTIONS..(a + 1) * ACTIONS],
+                        &whole[a * ACTIONS..(a + 1) * ACTIONS],
+                    );
+                    assert!(
+                        got.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-4),
+                        "{window} step {t} agent {a}: {got:?} vs {want:?}"
+                    );
+                    assert_eq!(argmax(got), argmax(want));
+                }
+                world.step(&joint, &mut events).unwrap();
+                policy.observe(&events);
+                for (r, e) in returns.iter_mut().zip(&events) {
+                    *r -= RewardScheme::Standard.step_reward(*e);
+                }
+            }
+        }
+    }
+
+    /// Dropping an episode's lanes leaves the others' predictions as they were.
+    #[test]
+    fn retained_lanes_predict_as_if_alone() {
+        let device = Device::flex();
+        let config = ModelConfig {
+            d_model: 16,
+            layers: 2,
+            heads: 2,
+            context: 4,
+            max_timestep: 64,
+            ..ModelConfig::default()
+        };
+        let model = DecisionTransformer::new(&config, &device);
+        let instance = |seed| {
+            let spec = GenSpec {
+                kind: MapKind::Random,
+                width: 8,
+                height: 8,
+                density: 0.1,
+                agents: 2,
+                seed,
+                max_steps: 64,
+            };
+            dtzoo_mapf::generate::instance(&spec, "r").expect("an instance")
+        };
+        let (a, b) = (instance(1), instance(2));
+        let mut both = DtPolicy::new(
             model.clone(),
             device.clone(),
             &config,
             RewardScheme::Standard,
-            0.0,
         );
-        let targets = [15.0f32, 17.0, 19.0];
-        policy.reset_with(&targets);
-        let mut world = World::new(&instance, OnTarget::Nothing);
-        let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
-        let mut obs = Observations::new(n, config.obs_size);
-        let mut events = vec![StepEvent::default(); n];
-        let mut chosen = vec![Action::Wait; n];
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let olen = PLANES * config.obs_size * config.obs_size;
-        let t_max = 10;
-        let (mut seq_obs, mut seq_rtg, mut seq_act, mut stepwise) = (
-            vec![0.0f32; n * t_max * olen],
-            vec![0.0f32; n * t_max],
-            vec![0i64; n * t_max],
-            vec![0i64; n * t_max],
+        let mut alone = DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard);
+        both.reset(&[10.0, 11.0, 12.0, 13.0]);
+        alone.reset(&[12.0, 13.0]);
+        let mut observer_a = Observer::new(a.grid(), config.obs_size).unwrap();
+        let mut observer_b = Observer::new(b.grid(), config.obs_size).unwrap();
+        let (wa, wb) = (
+            World::new(&a, OnTarget::Nothing),
+            World::new(&b, OnTarget::Nothing),
         );
-        let mut returns = targets.to_vec();
-        for t in 0..t_max {
-            observer.observe_all(&world, &mut obs);
-            policy.act(&obs, &mut chosen);
-            let joint: Vec<Action> = (0..n)
-                .map(|_| Action::ALL[rng.random_range(0..5)])
-                .collect();
-            policy.record_actions(&joint);
-            for a in 0..n {
-                let at = a * t_max + t;
-                obs.agent(a)
-                    .write_f32(&mut seq_obs[at * olen..(at + 1) * olen]);
-                seq_rtg[at] = returns[a];
-                seq_act[at] = i64::from(joint[a].index());
-                stepwise[at] = i64::from(chosen[a].index());
-            }
-            world.step(&joint, &mut events).unwrap();
-            policy.observe(&events);
-            for (r, e) in returns.iter_mut().zip(&events) {
-                *r -= RewardScheme::Standard.step_reward(*e);
+        let mut oa = Observations::new(2, config.obs_size);
+        let mut ob = Observations::new(2, config.obs_size);
+        observer_a.observe_all(&wa, &mut oa);
+        observer_b.observe_all(&wb, &mut ob);
+        let events = [StepEvent::default(); 4];
+        for t in 0..7 {
+            let l_both = if t < 3 {
+                both.logits(&[&oa, &ob])
+            } else {
+                both.logits(&[&ob])
+            };
+            let l_alone = alone.logits(&[&ob]);
+            let from = if t < 3 { 2 * ACTIONS } else { 0 };
+            let got = &l_both[from..from + 2 * ACTIONS];
+            assert!(
+                got.iter().zip(&l_alone).all(|(x, y)| (x - y).abs() < 1e-4),
+                "step {t}"
+            );
+            both.record(&[Action::Up; 4]);
+            alone.record(&[Action::Up; 2]);
+            both.observe(&events[..both.lanes()]);
+            alone.observe(&events[..2]);
+            if t == 2 {
+                both.retain(&[false, false, true, true]);
             }
         }
-        let steps: Vec<i64> = (0..n * t_max).map(|i| (i % t_max) as i64).collect();
-        let input = Input {
-            observations: Tensor::from_data(TensorData::new(seq_obs, [n, t_max, olen]), &device),
-            returns_to_go: Tensor::from_data(TensorData::new(seq_rtg, [n, t_max, 1]), &device),
-            actions: Tensor::from_data(TensorData::new(seq_act, [n, t_max]), &device),
-            timesteps: Tensor::from_data(TensorData::new(steps, [n, t_max]), &device),
-        };
-        let whole: Vec<i64> = model
-            .forward(input)
-            .argmax(2)
-            .into_data()
-            .convert::<i64>()
-            .try_to_vec::<i64>()
-            .unwrap();
-        assert_eq!(whole, stepwise);
     }
 
     /// With `mask_walls`, an agent in a corridor never bumps into the walls it sees,
-    /// whatever the (random) model prefers.
+    /// whatever the (random) model prefers, greedy or sampled.
     #[test]
     fn masked_agents_never_walk_into_visible_walls() {
         let device = Device::flex();
@@ -368,18 +599,30 @@ mod tests {
                 max_steps: 40,
             };
             let instance = dtzoo_mapf::generate::instance(&spec, "m").expect("an instance");
-            let mut policy =
-                DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard, 0.0)
-                    .with_mask_walls(true);
-            policy.reset_with(&[10.0, 10.0]);
+            let choice = Choice {
+                mask_walls: true,
+                temperature: (seed % 2 == 1).then_some(2.0),
+            };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let mut policy = DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard);
+            policy.reset(&[10.0, 10.0]);
             let mut world = World::new(&instance, OnTarget::Nothing);
             let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
             let mut obs = Observations::new(2, config.obs_size);
             let mut events = vec![StepEvent::default(); 2];
-            let mut joint = vec![Action::Wait; 2];
             while !world.is_done() {
                 observer.observe_all(&world, &mut obs);
-                policy.act(&obs, &mut joint);
+                let logits = policy.logits(&[&obs]);
+                let joint: Vec<Action> = (0..2)
+                    .map(|a| {
+                        choice.pick(
+                            &logits[a * ACTIONS..(a + 1) * ACTIONS],
+                            &obs.agent(a),
+                            &mut rng,
+                        )
+                    })
+                    .collect();
+                policy.record(&joint);
                 world.step(&joint, &mut events).unwrap();
                 policy.observe(&events);
                 assert!(

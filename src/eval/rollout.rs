@@ -1,60 +1,282 @@
-//! One episode of DT agents on an instance.
+//! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
+//! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{DtPolicy, Target, shortest_path_return};
-use crate::env::{EpisodeMetrics, Observations, Observer, OnTarget, StepEvent, World};
+use super::policy::{Choice, DtPolicy, Target, Window, shortest_path_return};
+use crate::env::{
+    EpisodeMetrics, Observations, Observer, OnTarget, RewardScheme, StepEvent, World,
+};
+use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
+use burn::tensor::Device;
 use dtzoo_mapf::distance::DistanceField;
-use dtzoo_mapf::{Action, Instance};
+use dtzoo_mapf::{Action, Instance, Pos};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::Serialize;
+use std::collections::HashMap;
 
+/// How the agents act.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Acting {
+    pub target: Target,
+    pub window: Window,
+    pub choice: Choice,
+    /// Seeds the sampling (with `choice.temperature`); episode i uses seed + i.
+    pub seed: u64,
+    /// Episodes played together as one batch (of the same agent count).
+    pub wave: usize,
+}
+
+impl Default for Acting {
+    fn default() -> Self {
+        Acting {
+            target: Target::ShortestPath,
+            window: Window::default(),
+            choice: Choice::default(),
+            seed: 0,
+            wave: 16,
+        }
+    }
+}
+
+/// One agent at the end of an episode.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct AgentOutcome {
+    /// On its goal at the end.
+    pub solved: bool,
+    /// The step (counting the first as 1) from which it stayed on its goal, or the
+    /// episode's length.
+    pub solve_time: u64,
+    /// Shortest-path distance from its start to its (first) goal.
+    pub start_distance: Option<u32>,
+    /// Shortest-path distance from where it ended to its (last) goal.
+    pub final_distance: Option<u32>,
+    /// Its moves cancelled by other agents.
+    pub collisions: u32,
+}
+
+/// One played episode: its metrics, each agent's outcome and every joint action.
 #[derive(Debug, Clone, Serialize)]
-pub struct EpisodeReport {
+pub struct Episode {
+    /// The instance's index in the suite.
+    pub index: usize,
     pub instance: String,
     pub agents: usize,
     #[serde(flatten)]
     pub metrics: EpisodeMetrics,
+    #[serde(skip)]
+    pub outcomes: Vec<AgentOutcome>,
+    /// `actions[t * agents + i]`: agent i's action index at step t.
+    #[serde(skip)]
+    pub actions: Vec<u8>,
 }
 
-/// Plays `instance` to its end (all on their goals, or `max_steps`) with `policy`.
-pub fn rollout(
-    instance: &Instance,
-    policy: &mut DtPolicy,
-    target: Target,
-    obs_size: usize,
-) -> Result<EpisodeReport, String> {
-    let n = instance.agents();
-    let mut world = World::new(instance, OnTarget::Nothing);
-    let mut observer = Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?;
-    let mut obs = Observations::new(n, obs_size);
-    let mut events = vec![StepEvent::default(); n];
-    let mut joint = vec![Action::Wait; n];
-    policy.reset_with(&target.for_instance(instance));
-    let fields: Vec<DistanceField> = if target == Target::Replan {
-        instance
-            .goals()
-            .iter()
-            .map(|&g| DistanceField::new(instance.grid(), g))
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let mut returns = vec![0.0f32; n];
-    while !world.is_done() {
-        observer.observe_all(&world, &mut obs);
-        if !fields.is_empty() {
-            for ((r, f), &p) in returns.iter_mut().zip(&fields).zip(world.positions()) {
-                *r = shortest_path_return(f.get(p));
-            }
-            policy.set_returns(&returns);
-        }
-        policy.act(&obs, &mut joint);
-        world.step(&joint, &mut events).map_err(|e| e.to_string())?;
-        policy.observe(&events);
+/// One running episode of a wave.
+struct Play<'a> {
+    index: usize,
+    instance: &'a Instance,
+    world: World,
+    observer: Observer,
+    obs: Observations,
+    events: Vec<StepEvent>,
+    joint: Vec<Action>,
+    actions: Vec<u8>,
+    collisions: Vec<u32>,
+    fields: HashMap<Pos, DistanceField>,
+    rng: ChaCha8Rng,
+}
+
+impl Play<'_> {
+    fn distance(&mut self, goal: Pos, from: Pos) -> Option<u32> {
+        let grid = self.instance.grid();
+        self.fields
+            .entry(goal)
+            .or_insert_with(|| DistanceField::new(grid, goal))
+            .get(from)
     }
-    Ok(EpisodeReport {
-        instance: instance.name().to_string(),
-        agents: n,
-        metrics: world.metrics(),
-    })
+
+    fn finish(mut self) -> Episode {
+        let metrics = self.world.metrics();
+        let n = self.instance.agents();
+        let ep_length = u64::from(metrics.ep_length);
+        let outcomes = (0..n)
+            .map(|i| {
+                let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
+                let start = self.instance.starts()[i];
+                let first_goal = self.instance.goals()[i];
+                let solve_time = self.world.solve_time(i).unwrap_or(ep_length);
+                AgentOutcome {
+                    solved: p == g,
+                    solve_time,
+                    start_distance: self.distance(first_goal, start),
+                    final_distance: self.distance(g, p),
+                    collisions: self.collisions[i],
+                }
+            })
+            .collect();
+        Episode {
+            index: self.index,
+            instance: self.instance.name().to_string(),
+            agents: n,
+            metrics,
+            outcomes,
+            actions: self.actions,
+        }
+    }
+}
+
+/// Plays `wave` (indices into the suite and their instances, all of one agent count
+/// for a full batch, though any mix works) to the end with `policy`.
+pub fn play_wave(
+    wave: &[(usize, &Instance)],
+    policy: &mut DtPolicy,
+    acting: &Acting,
+    obs_size: usize,
+) -> Result<Vec<Episode>, String> {
+    let mut plays = Vec::with_capacity(wave.len());
+    let mut targets = Vec::new();
+    for &(index, instance) in wave {
+        let n = instance.agents();
+        let observer = Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?;
+        targets.extend(acting.target.for_instance(instance));
+        plays.push(Play {
+            index,
+            instance,
+            world: World::new(instance, OnTarget::Nothing),
+            observer,
+            obs: Observations::new(n, obs_size),
+            events: vec![StepEvent::default(); n],
+            joint: vec![Action::Wait; n],
+            actions: Vec::with_capacity(n * instance.max_steps() as usize),
+            collisions: vec![0; n],
+            fields: HashMap::new(),
+            rng: ChaCha8Rng::seed_from_u64(acting.seed.wrapping_add(index as u64)),
+        });
+    }
+    policy.reset(&targets);
+    let mut done = Vec::with_capacity(wave.len());
+    let mut events = Vec::new();
+    while !plays.is_empty() {
+        if acting.target == Target::Replan {
+            let mut lane = 0;
+            for p in &mut plays {
+                for i in 0..p.instance.agents() {
+                    let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
+                    policy.set_return(lane, shortest_path_return(p.distance(goal, pos)));
+                    lane += 1;
+                }
+            }
+        }
+        for p in &mut plays {
+            p.observer.observe_all(&p.world, &mut p.obs);
+        }
+        let views: Vec<&Observations> = plays.iter().map(|p| &p.obs).collect();
+        let logits = policy.logits(&views);
+        let mut lane = 0;
+        let mut joint = Vec::with_capacity(policy.lanes());
+        for p in &mut plays {
+            for i in 0..p.instance.agents() {
+                let l = &logits[lane * ACTIONS..(lane + 1) * ACTIONS];
+                p.joint[i] = acting.choice.pick(l, &p.obs.agent(i), &mut p.rng);
+                lane += 1;
+            }
+            joint.extend_from_slice(&p.joint);
+        }
+        policy.record(&joint);
+        events.clear();
+        let mut keep = Vec::with_capacity(policy.lanes());
+        let mut new_goals = Vec::new();
+        let mut lane = 0;
+        for p in &mut plays {
+            let n = p.instance.agents();
+            let before: Vec<Pos> = p.world.goals().to_vec();
+            let over = p
+                .world
+                .step(&p.joint, &mut p.events)
+                .map_err(|e| e.to_string())?;
+            p.actions.extend(p.joint.iter().map(|a| a.index()));
+            for (c, e) in p.collisions.iter_mut().zip(&p.events) {
+                *c += u32::from(e.cancel().is_some_and(crate::env::Cancel::is_collision));
+            }
+            events.extend_from_slice(&p.events);
+            keep.extend(std::iter::repeat_n(!over, n));
+            for (i, &old) in before.iter().enumerate() {
+                let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
+                if goal != old {
+                    new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
+                }
+            }
+            lane += n;
+        }
+        policy.observe(&events);
+        // A new goal: a shortest-path target restarts at what the new path earns.
+        if acting.target == Target::ShortestPath {
+            for (lane, value) in new_goals {
+                policy.set_return(lane, value);
+            }
+        }
+        policy.retain(&keep);
+        let (running, over): (Vec<_>, Vec<_>) = plays.into_iter().partition(|p| !p.world.is_done());
+        done.extend(over.into_iter().map(Play::finish));
+        plays = running;
+    }
+    done.sort_by_key(|e| e.index);
+    Ok(done)
+}
+
+/// Plays the instances of `suite` at `todo` (indices): waves of `acting.wave` episodes
+/// of one agent count, in parallel across the cores, each wave with its own copy of the
+/// model; `on_wave` gets each wave's episodes as it ends (to store them). The result is
+/// in suite order and does not depend on the number of threads.
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate(
+    suite: &[Instance],
+    todo: &[usize],
+    model: &DecisionTransformer,
+    device: &Device,
+    config: &ModelConfig,
+    scheme: RewardScheme,
+    acting: &Acting,
+    on_wave: &(dyn Fn(&[Episode]) -> Result<(), String> + Sync),
+) -> Result<Vec<Episode>, String> {
+    let mut by_agents: Vec<(usize, &Instance)> = todo
+        .iter()
+        .filter_map(|&i| suite.get(i).map(|inst| (i, inst)))
+        .collect();
+    by_agents.sort_by_key(|&(i, inst)| (inst.agents(), i));
+    // Waves never mix agent counts: a wave's episodes are alike in length.
+    let mut waves: Vec<&[(usize, &Instance)]> = Vec::new();
+    let mut rest = &by_agents[..];
+    while let Some(&(_, first)) = rest.first() {
+        let same = rest
+            .iter()
+            .take(acting.wave.max(1))
+            .take_while(|(_, i)| i.agents() == first.agents())
+            .count();
+        let (wave, tail) = rest.split_at(same);
+        waves.push(wave);
+        rest = tail;
+    }
+    let results: Vec<Result<Vec<Episode>, String>> = waves
+        .par_iter()
+        .map_init(
+            || {
+                DtPolicy::new(model.clone(), device.clone(), config, scheme)
+                    .with_window(acting.window)
+            },
+            |policy, wave| {
+                let episodes = play_wave(wave, policy, acting, config.obs_size)?;
+                on_wave(&episodes)?;
+                Ok(episodes)
+            },
+        )
+        .collect();
+    let mut episodes = Vec::with_capacity(todo.len());
+    for r in results {
+        episodes.extend(r?);
+    }
+    episodes.sort_by_key(|e| e.index);
+    Ok(episodes)
 }
 
 #[cfg(test)]
@@ -71,5 +293,67 @@ mod tests {
         assert!((t[0] - 19.1).abs() < 1e-5 && t[1] == 0.0, "{t:?}");
         assert_eq!(Target::Replan.for_instance(&inst), t);
         assert_eq!(Target::Fixed(7.0).for_instance(&inst), vec![7.0, 7.0]);
+    }
+
+    /// A wave plays each episode as it would be played alone, and a whole suite gives
+    /// the same episodes whatever the wave size.
+    #[test]
+    fn waves_play_each_episode_as_alone() {
+        use dtzoo_mapf::generate::{GenSpec, MapKind};
+        let device = Device::flex();
+        let config = ModelConfig {
+            d_model: 16,
+            layers: 2,
+            heads: 2,
+            context: 8,
+            max_timestep: 64,
+            ..ModelConfig::default()
+        };
+        let model = DecisionTransformer::new(&config, &device);
+        let suite: Vec<Instance> = (0..5)
+            .map(|seed| {
+                let spec = GenSpec {
+                    kind: MapKind::Random,
+                    width: 8,
+                    height: 8,
+                    density: 0.1,
+                    agents: 2 + (seed as usize % 2),
+                    seed,
+                    max_steps: 20 + 3 * seed as u32,
+                };
+                dtzoo_mapf::generate::instance(&spec, format!("w{seed}")).unwrap()
+            })
+            .collect();
+        let run = |wave| {
+            let acting = Acting {
+                wave,
+                choice: Choice {
+                    temperature: Some(1.0),
+                    ..Choice::default()
+                },
+                seed: 3,
+                ..Acting::default()
+            };
+            let todo: Vec<usize> = (0..suite.len()).collect();
+            evaluate(
+                &suite,
+                &todo,
+                &model,
+                &device,
+                &config,
+                RewardScheme::Standard,
+                &acting,
+                &|_| Ok(()),
+            )
+            .unwrap()
+        };
+        let (one, all) = (run(1), run(8));
+        assert_eq!(one.len(), 5);
+        for (a, b) in one.iter().zip(&all) {
+            assert_eq!(
+                (a.index, &a.actions, a.metrics),
+                (b.index, &b.actions, b.metrics)
+            );
+        }
     }
 }

@@ -104,6 +104,56 @@ impl Attention {
         let y = attention(part(0), part(1), part(2), None, None, options);
         self.proj.forward(y.swap_dims(1, 2).reshape([b, t, d]))
     }
+
+    /// [`Attention::forward`] for `m` new tokens after the `past` ones whose keys and
+    /// values are given (`[B, H, T, d/h]` each): new token i sees the past and new
+    /// tokens 0..=i. Returns the output and the keys and values of all T + m tokens.
+    pub fn forward_cached(
+        &self,
+        x: Tensor<3>,
+        past: Option<(Tensor<4>, Tensor<4>)>,
+    ) -> (Tensor<3>, (Tensor<4>, Tensor<4>)) {
+        let [b, m, d] = x.dims();
+        let h = self.heads;
+        let qkv = self
+            .qkv
+            .forward(x)
+            .reshape([b, m, 3, h, d / h])
+            .permute([2, 0, 3, 1, 4]);
+        let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, m, d / h]);
+        let (q, k, v) = (part(0), part(1), part(2));
+        let (k, v, mask) = match past {
+            None => (k, v, None),
+            Some((pk, pv)) => {
+                let t = pk.dims()[2];
+                // An explicit mask: backends align `is_causal` differently when the
+                // query is shorter than the keys.
+                let device = q.device();
+                let blocked: Vec<bool> = (0..m)
+                    .flat_map(|i| (0..t + m).map(move |j| j > t + i))
+                    .collect();
+                let mask = Tensor::<4, Bool>::from_data(
+                    burn::tensor::TensorData::new(blocked, [1, 1, m, t + m]),
+                    &device,
+                )
+                .expand([b, h, m, t + m]);
+                (
+                    Tensor::cat(vec![pk, k], 2),
+                    Tensor::cat(vec![pv, v], 2),
+                    Some(mask),
+                )
+            }
+        };
+        let options = AttentionModuleOptions {
+            is_causal: mask.is_none(),
+            ..Default::default()
+        };
+        let y = attention(q, k.clone(), v.clone(), mask, None, options);
+        (
+            self.proj.forward(y.swap_dims(1, 2).reshape([b, m, d])),
+            (k, v),
+        )
+    }
 }
 
 /// A pre-norm transformer block: x + attn(ln(x)), then x + mlp(ln(x)).
@@ -136,6 +186,51 @@ impl Block {
             .fc_out
             .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
         x + self.dropout.forward(m)
+    }
+
+    /// [`Block::forward`] for new tokens after cached ones (see
+    /// [`Attention::forward_cached`]).
+    pub fn forward_cached(
+        &self,
+        x: Tensor<3>,
+        past: Option<(Tensor<4>, Tensor<4>)>,
+    ) -> (Tensor<3>, (Tensor<4>, Tensor<4>)) {
+        let (a, kv) = self.attn.forward_cached(self.ln1.forward(x.clone()), past);
+        let x = x + a;
+        let m = self
+            .fc_out
+            .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
+        (x + m, kv)
+    }
+}
+
+/// The keys and values of every layer for the tokens an agent's model has seen:
+/// acting step by step costs the new tokens only, not the whole context again.
+#[derive(Debug, Clone, Default)]
+pub struct KvCache {
+    layers: Vec<(Tensor<4>, Tensor<4>)>,
+}
+
+impl KvCache {
+    /// Tokens cached (0 when empty).
+    pub fn tokens(&self) -> usize {
+        self.layers.first().map_or(0, |(k, _)| k.dims()[2])
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.layers.is_empty()
+    }
+
+    pub fn clear(&mut self) {
+        self.layers.clear();
+    }
+
+    /// Keeps the sequences (rows of the batch) at `rows`, in that order.
+    pub fn select(&mut self, rows: Tensor<1, Int>) {
+        for (k, v) in &mut self.layers {
+            *k = k.clone().select(0, rows.clone());
+            *v = v.clone().select(0, rows.clone());
+        }
     }
 }
 
@@ -190,8 +285,9 @@ impl DecisionTransformer {
         }
     }
 
-    /// Action logits `[B, K, 5]`, read from each step's observation token.
-    pub fn forward(&self, input: Input) -> Tensor<3> {
+    /// The interleaved tokens `[B, 3K, d]` (R_0, s_0, a_0, R_1, ...), each plus its
+    /// step's timestep embedding.
+    fn embed(&self, input: Input) -> Tensor<3> {
         let [b, k, n] = input.observations.dims();
         let time = self
             .embed_timestep
@@ -205,10 +301,19 @@ impl DecisionTransformer {
             .embed_rtg
             .forward(input.returns_to_go.div_scalar(self.rtg_scale));
         let act = self.embed_action.forward(input.actions);
-        // [B, K, 3, d] → [B, 3K, d]: R_0, s_0, a_0, R_1, ...
-        let tokens =
-            Tensor::stack::<4>(vec![rtg + time.clone(), obs + time.clone(), act + time], 2)
-                .reshape([b, 3 * k, d]);
+        // [B, K, 3, d] → [B, 3K, d]
+        Tensor::stack::<4>(vec![rtg + time.clone(), obs + time.clone(), act + time], 2).reshape([
+            b,
+            3 * k,
+            d,
+        ])
+    }
+
+    /// Action logits `[B, K, 5]`, read from each step's observation token.
+    pub fn forward(&self, input: Input) -> Tensor<3> {
+        let [b, k, _] = input.observations.dims();
+        let tokens = self.embed(input);
+        let d = tokens.dims()[2];
         let mut x = self.dropout.forward(self.ln_in.forward(tokens));
         for block in &self.blocks {
             x = block.forward(x);
@@ -222,6 +327,31 @@ impl DecisionTransformer {
         self.head.forward(x)
     }
 
+    /// Acting incrementally: the action logits `[B, 5]` at the last step of `input`,
+    /// whose tokens from index `first` on are new (the earlier ones are in `cache`,
+    /// which gains the new ones). The last step's action token is not used.
+    ///
+    /// With an empty cache, `first` = 0 (a whole history); after a step, `input` holds
+    /// that step and the new one and `first` = 2: the new tokens are the last action,
+    /// the new return-to-go and observation. Exactly [`DecisionTransformer::forward`]
+    /// on the whole history (a test checks it).
+    pub fn forward_step(&self, input: Input, first: usize, cache: &mut KvCache) -> Tensor<2> {
+        let tokens = self.embed(input);
+        let [b, t, d] = tokens.dims();
+        let tokens = tokens.narrow(1, first, t - 1 - first);
+        let mut x = self.ln_in.forward(tokens);
+        let past = std::mem::take(&mut cache.layers);
+        let mut past = past.into_iter().map(Some).collect::<Vec<_>>();
+        past.resize(self.blocks.len(), None);
+        for (block, p) in self.blocks.iter().zip(past) {
+            let (y, kv) = block.forward_cached(x, p);
+            x = y;
+            cache.layers.push(kv);
+        }
+        let m = x.dims()[1];
+        let last = self.ln_out.forward(x.narrow(1, m - 1, 1)).reshape([b, d]);
+        self.head.forward(last)
+    }
     /// Mean cross-entropy over the real (`mask` true) steps, and how many of them the
     /// arg-max action got right.
     pub fn loss(&self, input: Input, mask: Tensor<2, Bool>) -> (Tensor<1>, Tensor<1, Int>) {
@@ -329,6 +459,80 @@ mod tests {
             values(lb.slice([0..3, 4..6])),
             "steps 4, 5 do"
         );
+    }
+
+    /// Feeding a history step by step through the cache predicts, at every step, what
+    /// the whole-sequence forward predicts there.
+    #[test]
+    fn acting_through_the_cache_is_the_whole_sequence_forward() {
+        let device = Device::flex();
+        let c = tiny();
+        let model = DecisionTransformer::new(&c, &device);
+        let a = input(&c, 5, &device);
+        let whole = values(model.forward(a.clone()));
+        let steps = |from: usize, to: usize| Input {
+            observations: a.observations.clone().slice([0..3, from..to]),
+            returns_to_go: a.returns_to_go.clone().slice([0..3, from..to]),
+            actions: a.actions.clone().slice([0..3, from..to]),
+            timesteps: a.timesteps.clone().slice([0..3, from..to]),
+        };
+        let close = |x: &[f32], y: &[f32]| x.iter().zip(y).all(|(p, q)| (p - q).abs() < 1e-4);
+        let at = |t: usize| -> Vec<f32> {
+            (0..3)
+                .flat_map(|b| whole[(b * c.context + t) * ACTIONS..][..ACTIONS].to_vec())
+                .collect()
+        };
+        let mut cache = KvCache::default();
+        let first = model.forward_step(steps(0, 1), 0, &mut cache);
+        assert!(close(
+            &first.into_data().try_to_vec::<f32>().unwrap(),
+            &at(0)
+        ));
+        for t in 1..c.context {
+            let got = model.forward_step(steps(t - 1, t + 1), 2, &mut cache);
+            assert_eq!(cache.tokens(), 3 * t + 2);
+            let got = got.into_data().try_to_vec::<f32>().unwrap();
+            assert!(close(&got, &at(t)), "step {t}: {got:?} vs {:?}", at(t));
+        }
+        // A prefill of four steps at once, then one more step.
+        let mut cache = KvCache::default();
+        let got = model.forward_step(steps(0, 4), 0, &mut cache);
+        assert!(close(&got.into_data().try_to_vec::<f32>().unwrap(), &at(3)));
+        let got = model.forward_step(steps(3, 5), 2, &mut cache);
+        assert!(close(&got.into_data().try_to_vec::<f32>().unwrap(), &at(4)));
+        // Dropping a row keeps the others' histories.
+        cache.select(Tensor::from_data(
+            TensorData::new(vec![2i64, 0], [2]),
+            &device,
+        ));
+        let keep = |i: Tensor<3>| {
+            i.select(
+                0,
+                Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
+            )
+        };
+        let s = steps(4, 6);
+        let got = model.forward_step(
+            Input {
+                observations: keep(s.observations),
+                returns_to_go: keep(s.returns_to_go),
+                actions: s.actions.select(
+                    0,
+                    Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
+                ),
+                timesteps: s.timesteps.select(
+                    0,
+                    Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
+                ),
+            },
+            2,
+            &mut cache,
+        );
+        let want: Vec<f32> = [2usize, 0]
+            .iter()
+            .flat_map(|&b| whole[(b * c.context + 5) * ACTIONS..][..ACTIONS].to_vec())
+            .collect();
+        assert!(close(&got.into_data().try_to_vec::<f32>().unwrap(), &want));
     }
 
     #[test]

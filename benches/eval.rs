@@ -1,0 +1,71 @@
+//! Acting: one wave of episodes played to the end (the evaluator's inner loop), in
+//! agent-steps per second, for the `base` variant (paper size, untrained: every episode
+//! runs its whole budget) with the three history windows: `chunked` steps through the
+//! key/value cache, `sliding` recomputes the whole context every step once it is full.
+
+use burn::tensor::Device;
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use dtzoo::env::RewardScheme;
+use dtzoo::eval::{Acting, DtPolicy, Target, Window, play_wave};
+use dtzoo::model::DecisionTransformer;
+use dtzoo::train::Variant;
+use dtzoo_mapf::Instance;
+use dtzoo_mapf::generate::{GenSpec, MapKind};
+use std::path::Path;
+use std::time::Duration;
+
+fn suite(agents: usize, episodes: usize, steps: u32) -> Vec<Instance> {
+    (0..episodes as u64)
+        .map(|seed| {
+            let spec = GenSpec {
+                kind: MapKind::Random,
+                width: 20,
+                height: 20,
+                density: 0.2,
+                agents,
+                seed,
+                max_steps: steps,
+            };
+            dtzoo_mapf::generate::instance(&spec, format!("b{seed}")).expect("fits")
+        })
+        .collect()
+}
+
+fn acting(c: &mut Criterion) {
+    let device = Device::flex();
+    let v = Variant::find(Path::new("zoo/variants"), "base").expect("the base variant");
+    let model = DecisionTransformer::new(&v.model, &device);
+    let mut group = c.benchmark_group("wave");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(20))
+        .warm_up_time(Duration::from_secs(2));
+    // 8 episodes of 16 agents, 64 steps: past K = 50, so the windows differ.
+    let (agents, episodes, steps) = (16, 8, 64u32);
+    let instances = suite(agents, episodes, steps);
+    let wave: Vec<(usize, &Instance)> = instances.iter().enumerate().collect();
+    group.throughput(Throughput::Elements(
+        (agents * episodes) as u64 * u64::from(steps),
+    ));
+    for window in [Window::Chunked, Window::Half, Window::Sliding] {
+        let mut policy = DtPolicy::new(
+            model.clone(),
+            device.clone(),
+            &v.model,
+            RewardScheme::Standard,
+        )
+        .with_window(window);
+        let a = Acting {
+            target: Target::Replan,
+            window,
+            ..Acting::default()
+        };
+        group.bench_function(BenchmarkId::new("base/16x8", window.to_string()), |b| {
+            b.iter(|| play_wave(&wave, &mut policy, &a, v.model.obs_size).expect("plays"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, acting);
+criterion_main!(benches);

@@ -1,0 +1,146 @@
+//! `dtzoo compare`: runs side by side (terminal or Markdown), POGEMA's published
+//! baselines as extra rows, the paper's plots; `--variants A,B --suite S` evaluates
+//! what is missing first (the paper's reward-scheme comparison is
+//! `dtzoo compare --variants base,bonus --suite pogema-random`).
+
+use super::eval::{ActingArgs, evaluate_model, report_of, run_store};
+use super::{Failure, Output, input, output};
+use crate::eval::plot;
+use crate::eval::report::{self, Column};
+use crate::zoo::Registry;
+use anyhow::anyhow;
+use clap::Args;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// Run ids (`dtzoo runs` lists them).
+    runs: Vec<i64>,
+    /// Zoo variants (or model names) to compare on --suite: each variant's model, with
+    /// its newest run on the suite with the same acting options, evaluated now if none.
+    #[arg(long, value_delimiter = ',', requires = "suite")]
+    variants: Vec<String>,
+    /// The suite for --variants.
+    #[arg(long)]
+    suite: Option<String>,
+    /// POGEMA's published results (shared/benchmarks/pogema/published-baselines.csv):
+    /// added as rows when the runs are on a POGEMA suite.
+    #[arg(long, env = "DTZOO_BASELINES", hide_env_values = true)]
+    baselines: Option<PathBuf>,
+    /// A Markdown table instead of aligned text.
+    #[arg(long)]
+    markdown: bool,
+    /// Also write the plots (CSR and SoC against agents) to this SVG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    #[command(flatten)]
+    acting: ActingArgs,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
+}
+
+/// The zoo model that stands for `variant`: a model of that name, else the newest one
+/// trained from that variant.
+fn model_of(registry: &Registry, variant: &str) -> Result<String, Failure> {
+    if registry.get(variant).is_ok() {
+        return Ok(variant.to_string());
+    }
+    registry
+        .entries()
+        .into_iter()
+        .rev()
+        .find(|e| e.variant == variant)
+        .map(|e| e.name.clone())
+        .ok_or_else(|| {
+            input(anyhow!(
+                "no model of variant `{variant}` in the zoo: `dtzoo train --variant {variant}` first"
+            ))
+        })
+}
+
+pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let mut ids = args.runs.clone();
+    if !args.variants.is_empty() {
+        let suite = args.suite.clone().unwrap_or_default();
+        let registry = Registry::open(&args.acting.zoo, data_dir).map_err(input)?;
+        for v in &args.variants {
+            let model = model_of(&registry, v)?;
+            let options = args.acting_options();
+            let found = run_store(data_dir)?
+                .latest(&model, &suite, &options)
+                .map_err(input)?;
+            let id = match found {
+                Some(id) => id,
+                None => {
+                    eprintln!("evaluating {model} on {suite}");
+                    evaluate_model(&model, &suite, None, &args.acting, data_dir, args.json)?
+                }
+            };
+            ids.push(id);
+        }
+    }
+    if ids.is_empty() {
+        return Err(input(anyhow!("give run ids, or --variants A,B --suite S")));
+    }
+    let store = run_store(data_dir)?;
+    let mut columns = Vec::new();
+    let mut dynamic = Vec::new();
+    let mut pogema = None;
+    let mut reports = Vec::new();
+    for &id in &ids {
+        let info = store.run(id).map_err(input)?;
+        let r = report_of(&store, &info)?;
+        let label = format!("{} (run {id})", info.model);
+        if info.pogema.is_some() {
+            pogema = info.pogema.clone();
+        }
+        if !r.dynamic.is_empty() {
+            dynamic.push((label.clone(), r.dynamic.clone()));
+        }
+        columns.push(Column {
+            label,
+            rows: r.by_agents.clone(),
+        });
+        reports.push(r);
+    }
+    let mut baseline_cols = Vec::new();
+    if let (Some(kind), Some(path)) = (&pogema, &args.baselines) {
+        let b = report::read_baselines(path).map_err(|e| input(anyhow!(e)))?;
+        baseline_cols = report::baseline_columns(&b, kind);
+    }
+    let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
+    if let Some(path) = &args.plot {
+        let suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
+        plot::write_svg(path, &format!("dtzoo compare: {}", suites.join(", ")), &all)
+            .map_err(|e| Failure::Work(anyhow!(e)))?;
+    }
+    let value = json!({
+        "runs": ids,
+        "columns": columns,
+        "baselines": baseline_cols,
+        "dynamic": dynamic.iter().map(|(l, rows)| json!({"label": l, "rows": rows})).collect::<Vec<_>>(),
+        "plot": args.plot,
+    });
+    output(args.json, &value, || {
+        let mut t = report::comparison_table(&all, args.markdown);
+        for (label, rows) in &dynamic {
+            t += &format!("\n{label}: goal changes\n");
+            t += &report::dynamic_table(rows, args.markdown);
+        }
+        if pogema.is_some() && args.baselines.is_none() {
+            t += "\n(POGEMA suite: --baselines shared/benchmarks/pogema/published-baselines.csv adds the published rows)\n";
+        }
+        if let Some(p) = &args.plot {
+            t += &format!("\nplot: {}\n", p.display());
+        }
+        t
+    })
+}
+
+impl CompareArgs {
+    fn acting_options(&self) -> serde_json::Value {
+        self.acting.options()
+    }
+}

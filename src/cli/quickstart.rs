@@ -1,0 +1,113 @@
+//! `dtzoo quickstart`: the whole pipeline on the CI-sized defaults, in minutes. It runs
+//! the same commands a user would: collect `datasets/tiny.toml` with LaCAM, train the
+//! `tiny` variant, evaluate it and the shipped model on a built-in suite, compare.
+
+use super::{Cli, Failure, Output, input, run as run_command};
+use anyhow::anyhow;
+use clap::{Args, Parser};
+use std::path::{Path, PathBuf};
+
+/// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).
+const TINY_RECIPE: &str = include_str!("../../datasets/tiny.toml");
+
+#[derive(Debug, Args)]
+pub struct QuickstartArgs {
+    /// The suite both models play.
+    #[arg(long, default_value = "random-10")]
+    suite: String,
+    /// The repository's zoo folder (the `tiny` variant, the shipped model).
+    #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
+    zoo: PathBuf,
+    /// Print one JSON document (the comparison's).
+    #[arg(long)]
+    json: bool,
+}
+
+fn step(data_dir: &Path, args: &[&str]) -> Result<Output, Failure> {
+    let mut argv = vec!["dtzoo", "--data-dir"];
+    let dir = data_dir.to_string_lossy().to_string();
+    argv.push(&dir);
+    argv.extend_from_slice(args);
+    eprintln!("==> dtzoo {}", args.join(" "));
+    let cli = Cli::try_parse_from(&argv).map_err(|e| input(anyhow!("{e}")))?;
+    run_command(cli)
+}
+
+fn run_id(out: &Output) -> Result<String, Failure> {
+    match out {
+        Output::Json(v) => v
+            .get("run")
+            .and_then(|r| r.as_i64())
+            .map(|r| r.to_string())
+            .ok_or_else(|| Failure::Work(anyhow!("eval reported no run"))),
+        _ => Err(Failure::Work(anyhow!("eval reported no run"))),
+    }
+}
+
+pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
+    let started = std::time::Instant::now();
+    let recipe = if Path::new("datasets/tiny.toml").is_file() {
+        PathBuf::from("datasets/tiny.toml")
+    } else {
+        let p = data_dir.join("quickstart").join("tiny.toml");
+        std::fs::create_dir_all(data_dir.join("quickstart"))
+            .and_then(|_| std::fs::write(&p, TINY_RECIPE))
+            .map_err(|e| Failure::Work(anyhow!("{}: {e}", p.display())))?;
+        p
+    };
+    let zoo = args.zoo.to_string_lossy().to_string();
+    let recipe = recipe.to_string_lossy().to_string();
+    let db = data_dir.join("stores").join("tiny.db");
+    let db = db.to_string_lossy().to_string();
+    let collected = step(
+        data_dir,
+        &[
+            "collect", "--recipe", &recipe, "--expert", "lacam", "--db", &db,
+        ],
+    )?;
+    eprintln!("{collected}");
+    let trained = step(
+        data_dir,
+        &[
+            "train",
+            "--variant",
+            "tiny",
+            "--db",
+            &db,
+            "--name",
+            "quickstart-tiny",
+            "--force",
+            "--zoo",
+            &zoo,
+        ],
+    )?;
+    eprintln!("{trained}");
+    let mut runs = Vec::new();
+    for model in ["quickstart-tiny", "small"] {
+        let out = step(
+            data_dir,
+            &[
+                "eval",
+                "--model",
+                model,
+                "--suite",
+                &args.suite,
+                "--zoo",
+                &zoo,
+                "--json",
+            ],
+        )?;
+        runs.push(run_id(&out)?);
+    }
+    let mut compare = vec!["compare", runs[0].as_str(), runs[1].as_str(), "--zoo", &zoo];
+    if args.json {
+        compare.push("--json");
+    }
+    let out = step(data_dir, &compare)?;
+    eprintln!(
+        "quickstart done in {:.0} s: `dtzoo render --run {} --episode 0 --out episode.svg` draws an episode",
+        started.elapsed().as_secs_f64(),
+        runs[1]
+    );
+    Ok(out)
+}

@@ -1,0 +1,194 @@
+//! An episode as an animated SVG (SMIL, plays in any browser): the grid, each agent a
+//! coloured disc moving step by step, its goal a square of its colour (moving when the
+//! goal changes), its path a faint line, and a step counter.
+
+use crate::env::{OnTarget, StepEvent, World};
+use dtzoo_mapf::{Action, Instance, Pos};
+use std::fmt::Write;
+
+const CELL: f64 = 16.0;
+/// Seconds per step of the animation.
+const STEP_S: f64 = 0.25;
+
+/// Positions and goals of every agent at each step 0..=T of the replay.
+pub struct Trace {
+    pub positions: Vec<Vec<Pos>>,
+    pub goals: Vec<Vec<Pos>>,
+}
+
+/// Replays `actions` (agent action indices per step) on `instance`.
+pub fn trace(instance: &Instance, actions: &[Vec<u8>]) -> Result<Trace, String> {
+    let mut world = World::new(instance, OnTarget::Nothing);
+    let n = instance.agents();
+    let mut events = vec![StepEvent::default(); n];
+    let mut positions = vec![world.positions().to_vec()];
+    let mut goals = vec![world.goals().to_vec()];
+    for (t, step) in actions.iter().enumerate() {
+        if world.is_done() {
+            break;
+        }
+        let joint: Vec<Action> = step
+            .iter()
+            .map(|&a| Action::from_index(a).ok_or_else(|| format!("step {t}: action {a}")))
+            .collect::<Result<_, _>>()?;
+        world
+            .step(&joint, &mut events)
+            .map_err(|e| format!("step {t}: {e}"))?;
+        positions.push(world.positions().to_vec());
+        goals.push(world.goals().to_vec());
+    }
+    Ok(Trace { positions, goals })
+}
+
+fn colour(i: usize, n: usize) -> String {
+    format!("hsl({:.0},75%,45%)", 360.0 * i as f64 / n.max(1) as f64)
+}
+
+fn centre(p: Pos) -> (f64, f64) {
+    (
+        (f64::from(p.col) + 0.5) * CELL,
+        (f64::from(p.row) + 0.5) * CELL,
+    )
+}
+
+/// `values` for one coordinate across the steps, with the step's key times.
+fn animate(attr: &str, values: &[f64], dur: f64) -> String {
+    let v: Vec<String> = values.iter().map(|x| format!("{x:.1}")).collect();
+    format!(
+        r#"<animate attributeName="{attr}" values="{}" dur="{dur:.2}s" repeatCount="indefinite"/>"#,
+        v.join(";")
+    )
+}
+
+/// The animated SVG of an episode.
+pub fn svg(instance: &Instance, trace: &Trace, title: &str) -> String {
+    let grid = instance.grid();
+    let (w, h) = (
+        f64::from(grid.width()) * CELL,
+        f64::from(grid.height()) * CELL,
+    );
+    let n = instance.agents();
+    let steps = trace.positions.len();
+    let dur = (steps.max(2) - 1) as f64 * STEP_S;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {w} {}" width="{}" height="{}">"#,
+        h + 20.0,
+        w.max(320.0),
+        (h + 20.0) * w.max(320.0) / w
+    );
+    let _ = writeln!(s, "<title>{}</title>", escape(title));
+    let _ = writeln!(s, r##"<rect width="{w}" height="{h}" fill="#fafafa"/>"##);
+    for p in (0..grid.cells())
+        .map(|i| grid.pos(i))
+        .filter(|&p| grid.is_blocked(p))
+    {
+        let _ = writeln!(
+            s,
+            r##"<rect x="{}" y="{}" width="{CELL}" height="{CELL}" fill="#444"/>"##,
+            f64::from(p.col) * CELL,
+            f64::from(p.row) * CELL
+        );
+    }
+    for i in 0..n {
+        let c = colour(i, n);
+        let pts: Vec<String> = trace
+            .positions
+            .iter()
+            .map(|ps| {
+                let (x, y) = centre(ps[i]);
+                format!("{x:.1},{y:.1}")
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"<polyline points="{}" fill="none" stroke="{c}" stroke-opacity="0.3" stroke-width="2"/>"#,
+            pts.join(" ")
+        );
+        let gx: Vec<f64> = trace
+            .goals
+            .iter()
+            .map(|g| centre(g[i]).0 - CELL * 0.3)
+            .collect();
+        let gy: Vec<f64> = trace
+            .goals
+            .iter()
+            .map(|g| centre(g[i]).1 - CELL * 0.3)
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="none" stroke="{c}" stroke-width="2">{}{}</rect>"#,
+            gx[0],
+            gy[0],
+            CELL * 0.6,
+            CELL * 0.6,
+            animate("x", &gx, dur),
+            animate("y", &gy, dur)
+        );
+    }
+    for i in 0..n {
+        let c = colour(i, n);
+        let xs: Vec<f64> = trace.positions.iter().map(|p| centre(p[i]).0).collect();
+        let ys: Vec<f64> = trace.positions.iter().map(|p| centre(p[i]).1).collect();
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="{:.1}" fill="{c}"><title>agent {i}</title>{}{}</circle>"#,
+            xs[0],
+            ys[0],
+            CELL * 0.38,
+            animate("cx", &xs, dur),
+            animate("cy", &ys, dur)
+        );
+    }
+    // A step counter: one text per step, shown in its slot of the loop.
+    for t in 0..steps {
+        let on = if steps > 1 {
+            t as f64 / (steps - 1) as f64
+        } else {
+            0.0
+        };
+        let next = if steps > 1 {
+            ((t + 1) as f64 / (steps - 1) as f64).min(1.0)
+        } else {
+            1.0
+        };
+        let _ = writeln!(
+            s,
+            r#"<text x="4" y="{:.1}" font-family="monospace" font-size="12" opacity="0">step {t}<animate attributeName="opacity" values="0;1;0" keyTimes="0;{on:.4};{next:.4}" calcMode="discrete" dur="{dur:.2}s" repeatCount="indefinite"/></text>"#,
+            h + 15.0
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}
+
+fn escape(t: &str) -> String {
+    t.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dtzoo_mapf::format::json::parse_instance;
+
+    #[test]
+    fn a_render_animates_every_agent_over_every_step() {
+        let text = r#"{"name": "r", "grid": ["....", ".#..", "...."], "starts": [[0, 0], [2, 3]], "goals": [[0, 2], [2, 1]], "max_steps": 8}"#;
+        let inst = parse_instance(text, "r").unwrap();
+        let actions = vec![vec![4, 3], vec![4, 3]];
+        let tr = trace(&inst, &actions).unwrap();
+        assert_eq!(tr.positions.len(), 3);
+        assert_eq!(tr.positions[2], vec![Pos::new(0, 2), Pos::new(2, 1)]);
+        let svg = svg(&inst, &tr, "run 1 episode 0");
+        assert_eq!(svg.matches("<circle").count(), 2);
+        assert_eq!(svg.matches("step ").count(), 3);
+        assert!(
+            svg.contains(r#"values="8.0;24.0;40.0""#),
+            "agent 0 moves right twice"
+        );
+        assert!(trace(&inst, &[vec![9, 0]]).is_err());
+    }
+}

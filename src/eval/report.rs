@@ -1,0 +1,404 @@
+//! Reports: a run's figures by agent count (the paper's CSR, ISR, SoC, makespan, CR),
+//! the dynamic protocol's table, POGEMA's published baselines, and tables of several
+//! runs side by side (terminal or Markdown).
+
+use super::runs::EpisodeRow;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Means over a group of episodes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Row {
+    pub agents: usize,
+    pub episodes: usize,
+    #[serde(rename = "CSR")]
+    pub csr: f64,
+    #[serde(rename = "ISR")]
+    pub isr: Option<f64>,
+    #[serde(rename = "SoC")]
+    pub soc: f64,
+    pub makespan: f64,
+    /// Mean collision rate over the successful episodes (none: no success).
+    #[serde(rename = "CR")]
+    pub cr: Option<f64>,
+}
+
+impl Row {
+    /// The means of `episodes` (all of `agents` agents, or `agents` = 0 for a mix).
+    pub fn of(agents: usize, episodes: &[&EpisodeRow]) -> Row {
+        let n = episodes.len().max(1) as f64;
+        let mean = |f: &dyn Fn(&EpisodeRow) -> f64| episodes.iter().map(|e| f(e)).sum::<f64>() / n;
+        let rates: Vec<f64> = episodes
+            .iter()
+            .filter_map(|e| e.metrics.collision_rate)
+            .collect();
+        Row {
+            agents,
+            episodes: episodes.len(),
+            csr: mean(&|e| e.metrics.csr),
+            isr: Some(mean(&|e| e.metrics.isr)),
+            soc: mean(&|e| e.metrics.soc as f64),
+            makespan: mean(&|e| e.metrics.makespan as f64),
+            cr: (!rates.is_empty()).then(|| rates.iter().sum::<f64>() / rates.len() as f64),
+        }
+    }
+}
+
+/// A run's rows by agent count, and the means over all its episodes.
+pub fn by_agents(episodes: &[EpisodeRow]) -> (Vec<Row>, Row) {
+    let mut groups: BTreeMap<usize, Vec<&EpisodeRow>> = BTreeMap::new();
+    for e in episodes {
+        groups.entry(e.agents).or_default().push(e);
+    }
+    let rows = groups.iter().map(|(&a, es)| Row::of(a, es)).collect();
+    let all: Vec<&EpisodeRow> = episodes.iter().collect();
+    (rows, Row::of(0, &all))
+}
+
+/// The paper's Table 2 cell: one map size and agent count, one share of changed goals.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DynamicRow {
+    pub size: u16,
+    pub agents: usize,
+    /// "1/4" or "1/2" (or "k/n" for other shares).
+    pub changed: String,
+    pub episodes: usize,
+    /// Mean makespan.
+    #[serde(rename = "MS")]
+    pub ms: f64,
+    /// Success rate (CSR).
+    #[serde(rename = "SR")]
+    pub sr: f64,
+    #[serde(rename = "CR")]
+    pub cr: Option<f64>,
+}
+
+fn share(changed: usize, agents: usize) -> String {
+    match (changed * 4 == agents, changed * 2 == agents) {
+        (true, _) => "1/4".into(),
+        (_, true) => "1/2".into(),
+        _ => format!("{changed}/{agents}"),
+    }
+}
+
+/// The dynamic protocol's cells (episodes with goal changes only), by map size, agent
+/// count and changed share, densities pooled.
+pub fn dynamic_rows(episodes: &[EpisodeRow]) -> Vec<DynamicRow> {
+    let mut groups: BTreeMap<(u16, usize, String), Vec<&EpisodeRow>> = BTreeMap::new();
+    for e in episodes.iter().filter(|e| e.changed > 0) {
+        groups
+            .entry((e.width, e.agents, share(e.changed, e.agents)))
+            .or_default()
+            .push(e);
+    }
+    groups
+        .into_iter()
+        .map(|((size, agents, changed), es)| {
+            let r = Row::of(agents, &es);
+            DynamicRow {
+                size,
+                agents,
+                changed,
+                episodes: r.episodes,
+                ms: r.makespan,
+                sr: r.csr,
+                cr: r.cr,
+            }
+        })
+        .collect()
+}
+
+/// The dynamic table as the paper lays it out: a line per (size, agents), MS, SR, CR
+/// for a quarter and for a half of the goals changed.
+pub fn dynamic_table(rows: &[DynamicRow], markdown: bool) -> String {
+    let mut lines: BTreeMap<(u16, usize), [Option<&DynamicRow>; 2]> = BTreeMap::new();
+    for r in rows {
+        let slot = match r.changed.as_str() {
+            "1/4" => 0,
+            "1/2" => 1,
+            _ => continue,
+        };
+        lines.entry((r.size, r.agents)).or_default()[slot] = Some(r);
+    }
+    let header = [
+        "size", "agents", "MS 1/4", "SR 1/4", "CR 1/4", "MS 1/2", "SR 1/2", "CR 1/2",
+    ];
+    let body: Vec<Vec<String>> = lines
+        .iter()
+        .map(|(&(size, agents), cells)| {
+            let mut line = vec![format!("{size}×{size}"), agents.to_string()];
+            for c in cells {
+                match c {
+                    Some(r) => {
+                        line.push(format!("{:.1}", r.ms));
+                        line.push(format!("{:.2}", r.sr));
+                        line.push(r.cr.map_or("-".into(), |v| format!("{v:.3}")));
+                    }
+                    None => line.extend(["-".into(), "-".into(), "-".into()]),
+                }
+            }
+            line
+        })
+        .collect();
+    table(&header, &body, markdown)
+}
+
+/// One published result of POGEMA's benchmark.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Baseline {
+    pub suite: String,
+    pub algorithm: String,
+    pub agents: usize,
+    pub maps: usize,
+    #[serde(rename = "CSR")]
+    pub csr: f64,
+    #[serde(rename = "SoC")]
+    pub soc: f64,
+    pub makespan: f64,
+}
+
+/// Reads `published-baselines.csv` (suite,algorithm,num_agents,maps,CSR,SoC,makespan).
+pub fn read_baselines(path: &Path) -> Result<Vec<Baseline>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let bad = || {
+            format!(
+                "{} line {}: expected suite,algorithm,num_agents,maps,CSR,SoC,makespan",
+                path.display(),
+                n + 1
+            )
+        };
+        if f.len() != 7 {
+            return Err(bad());
+        }
+        out.push(Baseline {
+            suite: f[0].to_string(),
+            algorithm: f[1].to_string(),
+            agents: f[2].parse().map_err(|_| bad())?,
+            maps: f[3].parse().map_err(|_| bad())?,
+            csr: f[4].parse().map_err(|_| bad())?,
+            soc: f[5].parse().map_err(|_| bad())?,
+            makespan: f[6].parse().map_err(|_| bad())?,
+        });
+    }
+    Ok(out)
+}
+
+/// A table: aligned columns for the terminal, or a Markdown table; the first column is
+/// left-aligned, the others (figures) right-aligned.
+pub fn table(header: &[&str], body: &[Vec<String>], markdown: bool) -> String {
+    table_left(header, body, markdown, 1)
+}
+
+/// [`table`] with the first `left` columns left-aligned.
+pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: usize) -> String {
+    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for line in body {
+        for (w, cell) in width.iter_mut().zip(line) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let mut out = String::new();
+    let pad = |cell: &str, w: usize, left: bool| {
+        let n = w.saturating_sub(cell.chars().count());
+        if left {
+            format!("{cell}{}", " ".repeat(n))
+        } else {
+            format!("{}{cell}", " ".repeat(n))
+        }
+    };
+    let write_line = |out: &mut String, cells: Vec<String>| {
+        if markdown {
+            let _ = writeln!(out, "| {} |", cells.join(" | "));
+        } else {
+            let _ = writeln!(out, "{}", cells.join("  ").trim_end());
+        }
+    };
+    write_line(
+        &mut out,
+        header
+            .iter()
+            .enumerate()
+            .map(|(i, h)| pad(h, width[i], i < left))
+            .collect(),
+    );
+    if markdown {
+        let rule: Vec<String> = width
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| {
+                if i < left {
+                    "-".repeat(w.max(3))
+                } else {
+                    format!("{}:", "-".repeat(w.max(3) - 1))
+                }
+            })
+            .collect();
+        write_line(&mut out, rule);
+    }
+    for line in body {
+        write_line(
+            &mut out,
+            line.iter()
+                .enumerate()
+                .map(|(i, c)| pad(c, width[i], i < left))
+                .collect(),
+        );
+    }
+    out
+}
+
+/// A column of a comparison: a run (or a published algorithm) and its rows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Column {
+    pub label: String,
+    pub rows: Vec<Row>,
+}
+
+/// Runs and baselines side by side: a line per (agent count, entry), CSR, ISR, SoC,
+/// makespan, CR.
+pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
+    let mut agents: Vec<usize> = columns
+        .iter()
+        .flat_map(|c| c.rows.iter().map(|r| r.agents))
+        .collect();
+    agents.sort_unstable();
+    agents.dedup();
+    let mut body = Vec::new();
+    for a in agents {
+        for c in columns {
+            if let Some(r) = c.rows.iter().find(|r| r.agents == a) {
+                body.push(vec![
+                    a.to_string(),
+                    c.label.clone(),
+                    r.episodes.to_string(),
+                    format!("{:.3}", r.csr),
+                    r.isr.map_or("-".into(), |v| format!("{v:.3}")),
+                    format!("{:.1}", r.soc),
+                    format!("{:.1}", r.makespan),
+                    r.cr.map_or("-".into(), |v| format!("{v:.3}")),
+                ]);
+            }
+        }
+    }
+    table_left(
+        &[
+            "agents", "model", "episodes", "CSR", "ISR", "SoC", "makespan", "CR",
+        ],
+        &body,
+        markdown,
+        2,
+    )
+}
+
+/// Published baselines of `suite` as comparison columns.
+pub fn baseline_columns(baselines: &[Baseline], suite: &str) -> Vec<Column> {
+    let mut by_algo: BTreeMap<&str, Vec<Row>> = BTreeMap::new();
+    for b in baselines.iter().filter(|b| b.suite == suite) {
+        by_algo.entry(&b.algorithm).or_default().push(Row {
+            agents: b.agents,
+            episodes: b.maps,
+            csr: b.csr,
+            isr: None,
+            soc: b.soc,
+            makespan: b.makespan,
+            cr: None,
+        });
+    }
+    by_algo
+        .into_iter()
+        .map(|(a, rows)| Column {
+            label: format!("{a} (published)"),
+            rows,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::EpisodeMetrics;
+
+    fn episode(agents: usize, changed: usize, success: bool, makespan: u64) -> EpisodeRow {
+        EpisodeRow {
+            episode: 0,
+            instance: "e".into(),
+            agents,
+            width: 20,
+            height: 20,
+            density: 0.1,
+            changed,
+            metrics: EpisodeMetrics::new(
+                if success { agents } else { agents - 1 },
+                agents,
+                makespan * agents as u64,
+                makespan,
+                makespan as u32,
+                if success { 4 } else { 9 },
+            ),
+        }
+    }
+
+    #[test]
+    fn rows_average_by_agent_count_and_collision_rates_over_successes() {
+        let es = vec![
+            episode(8, 0, true, 20),
+            episode(8, 0, false, 40),
+            episode(16, 0, true, 10),
+        ];
+        let (rows, all) = by_agents(&es);
+        assert_eq!(rows.len(), 2);
+        assert_eq!((rows[0].agents, rows[0].episodes, rows[0].csr), (8, 2, 0.5));
+        assert_eq!(rows[0].makespan, 30.0);
+        assert_eq!(
+            rows[0].cr,
+            Some(4.0 / 20.0),
+            "the failed episode is not counted"
+        );
+        assert_eq!(all.episodes, 3);
+        let text = comparison_table(
+            &[Column {
+                label: "m".into(),
+                rows,
+            }],
+            true,
+        );
+        insta::assert_snapshot!(text);
+    }
+
+    #[test]
+    fn the_dynamic_table_has_a_line_per_size_and_agents() {
+        let es = vec![
+            episode(8, 2, true, 30),
+            episode(8, 4, false, 128),
+            episode(16, 4, true, 50),
+            episode(8, 0, true, 10),
+        ];
+        let rows = dynamic_rows(&es);
+        assert_eq!(rows.len(), 3, "the static episode is left out");
+        insta::assert_snapshot!(dynamic_table(&rows, false));
+    }
+
+    #[test]
+    fn the_shared_baselines_parse() {
+        let shared = std::env::var("DTZOO_SHARED").unwrap_or_else(|_| "../shared".into());
+        let path = Path::new(&shared).join("benchmarks/pogema/published-baselines.csv");
+        if !path.is_file() {
+            eprintln!("skipped: {} not found", path.display());
+            return;
+        }
+        let b = read_baselines(&path).unwrap();
+        let cols = baseline_columns(&b, "random");
+        assert!(cols.iter().any(|c| c.label.starts_with("SCRIMP")));
+        let scrimp = cols.iter().find(|c| c.label.starts_with("SCRIMP")).unwrap();
+        assert_eq!(scrimp.rows.len(), 6);
+        assert_eq!(scrimp.rows[0].csr, 1.0);
+    }
+}

@@ -1,0 +1,436 @@
+//! The run store (`DATA/runs.db`, SQLite): every evaluation run, its episodes' metrics,
+//! each agent's outcome, and each episode's instance and full action log, so that any
+//! episode (failures above all) can be replayed, rendered and mined.
+//!
+//! - `runs`: id, model, checkpoint, variant, suite, pogema (random/mazes or null),
+//!   options (JSON), status (running/done), episodes, seconds, created.
+//! - `episodes`: (run, episode) → instance name, agents, width, height, density,
+//!   changed (agents with a goal change), CSR, ISR, SoC, makespan, ep_length,
+//!   collisions, CR, the instance JSON, actions (one byte per agent and step).
+//! - `agents`: (run, episode, agent) → solved, solve_time, start/final distance,
+//!   collisions.
+
+use super::rollout::{AgentOutcome, Episode};
+use crate::env::EpisodeMetrics;
+use dtzoo_mapf::Instance;
+use dtzoo_mapf::format::json::{instance_to_string, parse_instance};
+use rusqlite::{Connection, OptionalExtension, params};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+pub const RUNS_SCHEMA_VERSION: i64 = 1;
+
+const SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL);
+CREATE TABLE IF NOT EXISTS runs (
+    id INTEGER PRIMARY KEY,
+    model TEXT NOT NULL,
+    checkpoint TEXT NOT NULL,
+    variant TEXT NOT NULL,
+    suite TEXT NOT NULL,
+    pogema TEXT,
+    options TEXT NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('running', 'done')),
+    episodes INTEGER NOT NULL,
+    seconds REAL NOT NULL DEFAULT 0,
+    created TEXT NOT NULL DEFAULT (datetime('now'))
+);
+CREATE TABLE IF NOT EXISTS episodes (
+    run INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
+    episode INTEGER NOT NULL,
+    instance TEXT NOT NULL,
+    agents INTEGER NOT NULL,
+    width INTEGER NOT NULL,
+    height INTEGER NOT NULL,
+    density REAL NOT NULL,
+    changed INTEGER NOT NULL,
+    csr REAL NOT NULL,
+    isr REAL NOT NULL,
+    soc INTEGER NOT NULL,
+    makespan INTEGER NOT NULL,
+    ep_length INTEGER NOT NULL,
+    collisions INTEGER NOT NULL,
+    cr REAL,
+    instance_json TEXT NOT NULL,
+    actions BLOB NOT NULL,
+    PRIMARY KEY (run, episode)
+);
+CREATE TABLE IF NOT EXISTS agents (
+    run INTEGER NOT NULL,
+    episode INTEGER NOT NULL,
+    agent INTEGER NOT NULL,
+    solved INTEGER NOT NULL,
+    solve_time INTEGER NOT NULL,
+    start_distance INTEGER,
+    final_distance INTEGER,
+    collisions INTEGER NOT NULL,
+    PRIMARY KEY (run, episode, agent)
+);
+";
+
+#[derive(Debug, Error)]
+pub enum RunsError {
+    #[error("{}: {source}", path.display())]
+    Sqlite {
+        path: PathBuf,
+        source: rusqlite::Error,
+    },
+    #[error("{}: {problem}", path.display())]
+    Bad { path: PathBuf, problem: String },
+    #[error("no run {0} in the run store (`dtzoo runs` lists them)")]
+    NoRun(i64),
+    #[error("run {run} has no episode {episode}")]
+    NoEpisode { run: i64, episode: usize },
+}
+
+/// What a run was: the model, the suite, how the agents acted.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunInfo {
+    pub id: i64,
+    pub model: String,
+    pub checkpoint: String,
+    pub variant: String,
+    pub suite: String,
+    pub pogema: Option<String>,
+    pub options: serde_json::Value,
+    pub status: String,
+    pub episodes: usize,
+    pub seconds: f64,
+    pub created: String,
+}
+
+/// One stored episode's figures (what reports group).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeRow {
+    pub episode: usize,
+    pub instance: String,
+    pub agents: usize,
+    pub width: u16,
+    pub height: u16,
+    pub density: f64,
+    pub changed: usize,
+    #[serde(flatten)]
+    pub metrics: EpisodeMetrics,
+}
+
+/// What a new run is.
+#[derive(Debug, Clone)]
+pub struct NewRun<'a> {
+    pub model: &'a str,
+    pub checkpoint: &'a str,
+    pub variant: &'a str,
+    pub suite: &'a str,
+    pub pogema: Option<&'a str>,
+    pub options: &'a serde_json::Value,
+    pub episodes: usize,
+}
+
+pub struct RunStore {
+    conn: Connection,
+    path: PathBuf,
+}
+
+impl RunStore {
+    /// Opens (creating if needed) the run store at `path`.
+    pub fn open(path: &Path) -> Result<RunStore, RunsError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| RunsError::Bad {
+                path: dir.to_path_buf(),
+                problem: e.to_string(),
+            })?;
+        }
+        let at = |source| RunsError::Sqlite {
+            path: path.to_path_buf(),
+            source,
+        };
+        let conn = Connection::open(path).map_err(at)?;
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(at)?;
+        conn.pragma_update(None, "foreign_keys", "ON").map_err(at)?;
+        conn.execute_batch(SCHEMA).map_err(at)?;
+        let version: Option<i64> = conn
+            .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+            .optional()
+            .map_err(at)?;
+        match version {
+            None => {
+                conn.execute(
+                    "INSERT INTO schema_version VALUES (?1)",
+                    [RUNS_SCHEMA_VERSION],
+                )
+                .map_err(at)?;
+            }
+            Some(RUNS_SCHEMA_VERSION) => {}
+            Some(v) => {
+                return Err(RunsError::Bad {
+                    path: path.to_path_buf(),
+                    problem: format!(
+                        "run store schema version {v}, this dtzoo reads {RUNS_SCHEMA_VERSION}"
+                    ),
+                });
+            }
+        }
+        Ok(RunStore {
+            conn,
+            path: path.to_path_buf(),
+        })
+    }
+
+    fn at<T>(&self, r: rusqlite::Result<T>) -> Result<T, RunsError> {
+        r.map_err(|source| RunsError::Sqlite {
+            path: self.path.clone(),
+            source,
+        })
+    }
+
+    /// A new run, `running` until [`RunStore::finish`].
+    pub fn create(&self, run: &NewRun<'_>) -> Result<i64, RunsError> {
+        self.at(self.conn.execute(
+            "INSERT INTO runs (model, checkpoint, variant, suite, pogema, options, status, episodes)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, 'running', ?7)",
+            params![
+                run.model,
+                run.checkpoint,
+                run.variant,
+                run.suite,
+                run.pogema,
+                run.options.to_string(),
+                run.episodes as i64
+            ],
+        ))?;
+        Ok(self.conn.last_insert_rowid())
+    }
+
+    /// Stores played episodes (one transaction: a killed run keeps whole episodes).
+    pub fn put(
+        &mut self,
+        run: i64,
+        suite: &[Instance],
+        episodes: &[Episode],
+    ) -> Result<(), RunsError> {
+        let path = self.path.clone();
+        let at = |source| RunsError::Sqlite {
+            path: path.clone(),
+            source,
+        };
+        let tx = self.conn.transaction().map_err(at)?;
+        for e in episodes {
+            let inst = &suite[e.index];
+            let changed = {
+                let mut who: Vec<u32> = inst.goal_changes().iter().map(|c| c.agent.0).collect();
+                who.sort_unstable();
+                who.dedup();
+                who.len()
+            };
+            let m = &e.metrics;
+            tx.execute(
+                "INSERT OR REPLACE INTO episodes VALUES
+                 (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)",
+                params![
+                    run,
+                    e.index as i64,
+                    e.instance,
+                    e.agents as i64,
+                    inst.grid().width(),
+                    inst.grid().height(),
+                    inst.grid().density(),
+                    changed as i64,
+                    m.csr,
+                    m.isr,
+                    m.soc as i64,
+                    m.makespan as i64,
+                    m.ep_length,
+                    m.collisions as i64,
+                    m.collision_rate,
+                    instance_to_string(inst),
+                    e.actions,
+                ],
+            )
+            .map_err(at)?;
+            for (i, o) in e.outcomes.iter().enumerate() {
+                tx.execute(
+                    "INSERT OR REPLACE INTO agents VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+                    params![
+                        run,
+                        e.index as i64,
+                        i as i64,
+                        o.solved,
+                        o.solve_time as i64,
+                        o.start_distance,
+                        o.final_distance,
+                        o.collisions
+                    ],
+                )
+                .map_err(at)?;
+            }
+        }
+        tx.commit().map_err(at)
+    }
+
+    /// Marks a run done, with its wall time.
+    pub fn finish(&self, run: i64, seconds: f64) -> Result<(), RunsError> {
+        self.at(self.conn.execute(
+            "UPDATE runs SET status = 'done', seconds = seconds + ?2 WHERE id = ?1",
+            params![run, seconds],
+        ))?;
+        Ok(())
+    }
+
+    pub fn run(&self, id: i64) -> Result<RunInfo, RunsError> {
+        self.at(
+            self.conn
+                .query_row(
+                    "SELECT id, model, checkpoint, variant, suite, pogema, options, status, episodes, seconds, created
+                     FROM runs WHERE id = ?1",
+                    [id],
+                    run_info,
+                )
+                .optional(),
+        )?
+        .ok_or(RunsError::NoRun(id))
+    }
+
+    /// Every run, oldest first.
+    pub fn runs(&self) -> Result<Vec<RunInfo>, RunsError> {
+        let mut stmt = self.at(self.conn.prepare(
+            "SELECT id, model, checkpoint, variant, suite, pogema, options, status, episodes, seconds, created
+             FROM runs ORDER BY id",
+        ))?;
+        let rows = self.at(stmt.query_map([], run_info))?;
+        let mut out = Vec::new();
+        for r in rows {
+            out.push(self.at(r)?);
+        }
+        Ok(out)
+    }
+
+    /// The newest finished run of `model` on `suite` with these options.
+    pub fn latest(
+        &self,
+        model: &str,
+        suite: &str,
+        options: &serde_json::Value,
+    ) -> Result<Option<i64>, RunsError> {
+        self.at(
+            self.conn
+                .query_row(
+                    "SELECT id FROM runs WHERE model = ?1 AND suite = ?2 AND options = ?3 AND status = 'done'
+                     ORDER BY id DESC LIMIT 1",
+                    params![model, suite, options.to_string()],
+                    |r| r.get(0),
+                )
+                .optional(),
+        )
+    }
+
+    /// Episode indices already stored for a run (to resume it).
+    pub fn done_episodes(&self, run: i64) -> Result<Vec<usize>, RunsError> {
+        let mut stmt = self.at(self
+            .conn
+            .prepare("SELECT episode FROM episodes WHERE run = ?1 ORDER BY episode"))?;
+        let rows = self.at(stmt.query_map([run], |r| r.get::<_, i64>(0)))?;
+        let mut out = Vec::new();
+        for r in rows {
+            out.push(self.at(r)? as usize);
+        }
+        Ok(out)
+    }
+
+    /// A run's episodes, in suite order.
+    pub fn episodes(&self, run: i64) -> Result<Vec<EpisodeRow>, RunsError> {
+        let mut stmt = self.at(self.conn.prepare(
+            "SELECT episode, instance, agents, width, height, density, changed, csr, isr, soc,
+                    makespan, ep_length, collisions, cr
+             FROM episodes WHERE run = ?1 ORDER BY episode",
+        ))?;
+        let rows = self.at(stmt.query_map([run], |r| {
+            let agents = r.get::<_, i64>(2)? as usize;
+            Ok(EpisodeRow {
+                episode: r.get::<_, i64>(0)? as usize,
+                instance: r.get(1)?,
+                agents,
+                width: r.get(3)?,
+                height: r.get(4)?,
+                density: r.get(5)?,
+                changed: r.get::<_, i64>(6)? as usize,
+                metrics: EpisodeMetrics {
+                    csr: r.get(7)?,
+                    isr: r.get(8)?,
+                    soc: r.get::<_, i64>(9)? as u64,
+                    makespan: r.get::<_, i64>(10)? as u64,
+                    ep_length: r.get(11)?,
+                    collisions: r.get::<_, i64>(12)? as u64,
+                    collision_rate: r.get(13)?,
+                },
+            })
+        }))?;
+        let mut out = Vec::new();
+        for r in rows {
+            out.push(self.at(r)?);
+        }
+        Ok(out)
+    }
+
+    /// One episode's instance and joint actions (one `Vec` of agent actions per step).
+    pub fn replay(&self, run: i64, episode: usize) -> Result<(Instance, Vec<Vec<u8>>), RunsError> {
+        self.run(run)?;
+        let row: Option<(String, Vec<u8>, i64)> = self.at(
+            self.conn
+                .query_row(
+                    "SELECT instance_json, actions, agents FROM episodes WHERE run = ?1 AND episode = ?2",
+                    params![run, episode as i64],
+                    |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+                )
+                .optional(),
+        )?;
+        let (text, actions, agents) = row.ok_or(RunsError::NoEpisode { run, episode })?;
+        let instance = parse_instance(&text, "episode").map_err(|e| RunsError::Bad {
+            path: self.path.clone(),
+            problem: format!("run {run} episode {episode}: {e}"),
+        })?;
+        let steps = actions
+            .chunks(agents.max(1) as usize)
+            .map(<[u8]>::to_vec)
+            .collect();
+        Ok((instance, steps))
+    }
+
+    /// Each agent's outcome in one episode.
+    pub fn outcomes(&self, run: i64, episode: usize) -> Result<Vec<AgentOutcome>, RunsError> {
+        let mut stmt = self.at(self.conn.prepare(
+            "SELECT solved, solve_time, start_distance, final_distance, collisions
+             FROM agents WHERE run = ?1 AND episode = ?2 ORDER BY agent",
+        ))?;
+        let rows = self.at(stmt.query_map(params![run, episode as i64], |r| {
+            Ok(AgentOutcome {
+                solved: r.get(0)?,
+                solve_time: r.get::<_, i64>(1)? as u64,
+                start_distance: r.get(2)?,
+                final_distance: r.get(3)?,
+                collisions: r.get(4)?,
+            })
+        }))?;
+        let mut out = Vec::new();
+        for r in rows {
+            out.push(self.at(r)?);
+        }
+        Ok(out)
+    }
+}
+
+fn run_info(r: &rusqlite::Row<'_>) -> rusqlite::Result<RunInfo> {
+    let options: String = r.get(6)?;
+    Ok(RunInfo {
+        id: r.get(0)?,
+        model: r.get(1)?,
+        checkpoint: r.get(2)?,
+        variant: r.get(3)?,
+        suite: r.get(4)?,
+        pogema: r.get(5)?,
+        options: serde_json::from_str(&options).unwrap_or(serde_json::Value::Null),
+        status: r.get(7)?,
+        episodes: r.get::<_, i64>(8)? as usize,
+        seconds: r.get(9)?,
+        created: r.get(10)?,
+    })
+}

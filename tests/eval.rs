@@ -1,0 +1,257 @@
+//! Evaluation end to end with the shipped model: the run store, reproducibility,
+//! sampling, resuming a killed run, comparing, rendering, the quickstart.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use serde_json::Value;
+use std::path::Path;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+fn dtzoo(data: &Path) -> Command {
+    let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
+    c.arg("--data-dir").arg(data);
+    c
+}
+
+fn json(out: &[u8]) -> Value {
+    serde_json::from_slice(out).expect("one JSON document")
+}
+
+fn eval(data: &Path, args: &[&str]) -> Value {
+    let out = dtzoo(data)
+        .args(["eval", "--model", "small", "--json"])
+        .args(args)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    json(&out)
+}
+
+/// What must repeat: everything but the run's id and wall time.
+fn figures(mut v: Value) -> Value {
+    for k in ["run", "seconds"] {
+        v.as_object_mut().unwrap().remove(k);
+    }
+    v
+}
+
+#[test]
+fn a_run_is_stored_reproducible_and_reported() {
+    let data = tempfile::tempdir().unwrap();
+    let first = eval(data.path(), &["--suite", "random-12", "--limit", "20"]);
+    for k in [
+        "run",
+        "episodes",
+        "CSR",
+        "ISR",
+        "SoC",
+        "makespan",
+        "CR",
+        "by_agents",
+    ] {
+        assert!(first.get(k).is_some(), "--json has {k}");
+    }
+    assert_eq!(first["episodes"], 20);
+    assert_eq!(first["by_agents"][0]["agents"], 4);
+    assert_eq!(first["by_agents"][0]["episodes"], 16);
+    assert_eq!(first["by_agents"][1]["episodes"], 4);
+    // The same run again: the same figures, another run id.
+    let again = eval(data.path(), &["--suite", "random-12", "--limit", "20"]);
+    assert_ne!(first["run"], again["run"]);
+    assert_eq!(figures(first.clone()), figures(again));
+    // Waves of another size play the same episodes.
+    let waves = eval(
+        data.path(),
+        &["--suite", "random-12", "--limit", "20", "--wave", "3"],
+    );
+    assert_eq!(first["by_agents"], waves["by_agents"]);
+    // Sampling: seeded, so repeatable; another seed, another run.
+    let s1 = eval(
+        data.path(),
+        &[
+            "--suite",
+            "random-12",
+            "--limit",
+            "20",
+            "--sample",
+            "--seed",
+            "4",
+        ],
+    );
+    let s2 = eval(
+        data.path(),
+        &[
+            "--suite",
+            "random-12",
+            "--limit",
+            "20",
+            "--sample",
+            "--seed",
+            "4",
+        ],
+    );
+    assert_eq!(figures(s1.clone()), figures(s2));
+    assert_eq!(s1["options"]["sample"], true);
+
+    // The run store lists the runs; compare puts two side by side.
+    let out = dtzoo(data.path())
+        .args(["runs", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&out).as_array().unwrap().len(), 5);
+    let id = first["run"].to_string();
+    let out = dtzoo(data.path())
+        .args(["compare", &id, &s1["run"].to_string(), "--markdown"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    assert!(text.starts_with("| agents"), "{text}");
+    assert_eq!(
+        text.lines().filter(|l| l.contains("small (run")).count(),
+        4,
+        "{text}"
+    );
+    let plot = data.path().join("plot.svg");
+    dtzoo(data.path())
+        .args(["compare", &id, "--json", "--plot"])
+        .arg(&plot)
+        .assert()
+        .success();
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("CSR against agents"));
+
+    // Any episode renders as an animated SVG.
+    let out_svg = data.path().join("e.svg");
+    let out = dtzoo(data.path())
+        .args(["render", "--run", &id, "--episode", "3", "--json", "--out"])
+        .arg(&out_svg)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let r = json(&out);
+    assert_eq!(r["instance"], "random-12-a4-s3");
+    let svg = std::fs::read_to_string(&out_svg).unwrap();
+    assert_eq!(svg.matches("<circle").count(), 4);
+    // Unknown runs, episodes and suites are bad input.
+    dtzoo(data.path())
+        .args(["render", "--run", "99", "--episode", "0", "--out"])
+        .arg(&out_svg)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no run 99"));
+    dtzoo(data.path())
+        .args(["render", "--run", &id, "--episode", "500", "--out"])
+        .arg(&out_svg)
+        .assert()
+        .code(2);
+    dtzoo(data.path())
+        .args(["eval", "--model", "small", "--suite", "nowhere-5"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("unknown suite"));
+    dtzoo(data.path())
+        .env_remove("DTZOO_POGEMA")
+        .args(["eval", "--model", "small", "--suite", "pogema-random"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("pogema_export.py"));
+}
+
+/// A run killed part-way keeps the episodes of its finished waves; `--resume` plays
+/// the rest, and the whole equals an uninterrupted run.
+#[cfg(unix)]
+#[test]
+fn a_killed_run_resumes_to_the_uninterrupted_result() {
+    let data = tempfile::tempdir().unwrap();
+    let args = ["--suite", "random-16", "--wave", "1"];
+    let whole = eval(data.path(), &args);
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let mut child = std::process::Command::new(bin)
+        .arg("--data-dir")
+        .arg(data.path())
+        .args(["eval", "--model", "small", "--json"])
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let db = data.path().join("runs.db");
+    let count = || -> i64 {
+        rusqlite::Connection::open(&db)
+            .and_then(|c| {
+                c.query_row("SELECT count(*) FROM episodes WHERE run = 2", [], |r| {
+                    r.get(0)
+                })
+            })
+            .unwrap_or(0)
+    };
+    let started = Instant::now();
+    while count() < 3 && started.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let stored = count();
+    assert!(
+        stored >= 3 && stored < whole["episodes"].as_i64().unwrap(),
+        "{stored} stored"
+    );
+    let out = dtzoo(data.path())
+        .args(["runs", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&out)[1]["status"], "running");
+    let out = dtzoo(data.path())
+        .args(["eval", "--resume", "2", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let resumed = json(&out);
+    assert_eq!(resumed["run"], 2);
+    let strip = |mut v: Value| {
+        for k in ["run", "seconds"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(strip(whole), strip(resumed));
+}
+
+#[test]
+fn the_quickstart_runs_the_pipeline_and_compares() {
+    let data = tempfile::tempdir().unwrap();
+    let out = dtzoo(data.path())
+        .args(["quickstart", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    let cols = v["columns"].as_array().unwrap();
+    assert_eq!(cols.len(), 2);
+    assert!(
+        cols[0]["label"]
+            .as_str()
+            .unwrap()
+            .starts_with("quickstart-tiny")
+    );
+    assert!(cols[1]["label"].as_str().unwrap().starts_with("small"));
+    assert!(data.path().join("runs.db").is_file());
+}

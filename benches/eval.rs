@@ -61,7 +61,7 @@ fn acting(c: &mut Criterion) {
             ..Acting::default()
         };
         group.bench_function(BenchmarkId::new("base/16x8", window.to_string()), |b| {
-            b.iter(|| play_wave(&wave, &mut policy, &a, v.model.obs_size).expect("plays"))
+            b.iter(|| play_wave(&wave, &mut policy, &a, v.model.obs_size, None).expect("plays"))
         });
     }
     group.finish();

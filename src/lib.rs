@@ -9,6 +9,8 @@ pub mod cli;
 pub mod env;
 pub mod eval;
 pub mod experts;
+pub mod llm;
+pub mod mine;
 pub mod model;
 pub mod store;
 pub mod train;

@@ -332,6 +332,7 @@ fn help_texts() {
         vec!["runs", "--help"],
         vec!["render", "--help"],
         vec!["quickstart", "--help"],
+        vec!["mine", "--help"],
     ] {
         let out = dtzoo()
             .args(&args)

@@ -4,6 +4,9 @@ use super::{Failure, Output, input, output};
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
 use crate::eval::{Acting, Choice, RunStore, Target, Window, evaluate, suite};
+use crate::llm::cache::ResponseCache;
+use crate::llm::prompt::Prompts;
+use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Takeover, Tally};
 use crate::train::{Backend, checkpoint};
 use crate::zoo::Registry;
 use anyhow::anyhow;
@@ -14,6 +17,7 @@ use serde_json::json;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::Duration;
 
 /// How to act and where to look: what `eval`, `compare` and `quickstart` share.
 #[derive(Debug, Clone, Args)]
@@ -52,6 +56,44 @@ pub struct ActingArgs {
     /// shared/tools/pogema_export.py writes them (for `pogema-random`, `pogema-mazes`).
     #[arg(long, env = "DTZOO_POGEMA", hide_env_values = true)]
     pub(crate) pogema: Option<PathBuf>,
+    /// Who takes over from the DT for a few steps: none, openai (any OpenAI-compatible
+    /// server; key in OPENAI_API_KEY), or oracle (LaCAM's plan of the current state).
+    #[arg(long, default_value = "none")]
+    llm: String,
+    /// The model the server runs.
+    #[arg(long, default_value = "gpt-4o")]
+    llm_model: String,
+    /// An OpenAI-compatible server (vLLM, llama.cpp, Ollama: http://127.0.0.1:8000/v1).
+    #[arg(long, env = "OPENAI_BASE_URL", hide_env_values = true, default_value = crate::llm::client::OPENAI)]
+    llm_base_url: String,
+    /// Static episodes: the step at which the LLM takes over if any agent is off its
+    /// goal [default: half the episode's budget].
+    #[arg(long)]
+    llm_after: Option<u32>,
+    /// Steps the LLM acts for (from --llm-after, or from each goal change).
+    #[arg(long, default_value_t = 5)]
+    llm_steps: u32,
+    /// Requests in flight at once.
+    #[arg(long, default_value_t = 8)]
+    llm_concurrency: usize,
+    /// Seconds before a request times out.
+    #[arg(long, default_value_t = 60.0)]
+    llm_timeout: f64,
+    /// Retries of a request after 429, 5xx, a time-out or a connection error.
+    #[arg(long, default_value_t = 5)]
+    llm_retries: u32,
+    /// The first back-off in seconds (doubled at each retry; Retry-After wins).
+    #[arg(long, default_value_t = 0.5)]
+    llm_backoff: f64,
+    /// Prompts estimated above this many tokens are not sent (the DT acts instead).
+    #[arg(long, default_value_t = 120_000)]
+    llm_max_prompt_tokens: usize,
+    /// US dollars per million prompt and completion tokens (GPT-4o's by default).
+    #[arg(long, num_args = 2, value_names = ["IN", "OUT"], default_values_t = [2.5, 10.0])]
+    llm_price: Vec<f64>,
+    /// The prompt templates and mined examples.
+    #[arg(long, default_value = "prompts")]
+    prompts: PathBuf,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
     backend: String,
@@ -83,6 +125,10 @@ impl ActingArgs {
             },
             seed: self.seed,
             wave: self.wave.max(1),
+            takeover: Takeover {
+                after: self.llm_after,
+                steps: self.llm_steps,
+            },
         })
     }
 
@@ -92,7 +138,50 @@ impl ActingArgs {
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
             "seed": if self.sample { Some(self.seed) } else { None }, "limit": self.limit,
+            "llm": self.llm,
+            "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
+            "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
+            "llm_after": if self.llm == "none" { None } else { self.llm_after },
+            "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
         })
+    }
+
+    /// The steerer `--llm` names (none for `none`).
+    fn steerer(&self, data_dir: &Path) -> Result<Option<Box<dyn Steer>>, Failure> {
+        match self.llm.as_str() {
+            "none" => Ok(None),
+            "oracle" => {
+                let expert = crate::experts::Registry::load(Path::new("plugins"))
+                    .map_err(input)?
+                    .get("lacam-first")
+                    .map_err(input)?;
+                Ok(Some(Box::new(OracleSteer::new(expert, 1.0))))
+            }
+            "openai" => {
+                let config = ClientConfig {
+                    base_url: self.llm_base_url.clone(),
+                    model: self.llm_model.clone(),
+                    key: std::env::var("OPENAI_API_KEY")
+                        .ok()
+                        .filter(|k| !k.is_empty()),
+                    timeout: Duration::from_secs_f64(self.llm_timeout.max(0.1)),
+                    retries: self.llm_retries,
+                    backoff: Duration::from_secs_f64(self.llm_backoff.max(0.0)),
+                    concurrency: self.llm_concurrency.max(1),
+                    temperature: 0.0,
+                    max_prompt_tokens: self.llm_max_prompt_tokens,
+                };
+                let client = ChatClient::new(config).map_err(input)?;
+                let prompts = Prompts::load(&self.prompts).map_err(input)?;
+                let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(|e| {
+                    input(anyhow!("{}: {e}", data_dir.join("llm-cache.db").display()))
+                })?;
+                let steer =
+                    LlmSteer::new(client, prompts, cache).map_err(|e| Failure::Work(e.into()))?;
+                Ok(Some(Box::new(steer)))
+            }
+            other => Err(input(anyhow!("--llm `{other}`: none, openai or oracle"))),
+        }
     }
 }
 
@@ -137,6 +226,12 @@ pub struct EvalReport {
     pub dynamic: Vec<report::DynamicRow>,
     pub options: serde_json::Value,
     pub seconds: f64,
+    /// The LLM's part, summed over the episodes.
+    #[serde(flatten)]
+    pub llm: Tally,
+    pub llm_tokens: u64,
+    /// What the tokens cost at --llm-price (0 for the oracle).
+    pub llm_cost_usd: f64,
 }
 
 /// The run store of a data folder.
@@ -148,6 +243,23 @@ pub(crate) fn run_store(data_dir: &Path) -> Result<RunStore, Failure> {
 pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, Failure> {
     let episodes = store.episodes(info.id).map_err(input)?;
     let (rows, all) = report::by_agents(&episodes);
+    let mut llm = Tally::default();
+    for e in &episodes {
+        llm.add(&e.llm);
+    }
+    let price = |k: usize, d: f64| {
+        info.options["llm_price"]
+            .get(k)
+            .and_then(|v| v.as_f64())
+            .unwrap_or(d)
+    };
+    let cost = if info.options["llm"] == "openai" {
+        (llm.llm_prompt_tokens as f64 * price(0, 2.5)
+            + llm.llm_completion_tokens as f64 * price(1, 10.0))
+            / 1e6
+    } else {
+        0.0
+    };
     Ok(EvalReport {
         run: info.id,
         model: info.model.clone(),
@@ -162,6 +274,9 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
         dynamic: report::dynamic_rows(&episodes),
         options: info.options.clone(),
         seconds: info.seconds,
+        llm_tokens: llm.tokens(),
+        llm,
+        llm_cost_usd: cost,
     })
 }
 
@@ -193,6 +308,7 @@ pub(crate) fn evaluate_model(
     if args.limit > 0 {
         suite.instances.truncate(args.limit);
     }
+    let steer = args.steerer(data_dir)?;
     let mut store = run_store(data_dir)?;
     let (run, todo) = match resume {
         Some(id) => {
@@ -250,6 +366,7 @@ pub(crate) fn evaluate_model(
         &config,
         card.variant.reward,
         &acting,
+        steer.as_deref(),
         &on_wave,
     )
     .map_err(|e| {
@@ -290,6 +407,17 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
         &body,
         false,
     );
+    if r.llm.llm_calls > 0 {
+        t += &format!(
+            "\nLLM: {} queries ({} from the cache), {} agent actions fell back to the DT, {} failed queries, {} tokens (${:.2})\n",
+            r.llm.llm_calls,
+            r.llm.llm_cached,
+            r.llm.llm_fallbacks,
+            r.llm.llm_errors,
+            r.llm_tokens,
+            r.llm_cost_usd
+        );
+    }
     if !r.dynamic.is_empty() {
         t += "\ngoal changes (MS: makespan, SR: success rate, CR: collision rate)\n";
         t += &report::dynamic_table(&r.dynamic, false);

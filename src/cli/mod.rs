@@ -6,6 +6,7 @@ mod env;
 mod eval;
 mod expert;
 mod map;
+mod mine;
 mod quickstart;
 mod runs;
 mod store;
@@ -62,6 +63,8 @@ pub enum Command {
     Runs(runs::RunsArgs),
     /// An episode of a run as an animated SVG.
     Render(runs::RenderArgs),
+    /// A run's failures into the prompt's worked examples (prompts/examples).
+    Mine(mine::MineArgs),
     /// The whole pipeline in minutes: collect tiny, train tiny, evaluate it and the
     /// shipped model, compare.
     Quickstart(quickstart::QuickstartArgs),
@@ -144,6 +147,7 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
         Command::Compare(args) => compare::run(args, &cli.data_dir),
         Command::Runs(args) => runs::list(args, &cli.data_dir),
         Command::Render(args) => runs::render(args, &cli.data_dir),
+        Command::Mine(args) => mine::run(args, &cli.data_dir),
         Command::Quickstart(args) => quickstart::run(args, &cli.data_dir),
     }
 }

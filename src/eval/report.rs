@@ -335,6 +335,7 @@ mod tests {
             height: 20,
             density: 0.1,
             changed,
+            llm: crate::llm::Tally::default(),
             metrics: EpisodeMetrics::new(
                 if success { agents } else { agents - 1 },
                 agents,

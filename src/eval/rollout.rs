@@ -5,6 +5,7 @@ use super::policy::{Choice, DtPolicy, Target, Window, shortest_path_return};
 use crate::env::{
     EpisodeMetrics, Observations, Observer, OnTarget, RewardScheme, StepEvent, World,
 };
+use crate::llm::{Query, Steer, Takeover, Tally};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
 use burn::tensor::Device;
 use dtzoo_mapf::distance::DistanceField;
@@ -25,6 +26,8 @@ pub struct Acting {
     pub seed: u64,
     /// Episodes played together as one batch (of the same agent count).
     pub wave: usize,
+    /// When a [`Steer`] (an LLM, the oracle) takes over from the DT.
+    pub takeover: Takeover,
 }
 
 impl Default for Acting {
@@ -35,6 +38,10 @@ impl Default for Acting {
             choice: Choice::default(),
             seed: 0,
             wave: 16,
+            takeover: Takeover {
+                after: None,
+                steps: 5,
+            },
         }
     }
 }
@@ -69,6 +76,12 @@ pub struct Episode {
     /// `actions[t * agents + i]`: agent i's action index at step t.
     #[serde(skip)]
     pub actions: Vec<u8>,
+    /// The LLM's part (zero without one).
+    #[serde(skip)]
+    pub llm: Tally,
+    /// Steps at which the LLM (or the oracle) chose the actions.
+    #[serde(skip)]
+    pub steered: Vec<u32>,
 }
 
 /// One running episode of a wave.
@@ -84,6 +97,11 @@ struct Play<'a> {
     collisions: Vec<u32>,
     fields: HashMap<Pos, DistanceField>,
     rng: ChaCha8Rng,
+    /// Steps the steerer still acts for; whether the static take-over happened.
+    steer_left: u32,
+    took_over: bool,
+    llm: Tally,
+    steered: Vec<u32>,
 }
 
 impl Play<'_> {
@@ -121,17 +139,21 @@ impl Play<'_> {
             metrics,
             outcomes,
             actions: self.actions,
+            llm: self.llm,
+            steered: self.steered,
         }
     }
 }
 
 /// Plays `wave` (indices into the suite and their instances, all of one agent count
-/// for a full batch, though any mix works) to the end with `policy`.
+/// for a full batch, though any mix works) to the end with `policy`, and `steer` taking
+/// over when `acting.takeover` says.
 pub fn play_wave(
     wave: &[(usize, &Instance)],
     policy: &mut DtPolicy,
     acting: &Acting,
     obs_size: usize,
+    steer: Option<&dyn Steer>,
 ) -> Result<Vec<Episode>, String> {
     let mut plays = Vec::with_capacity(wave.len());
     let mut targets = Vec::new();
@@ -151,6 +173,10 @@ pub fn play_wave(
             collisions: vec![0; n],
             fields: HashMap::new(),
             rng: ChaCha8Rng::seed_from_u64(acting.seed.wrapping_add(index as u64)),
+            steer_left: 0,
+            took_over: false,
+            llm: Tally::default(),
+            steered: Vec::new(),
         });
     }
     policy.reset(&targets);
@@ -180,6 +206,11 @@ pub fn play_wave(
                 p.joint[i] = acting.choice.pick(l, &p.obs.agent(i), &mut p.rng);
                 lane += 1;
             }
+        }
+        if let Some(steer) = steer {
+            take_over(&mut plays, steer, &acting.takeover)?;
+        }
+        for p in &plays {
             joint.extend_from_slice(&p.joint);
         }
         policy.record(&joint);
@@ -200,11 +231,17 @@ pub fn play_wave(
             }
             events.extend_from_slice(&p.events);
             keep.extend(std::iter::repeat_n(!over, n));
+            let mut changed = false;
             for (i, &old) in before.iter().enumerate() {
                 let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
                 if goal != old {
+                    changed = true;
                     new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
                 }
+            }
+            // Dynamic mode: the steerer acts from each goal change.
+            if changed && steer.is_some() {
+                p.steer_left = acting.takeover.steps;
             }
             lane += n;
         }
@@ -224,6 +261,55 @@ pub fn play_wave(
     Ok(done)
 }
 
+/// Lets `steer` choose the joint actions of the episodes whose turn it is (the DT's
+/// stand where it gives none).
+fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer, takeover: &Takeover) -> Result<(), String> {
+    for p in plays.iter_mut() {
+        let static_episode = p.instance.goal_changes().is_empty();
+        let at = takeover.static_step(p.instance.max_steps());
+        if static_episode && !p.took_over && p.world.steps() == at {
+            p.took_over = true;
+            let off_goal = p
+                .world
+                .positions()
+                .iter()
+                .zip(p.world.goals())
+                .any(|(a, b)| a != b);
+            if off_goal {
+                p.steer_left = takeover.steps;
+            }
+        }
+    }
+    let asking: Vec<usize> = (0..plays.len())
+        .filter(|&i| plays[i].steer_left > 0)
+        .collect();
+    if asking.is_empty() {
+        return Ok(());
+    }
+    let queries: Vec<Query<'_>> = asking
+        .iter()
+        .map(|&i| Query {
+            grid: plays[i].instance.grid(),
+            positions: plays[i].world.positions(),
+            goals: plays[i].world.goals(),
+            step: plays[i].world.steps(),
+        })
+        .collect();
+    let answers = steer.steer(&queries).map_err(|e| e.to_string())?;
+    for (&i, answer) in asking.iter().zip(answers) {
+        let p = &mut plays[i];
+        for (slot, a) in p.joint.iter_mut().zip(&answer.actions) {
+            if let Some(a) = a {
+                *slot = *a;
+            }
+        }
+        p.llm.add(&answer.tally);
+        p.steered.push(p.world.steps());
+        p.steer_left -= 1;
+    }
+    Ok(())
+}
+
 /// Plays the instances of `suite` at `todo` (indices): waves of `acting.wave` episodes
 /// of one agent count, in parallel across the cores, each wave with its own copy of the
 /// model; `on_wave` gets each wave's episodes as it ends (to store them). The result is
@@ -237,6 +323,7 @@ pub fn evaluate(
     config: &ModelConfig,
     scheme: RewardScheme,
     acting: &Acting,
+    steer: Option<&dyn Steer>,
     on_wave: &(dyn Fn(&[Episode]) -> Result<(), String> + Sync),
 ) -> Result<Vec<Episode>, String> {
     let mut by_agents: Vec<(usize, &Instance)> = todo
@@ -265,7 +352,7 @@ pub fn evaluate(
                     .with_window(acting.window)
             },
             |policy, wave| {
-                let episodes = play_wave(wave, policy, acting, config.obs_size)?;
+                let episodes = play_wave(wave, policy, acting, config.obs_size, steer)?;
                 on_wave(&episodes)?;
                 Ok(episodes)
             },
@@ -343,6 +430,7 @@ mod tests {
                 &config,
                 RewardScheme::Standard,
                 &acting,
+                None,
                 &|_| Ok(()),
             )
             .unwrap()

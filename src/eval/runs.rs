@@ -6,12 +6,14 @@
 //!   options (JSON), status (running/done), episodes, seconds, created.
 //! - `episodes`: (run, episode) → instance name, agents, width, height, density,
 //!   changed (agents with a goal change), CSR, ISR, SoC, makespan, ep_length,
-//!   collisions, CR, the instance JSON, actions (one byte per agent and step).
+//!   collisions, CR, the instance JSON, actions (one byte per agent and step), the
+//!   LLM's counts (calls, cached, fallbacks, errors, tokens) and the steered steps.
 //! - `agents`: (run, episode, agent) → solved, solve_time, start/final distance,
 //!   collisions.
 
 use super::rollout::{AgentOutcome, Episode};
 use crate::env::EpisodeMetrics;
+use crate::llm::Tally;
 use dtzoo_mapf::Instance;
 use dtzoo_mapf::format::json::{instance_to_string, parse_instance};
 use rusqlite::{Connection, OptionalExtension, params};
@@ -53,6 +55,13 @@ CREATE TABLE IF NOT EXISTS episodes (
     cr REAL,
     instance_json TEXT NOT NULL,
     actions BLOB NOT NULL,
+    llm_calls INTEGER NOT NULL DEFAULT 0,
+    llm_cached INTEGER NOT NULL DEFAULT 0,
+    llm_fallbacks INTEGER NOT NULL DEFAULT 0,
+    llm_errors INTEGER NOT NULL DEFAULT 0,
+    llm_prompt_tokens INTEGER NOT NULL DEFAULT 0,
+    llm_completion_tokens INTEGER NOT NULL DEFAULT 0,
+    steered TEXT NOT NULL DEFAULT '[]',
     PRIMARY KEY (run, episode)
 );
 CREATE TABLE IF NOT EXISTS agents (
@@ -111,6 +120,8 @@ pub struct EpisodeRow {
     pub changed: usize,
     #[serde(flatten)]
     pub metrics: EpisodeMetrics,
+    #[serde(flatten)]
+    pub llm: Tally,
 }
 
 /// What a new run is.
@@ -225,7 +236,8 @@ impl RunStore {
             let m = &e.metrics;
             tx.execute(
                 "INSERT OR REPLACE INTO episodes VALUES
-                 (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)",
+                 (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17,
+                  ?18, ?19, ?20, ?21, ?22, ?23, ?24)",
                 params![
                     run,
                     e.index as i64,
@@ -244,6 +256,13 @@ impl RunStore {
                     m.collision_rate,
                     instance_to_string(inst),
                     e.actions,
+                    e.llm.llm_calls as i64,
+                    e.llm.llm_cached as i64,
+                    e.llm.llm_fallbacks as i64,
+                    e.llm.llm_errors as i64,
+                    e.llm.llm_prompt_tokens as i64,
+                    e.llm.llm_completion_tokens as i64,
+                    serde_json::to_string(&e.steered).unwrap_or_else(|_| "[]".into()),
                 ],
             )
             .map_err(at)?;
@@ -340,7 +359,8 @@ impl RunStore {
     pub fn episodes(&self, run: i64) -> Result<Vec<EpisodeRow>, RunsError> {
         let mut stmt = self.at(self.conn.prepare(
             "SELECT episode, instance, agents, width, height, density, changed, csr, isr, soc,
-                    makespan, ep_length, collisions, cr
+                    makespan, ep_length, collisions, cr, llm_calls, llm_cached, llm_fallbacks,
+                    llm_errors, llm_prompt_tokens, llm_completion_tokens
              FROM episodes WHERE run = ?1 ORDER BY episode",
         ))?;
         let rows = self.at(stmt.query_map([run], |r| {
@@ -361,6 +381,14 @@ impl RunStore {
                     ep_length: r.get(11)?,
                     collisions: r.get::<_, i64>(12)? as u64,
                     collision_rate: r.get(13)?,
+                },
+                llm: Tally {
+                    llm_calls: r.get::<_, i64>(14)? as u64,
+                    llm_cached: r.get::<_, i64>(15)? as u64,
+                    llm_fallbacks: r.get::<_, i64>(16)? as u64,
+                    llm_errors: r.get::<_, i64>(17)? as u64,
+                    llm_prompt_tokens: r.get::<_, i64>(18)? as u64,
+                    llm_completion_tokens: r.get::<_, i64>(19)? as u64,
                 },
             })
         }))?;

@@ -1,0 +1,257 @@
+//! An async client for OpenAI chat completions (`POST {base_url}/chat/completions`):
+//! time-outs, retries with exponential back-off on 429 and 5xx (honouring
+//! Retry-After), a concurrency limit, token counts.
+
+use super::cache::Cached;
+use super::prompt::Messages;
+use serde_json::{Value, json};
+use std::sync::Arc;
+use std::time::Duration;
+use thiserror::Error;
+use tokio::sync::Semaphore;
+
+pub const OPENAI: &str = "https://api.openai.com/v1";
+
+#[derive(Debug, Clone)]
+pub struct ClientConfig {
+    pub base_url: String,
+    pub model: String,
+    pub key: Option<String>,
+    pub timeout: Duration,
+    /// Retries after the first attempt (429, 5xx, time-outs, connection errors).
+    pub retries: u32,
+    /// The first back-off; doubled at each retry (capped at 30 s).
+    pub backoff: Duration,
+    pub concurrency: usize,
+    pub temperature: f32,
+    /// Prompts estimated above this many tokens (4 characters a token) are not sent.
+    pub max_prompt_tokens: usize,
+}
+
+impl Default for ClientConfig {
+    fn default() -> Self {
+        ClientConfig {
+            base_url: OPENAI.into(),
+            model: "gpt-4o".into(),
+            key: None,
+            timeout: Duration::from_secs(60),
+            retries: 5,
+            backoff: Duration::from_millis(500),
+            concurrency: 8,
+            temperature: 0.0,
+            max_prompt_tokens: 120_000,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Error, PartialEq)]
+pub enum LlmError {
+    #[error(
+        "no API key: set OPENAI_API_KEY (or give --llm-base-url for a local OpenAI-compatible server)"
+    )]
+    NoKey,
+    #[error("{url}: the server refused the key ({status}): {body}")]
+    Unauthorized {
+        url: String,
+        status: u16,
+        body: String,
+    },
+    #[error("{url}: unreachable after {attempts} attempts: {last}")]
+    Unreachable {
+        url: String,
+        attempts: u32,
+        last: String,
+    },
+    #[error("the prompt is about {estimated} tokens, over the limit of {limit}")]
+    ContextTooLong { estimated: usize, limit: usize },
+    #[error("{url}: HTTP {status} after {attempts} attempts: {body}")]
+    Http {
+        url: String,
+        status: u16,
+        attempts: u32,
+        body: String,
+    },
+    #[error("{url}: an answer without a message: {body}")]
+    BadReply { url: String, body: String },
+}
+
+impl LlmError {
+    /// Errors after which no later request can succeed: the run stops.
+    pub fn is_fatal(&self) -> bool {
+        matches!(
+            self,
+            LlmError::NoKey | LlmError::Unauthorized { .. } | LlmError::Unreachable { .. }
+        )
+    }
+}
+
+#[derive(Clone)]
+pub struct ChatClient {
+    http: reqwest::Client,
+    config: ClientConfig,
+    limit: Arc<Semaphore>,
+}
+
+impl ChatClient {
+    /// Refuses the official API without a key (a local server needs none).
+    pub fn new(config: ClientConfig) -> Result<ChatClient, LlmError> {
+        if config.key.is_none() && config.base_url.starts_with(OPENAI) {
+            return Err(LlmError::NoKey);
+        }
+        let http = reqwest::Client::builder()
+            .timeout(config.timeout)
+            .build()
+            .map_err(|e| LlmError::Unreachable {
+                url: config.base_url.clone(),
+                attempts: 0,
+                last: e.to_string(),
+            })?;
+        Ok(ChatClient {
+            http,
+            limit: Arc::new(Semaphore::new(config.concurrency.max(1))),
+            config,
+        })
+    }
+
+    pub fn config(&self) -> &ClientConfig {
+        &self.config
+    }
+
+    /// The request body for `messages` (what the cache keys on).
+    pub fn body(&self, messages: &Messages) -> Value {
+        json!({
+            "model": self.config.model,
+            "temperature": self.config.temperature,
+            "messages": messages.iter().map(|(role, content)| json!({"role": role, "content": content})).collect::<Vec<_>>(),
+        })
+    }
+
+    /// Sends `body` (from [`ChatClient::body`]), retrying what is worth retrying.
+    pub async fn complete(&self, body: &Value) -> Result<Cached, LlmError> {
+        let text_len: usize = body["messages"]
+            .as_array()
+            .map(|m| {
+                m.iter()
+                    .map(|x| x["content"].as_str().map_or(0, str::len))
+                    .sum()
+            })
+            .unwrap_or(0);
+        let estimated = text_len / 4;
+        if estimated > self.config.max_prompt_tokens {
+            return Err(LlmError::ContextTooLong {
+                estimated,
+                limit: self.config.max_prompt_tokens,
+            });
+        }
+        let _permit = self
+            .limit
+            .acquire()
+            .await
+            .map_err(|e| LlmError::Unreachable {
+                url: self.config.base_url.clone(),
+                attempts: 0,
+                last: e.to_string(),
+            })?;
+        let url = format!(
+            "{}/chat/completions",
+            self.config.base_url.trim_end_matches('/')
+        );
+        let mut wait = self.config.backoff;
+        let attempts = self.config.retries + 1;
+        let mut last_status = None;
+        let mut last = String::new();
+        for attempt in 1..=attempts {
+            let mut req = self.http.post(&url).json(body);
+            if let Some(key) = &self.config.key {
+                req = req.bearer_auth(key);
+            }
+            let mut retry_after = None;
+            match req.send().await {
+                Err(e) => {
+                    last_status = None;
+                    last = e.to_string();
+                }
+                Ok(resp) => {
+                    let status = resp.status().as_u16();
+                    retry_after = resp
+                        .headers()
+                        .get(reqwest::header::RETRY_AFTER)
+                        .and_then(|v| v.to_str().ok())
+                        .and_then(|v| v.trim().parse::<f64>().ok())
+                        .filter(|s| s.is_finite() && *s >= 0.0)
+                        .map(|s| Duration::from_secs_f64(s.min(120.0)));
+                    let text = resp.text().await.unwrap_or_default();
+                    match status {
+                        200..=299 => return parse_reply(&url, &text),
+                        401 | 403 => {
+                            return Err(LlmError::Unauthorized {
+                                url,
+                                status,
+                                body: short(&text),
+                            });
+                        }
+                        400 | 413
+                            if text.contains("context_length")
+                                || text.contains("maximum context") =>
+                        {
+                            return Err(LlmError::ContextTooLong {
+                                estimated,
+                                limit: self.config.max_prompt_tokens,
+                            });
+                        }
+                        429 | 500..=599 => {
+                            last_status = Some(status);
+                            last = short(&text);
+                        }
+                        _ => {
+                            return Err(LlmError::Http {
+                                url,
+                                status,
+                                attempts: attempt,
+                                body: short(&text),
+                            });
+                        }
+                    }
+                }
+            }
+            if attempt < attempts {
+                tokio::time::sleep(retry_after.unwrap_or(wait)).await;
+                wait = (wait * 2).min(Duration::from_secs(30));
+            }
+        }
+        Err(match last_status {
+            Some(status) => LlmError::Http {
+                url,
+                status,
+                attempts,
+                body: last,
+            },
+            None => LlmError::Unreachable {
+                url,
+                attempts,
+                last,
+            },
+        })
+    }
+}
+
+fn short(text: &str) -> String {
+    text.chars().take(300).collect()
+}
+
+fn parse_reply(url: &str, text: &str) -> Result<Cached, LlmError> {
+    let bad = || LlmError::BadReply {
+        url: url.to_string(),
+        body: short(text),
+    };
+    let v: Value = serde_json::from_str(text).map_err(|_| bad())?;
+    let content = v["choices"][0]["message"]["content"]
+        .as_str()
+        .ok_or_else(bad)?
+        .to_string();
+    Ok(Cached {
+        text: content,
+        prompt_tokens: v["usage"]["prompt_tokens"].as_u64().unwrap_or(0),
+        completion_tokens: v["usage"]["completion_tokens"].as_u64().unwrap_or(0),
+    })
+}

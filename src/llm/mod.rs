@@ -1,0 +1,13 @@
+//! The LLM fallback (DESIGN.md): when the DT's agents fail (static mode) or goals change
+//! (dynamic mode), an LLM (GPT-4o or any OpenAI-compatible server) or an expert oracle
+//! chooses the joint actions for a few steps. Prompts are templates in `prompts/`
+//! with in-context examples mined from the DT's own failures (`dtzoo mine`).
+
+pub mod cache;
+pub mod client;
+pub mod parse;
+pub mod prompt;
+pub mod steer;
+
+pub use client::{ChatClient, ClientConfig, LlmError};
+pub use steer::{Answer, LlmSteer, OracleSteer, Query, Steer, SteerError, Takeover, Tally};

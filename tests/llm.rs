@@ -1,0 +1,293 @@
+//! The LLM fallback against a local OpenAI-compatible server written here: it answers
+//! 429, 500, junk, an illegal action, then good replies. The run finishes, retries,
+//! falls back and counts it; a rerun is served from the cache with no request. A
+//! missing key, a refused key, an unreachable server and an over-long prompt each get
+//! a clear message. And the oracle, failure mining and the prompt that uses them.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use serde_json::Value;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpListener;
+use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+fn dtzoo(data: &Path) -> Command {
+    let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
+    c.arg("--data-dir")
+        .arg(data)
+        .env_remove("OPENAI_API_KEY")
+        .env_remove("OPENAI_BASE_URL");
+    c
+}
+
+fn json(out: &[u8]) -> Value {
+    serde_json::from_slice(out).expect("one JSON document")
+}
+
+type Reply = fn(usize, &str) -> (u16, &'static str, String);
+
+/// A server on 127.0.0.1 answering request i with `reply(i, body)`; returns its base
+/// URL and the count of requests it has seen.
+fn serve(reply: Reply) -> (String, Arc<AtomicUsize>) {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/v1", listener.local_addr().unwrap());
+    let count = Arc::new(AtomicUsize::new(0));
+    let seen = count.clone();
+    std::thread::spawn(move || {
+        for stream in listener.incoming().flatten() {
+            let mut reader = BufReader::new(stream);
+            let mut length = 0;
+            loop {
+                let mut line = String::new();
+                if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
+                    break;
+                }
+                if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
+                    length = v.trim().parse().unwrap_or(0);
+                }
+            }
+            let mut body = vec![0; length];
+            if reader.read_exact(&mut body).is_err() {
+                continue;
+            }
+            let i = seen.fetch_add(1, Ordering::SeqCst);
+            let (status, extra, text) = reply(i, &String::from_utf8_lossy(&body));
+            let mut stream = reader.into_inner();
+            let _ = write!(
+                stream,
+                "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{extra}\r\n{text}",
+                text.len()
+            );
+        }
+    });
+    (url, count)
+}
+
+/// A chat completion whose message is `content`.
+fn completion(content: &str) -> String {
+    serde_json::json!({
+        "choices": [{"message": {"role": "assistant", "content": content}}],
+        "usage": {"prompt_tokens": 1000, "completion_tokens": 50},
+    })
+    .to_string()
+}
+
+/// 429, 500, junk, an illegal action, then every robot waits but robot 0, which goes up.
+fn scripted(i: usize, body: &str) -> (u16, &'static str, String) {
+    match i {
+        0 => (
+            429,
+            "Retry-After: 0\r\n",
+            "{\"error\": \"slow down\"}".into(),
+        ),
+        1 => (500, "", "{\"error\": \"oops\"}".into()),
+        2 => (200, "", completion("I am not sure what to do here.")),
+        3 => (
+            200,
+            "",
+            completion("{\"actions\": {\"0\": \"fly\", \"1\": \"up\"}}"),
+        ),
+        _ => {
+            let v: Value = serde_json::from_str(body).unwrap();
+            let user = v["messages"][1]["content"].as_str().unwrap_or("");
+            let query = user.rsplit("Current state").next().unwrap_or("");
+            let robots = query.matches("- robot ").count();
+            let actions: Vec<String> = (0..robots)
+                .map(|r| format!("\"{r}\": \"{}\"", if r == 0 { "up" } else { "wait" }))
+                .collect();
+            (
+                200,
+                "",
+                completion(&format!(
+                    "Thinking...\n```json\n{{\"actions\": {{{}}}}}\n```",
+                    actions.join(", ")
+                )),
+            )
+        }
+    }
+}
+
+fn eval_llm(data: &Path, url: &str, extra: &[&str]) -> assert_cmd::assert::Assert {
+    dtzoo(data)
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-12",
+            "--limit",
+            "6",
+            "--llm",
+            "openai",
+            "--llm-after",
+            "3",
+            "--llm-backoff",
+            "0",
+            "--llm-base-url",
+            url,
+            "--json",
+        ])
+        .args(extra)
+        .assert()
+}
+
+#[test]
+fn a_flaky_server_is_retried_fallen_back_from_and_cached() {
+    let data = tempfile::tempdir().unwrap();
+    let (url, count) = serve(scripted);
+    let out = eval_llm(data.path(), &url, &[])
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let first = json(&out);
+    let calls = first["llm_calls"].as_u64().unwrap();
+    assert!(calls >= 6, "{first}");
+    // Two retries (429, 500) beyond one request per query.
+    assert_eq!(count.load(Ordering::SeqCst) as u64, calls + 2);
+    // The junk answer falls back for every robot, the illegal one for robots 0 and 2+.
+    assert!(first["llm_fallbacks"].as_u64().unwrap() >= 4 + 3, "{first}");
+    assert_eq!(first["llm_errors"], 0);
+    assert_eq!(first["llm_tokens"].as_u64().unwrap(), calls * 1050);
+    assert!(first["llm_cost_usd"].as_f64().unwrap() > 0.0);
+    // A rerun sends nothing: every answer comes from the cache, the run is the same.
+    let sent = count.load(Ordering::SeqCst);
+    let out = eval_llm(data.path(), &url, &[])
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let again = json(&out);
+    assert_eq!(
+        count.load(Ordering::SeqCst),
+        sent,
+        "no request on the rerun"
+    );
+    assert_eq!(again["llm_cached"], again["llm_calls"]);
+    assert_eq!(again["by_agents"], first["by_agents"]);
+}
+
+#[test]
+fn keys_servers_and_prompt_limits_fail_clearly() {
+    let data = tempfile::tempdir().unwrap();
+    // No key for the official API: refused before anything runs.
+    dtzoo(data.path())
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-12",
+            "--limit",
+            "2",
+            "--llm",
+            "openai",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("OPENAI_API_KEY"));
+    // A refused key stops the run cleanly.
+    let (url, _) = serve(|_, _| (401, "", "{\"error\": \"invalid api key\"}".into()));
+    eval_llm(data.path(), &url, &[]).code(1).stderr(
+        predicate::str::contains("refused the key (401)").and(predicate::str::contains("--resume")),
+    );
+    // Nobody listening: retried, then a clear stop.
+    let port = TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let dead = format!("http://127.0.0.1:{port}/v1");
+    eval_llm(data.path(), &dead, &["--llm-retries", "1"])
+        .code(1)
+        .stderr(predicate::str::contains("unreachable after 2 attempts"));
+    // A prompt over the limit is not sent: the DT acts, the run completes and says so.
+    let (url, count) = serve(scripted);
+    let out = eval_llm(data.path(), &url, &["--llm-max-prompt-tokens", "50"])
+        .success()
+        .stderr(predicate::str::contains("over the limit of 50"))
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    assert_eq!(count.load(Ordering::SeqCst), 0);
+    assert_eq!(v["llm_errors"], v["llm_calls"]);
+    assert!(v["llm_calls"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn the_oracle_helps_and_failures_are_mined_into_the_prompt() {
+    let data = tempfile::tempdir().unwrap();
+    let eval = |llm: &str| {
+        let out = dtzoo(data.path())
+            .args([
+                "eval",
+                "--model",
+                "small",
+                "--suite",
+                "random-20",
+                "--limit",
+                "32",
+                "--target",
+                "replan",
+                "--json",
+                "--llm",
+                llm,
+            ])
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        json(&out)
+    };
+    let dt = eval("none");
+    let oracle = eval("oracle");
+    assert_eq!(dt["llm_calls"], 0);
+    assert!(oracle["llm_calls"].as_u64().unwrap() > 0);
+    assert_eq!(oracle["llm_tokens"], 0);
+    // The oracle only ever acts where the DT failed, and plans well from there.
+    assert!(
+        oracle["CSR"].as_f64().unwrap() >= dt["CSR"].as_f64().unwrap(),
+        "{dt} {oracle}"
+    );
+
+    let examples = data.path().join("examples");
+    let out = dtzoo(data.path())
+        .args(["mine", "--run", &dt["run"].to_string(), "--json", "--out"])
+        .arg(&examples)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let mined = json(&out);
+    assert_eq!(mined["examples"], 2);
+    let simple: Value =
+        serde_json::from_str(&std::fs::read_to_string(examples.join("simple.json")).unwrap())
+            .unwrap();
+    let hard: Value =
+        serde_json::from_str(&std::fs::read_to_string(examples.join("challenging.json")).unwrap())
+            .unwrap();
+    assert!(simple["source"]["off_goal"].as_u64() <= hard["source"]["off_goal"].as_u64());
+    assert!(
+        simple["answer"]
+            .as_str()
+            .unwrap()
+            .contains("{\"actions\": {")
+    );
+    assert!(
+        hard["question"]
+            .as_str()
+            .unwrap()
+            .contains("Current state at step")
+    );
+    // An unknown run is bad input.
+    dtzoo(data.path())
+        .args(["mine", "--run", "99"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no run 99"));
+}

@@ -92,7 +92,7 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     for &id in &ids {
         let info = store.run(id).map_err(input)?;
         let r = report_of(&store, &info)?;
-        let label = format!("{} (run {id})", info.model);
+        let label = format!("{} (run {id}{})", info.model, option_summary(&info.options));
         if info.pogema.is_some() {
             pogema = info.pogema.clone();
         }
@@ -112,7 +112,8 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     }
     let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
     if let Some(path) = &args.plot {
-        let suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
+        let mut suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
+        suites.dedup();
         plot::write_svg(path, &format!("dtzoo compare: {}", suites.join(", ")), &all)
             .map_err(|e| Failure::Work(anyhow!(e)))?;
     }
@@ -137,6 +138,31 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
         }
         t
     })
+}
+
+/// The acting options that tell runs apart, for their labels: the target, and any
+/// window, LLM or acting option other than the default.
+fn option_summary(o: &serde_json::Value) -> String {
+    let mut parts = Vec::new();
+    if let Some(t) = o["target"].as_str() {
+        parts.push(t.to_string());
+    }
+    if let Some(w) = o["window"].as_str().filter(|w| *w != "chunked") {
+        parts.push(format!("{w} window"));
+    }
+    if let Some(l) = o["llm"].as_str().filter(|l| *l != "none") {
+        parts.push(l.to_string());
+    }
+    if o["mask_walls"] == true {
+        parts.push("mask-walls".into());
+    }
+    if o["sample"] == true {
+        parts.push("sampled".into());
+    }
+    if let Some(n) = o["unstick_after"].as_u64() {
+        parts.push(format!("unstick {n}"));
+    }
+    parts.iter().map(|p| format!(", {p}")).collect()
 }
 
 impl CompareArgs {

@@ -43,7 +43,14 @@ pub struct ActingArgs {
     /// Softmax temperature for --sample.
     #[arg(long, default_value_t = 1.0)]
     temperature: f32,
-    /// Seed of --sample (episode i uses seed + i).
+    /// Acting option: an agent off its goal that has not come closer to it for N steps
+    /// samples its actions (at --unstick-temperature, seeded by --seed) until it does.
+    #[arg(long, value_name = "N")]
+    unstick_after: Option<u32>,
+    /// Softmax temperature of --unstick-after.
+    #[arg(long, default_value_t = 1.0)]
+    unstick_temperature: f32,
+    /// Seed of --sample and --unstick-after (episode i uses seed + i).
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Episodes of one agent count played together as one batch.
@@ -122,6 +129,8 @@ impl ActingArgs {
             choice: Choice {
                 mask_walls: self.mask_walls,
                 temperature: self.sample.then_some(self.temperature),
+                unstick_after: self.unstick_after,
+                unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
             wave: self.wave.max(1),
@@ -137,7 +146,9 @@ impl ActingArgs {
         json!({
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.sample { Some(self.seed) } else { None }, "limit": self.limit,
+            "seed": if self.sample || self.unstick_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
+            "unstick_after": self.unstick_after,
+            "unstick_temperature": if self.unstick_after.is_some() { Some(self.unstick_temperature) } else { None },
             "llm": self.llm,
             "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
             "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
@@ -443,6 +454,14 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.temperature =
                 o.get("temperature").and_then(|v| v.as_f64()).unwrap_or(1.0) as f32;
             acting.seed = o.get("seed").and_then(|v| v.as_u64()).unwrap_or(0);
+            acting.unstick_after = o
+                .get("unstick_after")
+                .and_then(|v| v.as_u64())
+                .map(|v| v as u32);
+            acting.unstick_temperature = o
+                .get("unstick_temperature")
+                .and_then(|v| v.as_f64())
+                .unwrap_or(1.0) as f32;
             acting.limit = o.get("limit").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
             (info.model, info.suite, acting)
         }

@@ -115,9 +115,25 @@ pub struct Choice {
     pub mask_walls: bool,
     /// Sample from softmax(logits / temperature) instead of taking the most likely.
     pub temperature: Option<f32>,
+    /// Acting option: an agent off its goal that has not come closer to it for this
+    /// many steps (waiting, oscillating, blocked) samples at `unstick_temperature`
+    /// until it does.
+    pub unstick_after: Option<u32>,
+    pub unstick_temperature: f32,
 }
 
 impl Choice {
+    /// The choice for an agent that has been stuck for `stalled` steps.
+    pub fn for_stalled(&self, stalled: u32) -> Choice {
+        match self.unstick_after {
+            Some(n) if stalled >= n => Choice {
+                temperature: Some(self.unstick_temperature),
+                ..*self
+            },
+            _ => *self,
+        }
+    }
+
     /// The action for one agent: greedy, or sampled with `rng` when a temperature is set.
     pub fn pick(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
         let allowed = |a: Action| !self.mask_walls || is_free(view, a);
@@ -198,7 +214,7 @@ impl DtPolicy {
             actions: Vec::new(),
             steps: Vec::new(),
             returns: Vec::new(),
-            cache: KvCache::default(),
+            cache: KvCache::with_capacity(3 * config.context),
         }
     }
 
@@ -504,6 +520,18 @@ mod tests {
         }
     }
 
+    #[test]
+    fn stalled_agents_sample_and_the_others_do_not() {
+        let c = Choice {
+            unstick_after: Some(4),
+            unstick_temperature: 1.5,
+            ..Choice::default()
+        };
+        assert_eq!(c.for_stalled(3).temperature, None);
+        assert_eq!(c.for_stalled(4).temperature, Some(1.5));
+        assert_eq!(Choice::default().for_stalled(100).temperature, None);
+    }
+
     /// Dropping an episode's lanes leaves the others' predictions as they were.
     #[test]
     fn retained_lanes_predict_as_if_alone() {
@@ -602,6 +630,7 @@ mod tests {
             let choice = Choice {
                 mask_walls: true,
                 temperature: (seed % 2 == 1).then_some(2.0),
+                ..Choice::default()
             };
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let mut policy = DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard);

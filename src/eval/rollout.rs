@@ -12,7 +12,6 @@ use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::{Action, Instance, Pos};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::HashMap;
 
@@ -102,9 +101,27 @@ struct Play<'a> {
     took_over: bool,
     llm: Tally,
     steered: Vec<u32>,
+    /// Per agent: its closest distance to its current goal so far, and the steps
+    /// since it last came closer (for `Choice::unstick_after`).
+    best: Vec<u32>,
+    stalled: Vec<u32>,
 }
 
 impl Play<'_> {
+    /// Updates each agent's stall count after a step.
+    fn track_progress(&mut self, new_goal: &[bool]) {
+        for (i, &fresh) in new_goal.iter().enumerate() {
+            let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
+            let d = self.distance(g, p).unwrap_or(u32::MAX);
+            if fresh || d < self.best[i] || d == 0 {
+                self.best[i] = d;
+                self.stalled[i] = 0;
+            } else {
+                self.stalled[i] += 1;
+            }
+        }
+    }
+
     fn distance(&mut self, goal: Pos, from: Pos) -> Option<u32> {
         let grid = self.instance.grid();
         self.fields
@@ -177,6 +194,8 @@ pub fn play_wave(
             took_over: false,
             llm: Tally::default(),
             steered: Vec::new(),
+            best: vec![u32::MAX; n],
+            stalled: vec![0; n],
         });
     }
     policy.reset(&targets);
@@ -203,7 +222,8 @@ pub fn play_wave(
         for p in &mut plays {
             for i in 0..p.instance.agents() {
                 let l = &logits[lane * ACTIONS..(lane + 1) * ACTIONS];
-                p.joint[i] = acting.choice.pick(l, &p.obs.agent(i), &mut p.rng);
+                let choice = acting.choice.for_stalled(p.stalled[i]);
+                p.joint[i] = choice.pick(l, &p.obs.agent(i), &mut p.rng);
                 lane += 1;
             }
         }
@@ -231,14 +251,18 @@ pub fn play_wave(
             }
             events.extend_from_slice(&p.events);
             keep.extend(std::iter::repeat_n(!over, n));
-            let mut changed = false;
+            let mut changed = vec![false; n];
             for (i, &old) in before.iter().enumerate() {
                 let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
                 if goal != old {
-                    changed = true;
+                    changed[i] = true;
                     new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
                 }
             }
+            if acting.choice.unstick_after.is_some() {
+                p.track_progress(&changed);
+            }
+            let changed = changed.contains(&true);
             // Dynamic mode: the steerer acts from each goal change.
             if changed && steer.is_some() {
                 p.steer_left = acting.takeover.steps;
@@ -311,9 +335,10 @@ fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer, takeover: &Takeover) -> 
 }
 
 /// Plays the instances of `suite` at `todo` (indices): waves of `acting.wave` episodes
-/// of one agent count, in parallel across the cores, each wave with its own copy of the
-/// model; `on_wave` gets each wave's episodes as it ends (to store them). The result is
-/// in suite order and does not depend on the number of threads.
+/// of one agent count, one worker per core (rayon's thread count) taking the longest
+/// waves first, each worker with its own copy of the model; `on_wave` gets each wave's
+/// episodes as it ends (to store them). The result is in suite order and does not
+/// depend on the number of threads.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     suite: &[Instance],
@@ -344,20 +369,44 @@ pub fn evaluate(
         waves.push(wave);
         rest = tail;
     }
-    let results: Vec<Result<Vec<Episode>, String>> = waves
-        .par_iter()
-        .map_init(
-            || {
-                DtPolicy::new(model.clone(), device.clone(), config, scheme)
-                    .with_window(acting.window)
-            },
-            |policy, wave| {
-                let episodes = play_wave(wave, policy, acting, config.obs_size, steer)?;
-                on_wave(&episodes)?;
-                Ok(episodes)
-            },
+    // Longest first from one queue: the last waves to start are the shortest, so no
+    // core idles long at the end (a wave's work ~ agents × budget).
+    waves.sort_by_key(|w| {
+        std::cmp::Reverse(
+            w.iter()
+                .map(|(_, i)| i.agents() * i.max_steps() as usize)
+                .sum::<usize>(),
         )
-        .collect();
+    });
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results = std::sync::Mutex::new(Vec::with_capacity(waves.len()));
+    let workers = rayon::current_num_threads().clamp(1, waves.len().max(1));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
+                    .with_window(acting.window);
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(wave) = waves.get(i) else { break };
+                    let r = play_wave(wave, &mut policy, acting, config.obs_size, steer)
+                        .and_then(|episodes| on_wave(&episodes).map(|()| episodes));
+                    let failed = r.is_err();
+                    if let Ok(mut all) = results.lock() {
+                        all.push(r);
+                    }
+                    if failed {
+                        // Stop handing out waves: the run ends here, resumable.
+                        next.store(waves.len(), std::sync::atomic::Ordering::Relaxed);
+                        break;
+                    }
+                }
+            });
+        }
+    });
+    let results = results
+        .into_inner()
+        .map_err(|_| "a worker panicked".to_string())?;
     let mut episodes = Vec::with_capacity(todo.len());
     for r in results {
         episodes.extend(r?);
@@ -416,6 +465,8 @@ mod tests {
                 wave,
                 choice: Choice {
                     temperature: Some(1.0),
+                    unstick_after: Some(3),
+                    unstick_temperature: 2.0,
                     ..Choice::default()
                 },
                 seed: 3,

@@ -105,14 +105,15 @@ impl Attention {
         self.proj.forward(y.swap_dims(1, 2).reshape([b, t, d]))
     }
 
-    /// [`Attention::forward`] for `m` new tokens after the `past` ones whose keys and
-    /// values are given (`[B, H, T, d/h]` each): new token i sees the past and new
-    /// tokens 0..=i. Returns the output and the keys and values of all T + m tokens.
+    /// [`Attention::forward`] for `m` new tokens after the `past` ones (see [`Kv`]):
+    /// new token i sees the past and new tokens 0..=i. Returns the output and the keys
+    /// and values of all the tokens so far.
     pub fn forward_cached(
         &self,
         x: Tensor<3>,
-        past: Option<(Tensor<4>, Tensor<4>)>,
-    ) -> (Tensor<3>, (Tensor<4>, Tensor<4>)) {
+        past: Option<Kv>,
+        capacity: usize,
+    ) -> (Tensor<3>, Kv) {
         let [b, m, d] = x.dims();
         let h = self.heads;
         let qkv = self
@@ -122,38 +123,82 @@ impl Attention {
             .permute([2, 0, 3, 1, 4]);
         let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, m, d / h]);
         let (q, k, v) = (part(0), part(1), part(2));
-        let (k, v, mask) = match past {
-            None => (k, v, None),
-            Some((pk, pv)) => {
-                let t = pk.dims()[2];
-                // An explicit mask: backends align `is_causal` differently when the
-                // query is shorter than the keys.
-                let device = q.device();
-                let blocked: Vec<bool> = (0..m)
-                    .flat_map(|i| (0..t + m).map(move |j| j > t + i))
-                    .collect();
-                let mask = Tensor::<4, Bool>::from_data(
-                    burn::tensor::TensorData::new(blocked, [1, 1, m, t + m]),
-                    &device,
-                )
-                .expand([b, h, m, t + m]);
-                (
-                    Tensor::cat(vec![pk, k], 2),
-                    Tensor::cat(vec![pv, v], 2),
-                    Some(mask),
-                )
-            }
+        let device = q.device();
+        // An explicit mask where there is a past: backends align `is_causal` differently
+        // when the query is shorter than the keys. Key j is hidden from new token i when
+        // j > t + i (later, or an unused slot of the buffer).
+        let mask = |t: usize, keys: usize| {
+            let blocked: Vec<bool> = (0..m)
+                .flat_map(|i| (0..keys).map(move |j| j > t + i))
+                .collect();
+            Tensor::<4, Bool>::from_data(
+                burn::tensor::TensorData::new(blocked, [1, 1, m, keys]),
+                &device,
+            )
+            .expand([b, h, m, keys])
         };
-        let options = AttentionModuleOptions {
-            is_causal: mask.is_none(),
+        let causal = AttentionModuleOptions {
+            is_causal: true,
             ..Default::default()
         };
-        let y = attention(q, k.clone(), v.clone(), mask, None, options);
-        (
-            self.proj.forward(y.swap_dims(1, 2).reshape([b, m, d])),
-            (k, v),
-        )
+        let masked = AttentionModuleOptions::default();
+        let (y, kv) = match past {
+            None => {
+                let y = attention(q, k.clone(), v.clone(), None, None, causal);
+                let kv = if capacity > m {
+                    // A buffer the next steps write into in place.
+                    let zeros = || Tensor::<4>::zeros([b, h, capacity, d / h], &device);
+                    let range = [0..b, 0..h, 0..m, 0..d / h];
+                    Kv {
+                        k: zeros().slice_assign(range.clone(), k),
+                        v: zeros().slice_assign(range, v),
+                        len: m,
+                    }
+                } else {
+                    Kv { k, v, len: m }
+                };
+                (y, kv)
+            }
+            Some(Kv {
+                k: pk,
+                v: pv,
+                len: t,
+            }) if t + m <= pk.dims()[2] => {
+                let range = [0..b, 0..h, t..t + m, 0..d / h];
+                let (kb, vb) = (pk.slice_assign(range.clone(), k), pv.slice_assign(range, v));
+                let keys = kb.dims()[2];
+                let y = attention(q, kb.clone(), vb.clone(), Some(mask(t, keys)), None, masked);
+                (
+                    y,
+                    Kv {
+                        k: kb,
+                        v: vb,
+                        len: t + m,
+                    },
+                )
+            }
+            Some(Kv {
+                k: pk,
+                v: pv,
+                len: t,
+            }) => {
+                let (pk, pv) = (pk.narrow(2, 0, t), pv.narrow(2, 0, t));
+                let (k, v) = (Tensor::cat(vec![pk, k], 2), Tensor::cat(vec![pv, v], 2));
+                let y = attention(q, k.clone(), v.clone(), Some(mask(t, t + m)), None, masked);
+                (y, Kv { k, v, len: t + m })
+            }
+        };
+        (self.proj.forward(y.swap_dims(1, 2).reshape([b, m, d])), kv)
     }
+}
+
+/// One layer's keys and values `[B, H, slots, d/h]`, of which the first `len` tokens
+/// are real: a buffer allocated once per history, written in place at each step.
+#[derive(Debug, Clone)]
+pub struct Kv {
+    pub k: Tensor<4>,
+    pub v: Tensor<4>,
+    pub len: usize,
 }
 
 /// A pre-norm transformer block: x + attn(ln(x)), then x + mlp(ln(x)).
@@ -193,9 +238,12 @@ impl Block {
     pub fn forward_cached(
         &self,
         x: Tensor<3>,
-        past: Option<(Tensor<4>, Tensor<4>)>,
-    ) -> (Tensor<3>, (Tensor<4>, Tensor<4>)) {
-        let (a, kv) = self.attn.forward_cached(self.ln1.forward(x.clone()), past);
+        past: Option<Kv>,
+        capacity: usize,
+    ) -> (Tensor<3>, Kv) {
+        let (a, kv) = self
+            .attn
+            .forward_cached(self.ln1.forward(x.clone()), past, capacity);
         let x = x + a;
         let m = self
             .fc_out
@@ -208,13 +256,24 @@ impl Block {
 /// acting step by step costs the new tokens only, not the whole context again.
 #[derive(Debug, Clone, Default)]
 pub struct KvCache {
-    layers: Vec<(Tensor<4>, Tensor<4>)>,
+    layers: Vec<Kv>,
+    /// Token slots a new buffer gets (0: grow by concatenation instead).
+    capacity: usize,
 }
 
 impl KvCache {
+    /// A cache whose buffers hold `tokens` tokens (3K − 1 for a history of K steps):
+    /// each step then writes its keys and values in place instead of copying the past.
+    pub fn with_capacity(tokens: usize) -> KvCache {
+        KvCache {
+            layers: Vec::new(),
+            capacity: tokens,
+        }
+    }
+
     /// Tokens cached (0 when empty).
     pub fn tokens(&self) -> usize {
-        self.layers.first().map_or(0, |(k, _)| k.dims()[2])
+        self.layers.first().map_or(0, |kv| kv.len)
     }
 
     pub fn is_empty(&self) -> bool {
@@ -227,9 +286,9 @@ impl KvCache {
 
     /// Keeps the sequences (rows of the batch) at `rows`, in that order.
     pub fn select(&mut self, rows: Tensor<1, Int>) {
-        for (k, v) in &mut self.layers {
-            *k = k.clone().select(0, rows.clone());
-            *v = v.clone().select(0, rows.clone());
+        for kv in &mut self.layers {
+            kv.k = kv.k.clone().select(0, rows.clone());
+            kv.v = kv.v.clone().select(0, rows.clone());
         }
     }
 }
@@ -344,7 +403,7 @@ impl DecisionTransformer {
         let mut past = past.into_iter().map(Some).collect::<Vec<_>>();
         past.resize(self.blocks.len(), None);
         for (block, p) in self.blocks.iter().zip(past) {
-            let (y, kv) = block.forward_cached(x, p);
+            let (y, kv) = block.forward_cached(x, p, cache.capacity);
             x = y;
             cache.layers.push(kv);
         }
@@ -482,20 +541,22 @@ mod tests {
                 .flat_map(|b| whole[(b * c.context + t) * ACTIONS..][..ACTIONS].to_vec())
                 .collect()
         };
-        let mut cache = KvCache::default();
-        let first = model.forward_step(steps(0, 1), 0, &mut cache);
-        assert!(close(
-            &first.into_data().try_to_vec::<f32>().unwrap(),
-            &at(0)
-        ));
-        for t in 1..c.context {
-            let got = model.forward_step(steps(t - 1, t + 1), 2, &mut cache);
-            assert_eq!(cache.tokens(), 3 * t + 2);
-            let got = got.into_data().try_to_vec::<f32>().unwrap();
-            assert!(close(&got, &at(t)), "step {t}: {got:?} vs {:?}", at(t));
+        for capacity in [0, 3 * c.context - 1] {
+            let mut cache = KvCache::with_capacity(capacity);
+            let first = model.forward_step(steps(0, 1), 0, &mut cache);
+            assert!(close(
+                &first.into_data().try_to_vec::<f32>().unwrap(),
+                &at(0)
+            ));
+            for t in 1..c.context {
+                let got = model.forward_step(steps(t - 1, t + 1), 2, &mut cache);
+                assert_eq!(cache.tokens(), 3 * t + 2);
+                let got = got.into_data().try_to_vec::<f32>().unwrap();
+                assert!(close(&got, &at(t)), "step {t}: {got:?} vs {:?}", at(t));
+            }
         }
         // A prefill of four steps at once, then one more step.
-        let mut cache = KvCache::default();
+        let mut cache = KvCache::with_capacity(3 * c.context - 1);
         let got = model.forward_step(steps(0, 4), 0, &mut cache);
         assert!(close(&got.into_data().try_to_vec::<f32>().unwrap(), &at(3)));
         let got = model.forward_step(steps(3, 5), 2, &mut cache);

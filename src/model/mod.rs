@@ -5,4 +5,4 @@ mod config;
 mod dt;
 
 pub use config::{Encoder, ModelConfig};
-pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, KvCache, ObsEncoder};
+pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache, ObsEncoder};

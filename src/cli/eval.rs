@@ -54,7 +54,7 @@ pub struct ActingArgs {
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Episodes of one agent count played together as one batch.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 8)]
     wave: usize,
     /// At most this many instances of the suite (in order; 0: all).
     #[arg(long, default_value_t = 0)]

@@ -36,7 +36,7 @@ impl Default for Acting {
             window: Window::default(),
             choice: Choice::default(),
             seed: 0,
-            wave: 16,
+            wave: 8,
             takeover: Takeover {
                 after: None,
                 steps: 5,
@@ -381,9 +381,11 @@ pub fn evaluate(
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results = std::sync::Mutex::new(Vec::with_capacity(waves.len()));
     let workers = rayon::current_num_threads().clamp(1, waves.len().max(1));
-    std::thread::scope(|scope| {
+    // Workers are rayon tasks: the backend's own parallel kernels then share the same
+    // threads instead of oversubscribing the cores.
+    rayon::scope(|scope| {
         for _ in 0..workers {
-            scope.spawn(|| {
+            scope.spawn(|_| {
                 let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
                     .with_window(acting.window);
                 loop {

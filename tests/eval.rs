@@ -224,13 +224,7 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         .clone();
     let resumed = json(&out);
     assert_eq!(resumed["run"], 2);
-    let strip = |mut v: Value| {
-        for k in ["run", "seconds"] {
-            v.as_object_mut().unwrap().remove(k);
-        }
-        v
-    };
-    assert_eq!(strip(whole), strip(resumed));
+    assert_eq!(figures(whole), figures(resumed));
 }
 
 #[test]

@@ -105,15 +105,18 @@ struct Play<'a> {
     /// since it last came closer (for `Choice::unstick_after`).
     best: Vec<u32>,
     stalled: Vec<u32>,
+    /// The goals before the last step, and which of them it changed.
+    last_goals: Vec<Pos>,
+    new_goal: Vec<bool>,
 }
 
 impl Play<'_> {
     /// Updates each agent's stall count after a step.
-    fn track_progress(&mut self, new_goal: &[bool]) {
-        for (i, &fresh) in new_goal.iter().enumerate() {
+    fn track_progress(&mut self) {
+        for i in 0..self.instance.agents() {
             let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
             let d = self.distance(g, p).unwrap_or(u32::MAX);
-            if fresh || d < self.best[i] || d == 0 {
+            if self.new_goal[i] || d < self.best[i] || d == 0 {
                 self.best[i] = d;
                 self.stalled[i] = 0;
             } else {
@@ -196,6 +199,8 @@ pub fn play_wave(
             steered: Vec::new(),
             best: vec![u32::MAX; n],
             stalled: vec![0; n],
+            last_goals: instance.goals().to_vec(),
+            new_goal: vec![false; n],
         });
     }
     policy.reset(&targets);
@@ -240,7 +245,6 @@ pub fn play_wave(
         let mut lane = 0;
         for p in &mut plays {
             let n = p.instance.agents();
-            let before: Vec<Pos> = p.world.goals().to_vec();
             let over = p
                 .world
                 .step(&p.joint, &mut p.events)
@@ -251,18 +255,19 @@ pub fn play_wave(
             }
             events.extend_from_slice(&p.events);
             keep.extend(std::iter::repeat_n(!over, n));
-            let mut changed = vec![false; n];
-            for (i, &old) in before.iter().enumerate() {
+            let mut changed = false;
+            for i in 0..n {
                 let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
-                if goal != old {
-                    changed[i] = true;
+                p.new_goal[i] = goal != p.last_goals[i];
+                if p.new_goal[i] {
+                    p.last_goals[i] = goal;
+                    changed = true;
                     new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
                 }
             }
             if acting.choice.unstick_after.is_some() {
-                p.track_progress(&changed);
+                p.track_progress();
             }
-            let changed = changed.contains(&true);
             // Dynamic mode: the steerer acts from each goal change.
             if changed && steer.is_some() {
                 p.steer_left = acting.takeover.steps;

@@ -90,6 +90,32 @@ pub trait Steer: Sync {
     fn steer(&self, queries: &[Query<'_>]) -> Result<Vec<Answer>, SteerError>;
 }
 
+/// An expert's plan from a state (positions, goals on `grid`): the next cell of every
+/// agent, and the plan's sum of costs. What the oracle answers and what mining explains.
+pub fn plan_next(
+    expert: &dyn Expert,
+    grid: &Grid,
+    positions: &[Pos],
+    goals: &[Pos],
+    budget_s: f64,
+) -> Result<(Vec<Pos>, u64), String> {
+    let inst = Instance::new(
+        "state",
+        grid.clone(),
+        positions.to_vec(),
+        goals.to_vec(),
+        (grid.cells() as u32 * 4).max(256),
+    )
+    .map_err(|e| e.to_string())?;
+    let plan = expert
+        .solve(&inst, &Budget::seconds(budget_s))
+        .map_err(|e| format!("{} found no plan: {e}", expert.name()))?;
+    let next = (0..positions.len())
+        .map(|i| plan.at(i, 1).unwrap_or(positions[i]))
+        .collect();
+    Ok((next, plan.soc))
+}
+
 /// Plans of LaCAM (or any expert) from the current state; the first step of each plan.
 pub struct OracleSteer {
     expert: Arc<dyn Expert>,
@@ -103,27 +129,20 @@ impl OracleSteer {
 
     fn one(&self, q: &Query<'_>) -> Answer {
         let n = q.positions.len();
-        let planned = Instance::new(
-            "oracle",
-            q.grid.clone(),
-            q.positions.to_vec(),
-            q.goals.to_vec(),
-            (q.grid.cells() as u32 * 4).max(256),
-        )
-        .ok()
-        .and_then(|inst| {
-            self.expert
-                .solve(&inst, &Budget::seconds(self.budget_s))
-                .ok()
-        });
-        let actions: Vec<Option<Action>> = match planned {
-            Some(sol) => (0..n)
-                .map(|i| {
-                    let next = sol.at(i, 1).unwrap_or(q.positions[i]);
-                    q.positions[i].action_to(next)
-                })
+        let actions: Vec<Option<Action>> = match plan_next(
+            self.expert.as_ref(),
+            q.grid,
+            q.positions,
+            q.goals,
+            self.budget_s,
+        ) {
+            Ok((next, _)) => q
+                .positions
+                .iter()
+                .zip(next)
+                .map(|(p, n)| p.action_to(n))
                 .collect(),
-            None => vec![None; n],
+            Err(_) => vec![None; n],
         };
         let fallbacks = actions.iter().filter(|a| a.is_none()).count() as u64;
         Answer {

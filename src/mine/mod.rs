@@ -12,8 +12,9 @@
 use crate::env::{OnTarget, StepEvent, World};
 use crate::eval::RunStore;
 use crate::llm::prompt::{Example, Prompts, State};
+use crate::llm::steer::plan_next;
 use dtzoo_mapf::distance::DistanceField;
-use dtzoo_mapf::expert::{Budget, Expert};
+use dtzoo_mapf::expert::Expert;
 use dtzoo_mapf::{Action, Grid, Instance, Pos};
 use serde::Serialize;
 use std::fmt::Write;
@@ -131,10 +132,10 @@ fn cell(p: Pos) -> String {
 /// move; who yields to whom; the conflict check; the JSON line.
 pub fn reasoning(grid: &Grid, positions: &[Pos], goals: &[Pos], next: &[Pos]) -> String {
     let mut t = String::new();
-    let dist = |p: Pos, g: Pos| DistanceField::new(grid, g).get(p);
     let mut actions = Vec::with_capacity(positions.len());
     for (i, ((&p, &g), &q)) in positions.iter().zip(goals).zip(next).enumerate() {
-        let d = dist(p, g);
+        let field = DistanceField::new(grid, g);
+        let d = field.get(p);
         let action = p.action_to(q).unwrap_or(Action::Wait);
         actions.push(action);
         let _ = write!(t, "Robot {i} is at {}, its goal is {}", cell(p), cell(g));
@@ -168,7 +169,7 @@ pub fn reasoning(grid: &Grid, positions: &[Pos], goals: &[Pos], next: &[Pos]) ->
         if !blocked.is_empty() {
             let _ = write!(t, "; blocked: {}", blocked.join(", "));
         }
-        let closer = match (dist(q, g), d) {
+        let closer = match (field.get(q), d) {
             (Some(a), Some(b)) => a < b,
             _ => false,
         };
@@ -243,27 +244,8 @@ pub fn example(
     budget_s: f64,
 ) -> Result<Example, String> {
     let grid = c.grid.as_ref().ok_or("no grid")?;
-    let inst = Instance::new(
-        "mined",
-        grid.clone(),
-        c.positions.clone(),
-        c.goals.clone(),
-        (grid.cells() as u32 * 4).max(256),
-    )
-    .map_err(|e| e.to_string())?;
-    let plan = expert
-        .solve(&inst, &Budget::seconds(budget_s))
-        .map_err(|e| {
-            format!(
-                "episode {} ({}): {} found no plan: {e}",
-                c.episode,
-                c.instance,
-                expert.name()
-            )
-        })?;
-    let next: Vec<Pos> = (0..c.positions.len())
-        .map(|i| plan.at(i, 1).unwrap_or(c.positions[i]))
-        .collect();
+    let (next, soc) = plan_next(expert, grid, &c.positions, &c.goals, budget_s)
+        .map_err(|e| format!("episode {} ({}): {e}", c.episode, c.instance))?;
     let state = State {
         grid,
         positions: &c.positions,
@@ -277,7 +259,7 @@ pub fn example(
         source: serde_json::json!({
             "run": run, "episode": c.episode, "instance": c.instance, "step": c.step,
             "off_goal": c.off_goal, "distance_left": c.distance_left, "density": c.density,
-            "expert": expert.name(), "plan_soc": plan.soc,
+            "expert": expert.name(), "plan_soc": soc,
         }),
     })
 }

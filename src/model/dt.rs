@@ -562,29 +562,15 @@ mod tests {
         let got = model.forward_step(steps(3, 5), 2, &mut cache);
         assert!(close(&got.into_data().try_to_vec::<f32>().unwrap(), &at(4)));
         // Dropping a row keeps the others' histories.
-        cache.select(Tensor::from_data(
-            TensorData::new(vec![2i64, 0], [2]),
-            &device,
-        ));
-        let keep = |i: Tensor<3>| {
-            i.select(
-                0,
-                Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
-            )
-        };
+        let rows = || Tensor::<1, Int>::from_data(TensorData::new(vec![2i64, 0], [2]), &device);
+        cache.select(rows());
         let s = steps(4, 6);
         let got = model.forward_step(
             Input {
-                observations: keep(s.observations),
-                returns_to_go: keep(s.returns_to_go),
-                actions: s.actions.select(
-                    0,
-                    Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
-                ),
-                timesteps: s.timesteps.select(
-                    0,
-                    Tensor::from_data(TensorData::new(vec![2i64, 0], [2]), &device),
-                ),
+                observations: s.observations.select(0, rows()),
+                returns_to_go: s.returns_to_go.select(0, rows()),
+                actions: s.actions.select(0, rows()),
+                timesteps: s.timesteps.select(0, rows()),
             },
             2,
             &mut cache,

@@ -10,8 +10,26 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Args)]
 pub struct CollectArgs {
     /// Recipe file (datasets/*.toml).
-    #[arg(long)]
-    recipe: PathBuf,
+    #[arg(
+        long,
+        required_unless_present = "from_run",
+        conflicts_with = "from_run"
+    )]
+    recipe: Option<PathBuf>,
+    /// Relabel instead (DAgger): the states the DT reached in this evaluation run
+    /// (`dtzoo runs`), failed episodes first, solved again by the expert, into
+    /// --db [default: DATA_DIR/stores/relabel.db].
+    #[arg(long, value_name = "RUN")]
+    from_run: Option<i64>,
+    /// With --from-run: a state every N steps [default: the run's model's context K].
+    #[arg(long, requires = "from_run", value_name = "N")]
+    every: Option<u32>,
+    /// With --from-run: at most N states.
+    #[arg(long, requires = "from_run", value_name = "N")]
+    limit: Option<usize>,
+    /// With --from-run: also the states of episodes that succeeded.
+    #[arg(long, requires = "from_run")]
+    successes: bool,
     /// NAME, NAME:key=value,... or cmd:/path/to/solver.
     #[arg(long)]
     expert: String,
@@ -98,17 +116,23 @@ fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
 }
 
 pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let recipe = Recipe::read(&a.recipe).map_err(input)?;
     let expert = Registry::load(&a.plugins)
         .map_err(input)?
         .get(&a.expert)
         .map_err(input)?;
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     if let Some(t) = a.time_limit.filter(|t| !(*t > 0.0 && t.is_finite())) {
         return Err(input(anyhow!(
             "--time-limit {t} must be a positive number of seconds"
         )));
     }
+    if let Some(run) = a.from_run {
+        return relabel(a, run, expert.as_ref(), data_dir);
+    }
+    let Some(recipe_path) = &a.recipe else {
+        return Err(input(anyhow!("give --recipe FILE or --from-run RUN")));
+    };
+    let recipe = Recipe::read(recipe_path).map_err(input)?;
+    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let db =
         a.db.unwrap_or_else(|| data_dir.join("stores").join(format!("{}.db", recipe.name)));
     let opts = CollectOptions {
@@ -135,6 +159,63 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
             r.trajectories,
             r.seconds,
             r.instances_per_s,
+            r.db.display()
+        )
+    })
+}
+
+/// `collect --from-run`: the run's states, solved again, into a relabelled store.
+fn relabel(
+    a: CollectArgs,
+    run: i64,
+    expert: &dyn dtzoo_mapf::Expert,
+    data_dir: &Path,
+) -> Result<Output, Failure> {
+    if a.shard.is_some() || a.force {
+        return Err(input(anyhow!(
+            "--shard and --force are for recipes; relabelled states append to --db"
+        )));
+    }
+    let runs = super::eval::run_store(data_dir)?;
+    let info = runs.run(run).map_err(input)?;
+    // The run's model gives the window and, by default, the spacing of the states.
+    let card = crate::train::checkpoint::read_card(Path::new(&info.checkpoint)).ok();
+    let (obs_size, context) = card.map_or((crate::env::DEFAULT_SIZE, 50), |c| {
+        (c.variant.model.obs_size, c.variant.model.context)
+    });
+    let every = a.every.unwrap_or(context as u32);
+    if every == 0 {
+        return Err(input(anyhow!("--every must be at least 1")));
+    }
+    let opts = store::RelabelOptions {
+        db: a
+            .db
+            .unwrap_or_else(|| data_dir.join("stores").join("relabel.db")),
+        run,
+        expert: a.expert,
+        every,
+        limit: a.limit,
+        successes: a.successes,
+        jobs: a.jobs.max(1),
+        time_limit: a.time_limit.unwrap_or(1.0),
+        obs_size,
+        context,
+        progress: !a.json,
+    };
+    let r = store::relabel(&runs, expert, &opts).map_err(store_failure)?;
+    output(a.json, &r, || {
+        format!(
+            "run {} ({} episodes, {} failed): {} states every {} steps ({} already stored), {} solved, {} unsolved, {} trajectories in {:.1} s\nstore: {}",
+            r.run,
+            r.episodes,
+            r.failed_episodes,
+            r.states,
+            every,
+            r.resumed,
+            r.solved,
+            r.failed,
+            r.trajectories,
+            r.seconds,
             r.db.display()
         )
     })

@@ -31,6 +31,16 @@ pub struct TrainArgs {
     /// Start the run again if one of this name exists.
     #[arg(long)]
     force: bool,
+    /// Mix a second store into every batch: relabelled states (`collect --from-run`).
+    #[arg(long, value_name = "STORE")]
+    mix: Option<PathBuf>,
+    /// The share of each batch drawn from --mix.
+    #[arg(long, requires = "mix", default_value_t = 0.25, value_name = "R")]
+    mix_ratio: f64,
+    /// Start from a model's weights (a zoo name or a checkpoint folder; same model shape)
+    /// instead of from scratch: a DAgger round fine-tunes the last round's model.
+    #[arg(long, value_name = "MODEL")]
+    init: Option<String>,
     /// Folder of variants.
     #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
     zoo: PathBuf,
@@ -99,9 +109,25 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
             variant.recipe
         )));
     }
+    let init = match &args.init {
+        None => None,
+        Some(m) if Path::new(m).is_dir() => Some(PathBuf::from(m)),
+        Some(m) => Some(registry.get(m).map_err(input)?.path.clone()),
+    };
+    let mix = args.mix.as_ref().map(|db| train::Mix {
+        db: db.clone(),
+        ratio: args.mix_ratio,
+    });
+    if let Some(m) = &mix
+        && !m.db.is_file()
+    {
+        return Err(input(anyhow!("{}: no such store", m.db.display())));
+    }
     let opts = TrainOptions {
         variant,
         db,
+        mix,
+        init,
         run_dir: data_dir.join("runs").join("train").join(&name),
         backend,
         resume: args.resume,

@@ -23,6 +23,7 @@
 
 pub mod bench;
 mod events;
+mod heuristic;
 mod metrics;
 mod observation;
 pub mod replay;
@@ -31,6 +32,7 @@ mod soft;
 mod world;
 
 pub use events::{Cancel, StepEvent};
+pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,

@@ -12,5 +12,5 @@ pub mod suite;
 
 pub use policy::{Choice, DtPolicy, Target, Window, shortest_path_return};
 pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
-pub use runs::{RunInfo, RunStore};
+pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
 pub use suite::Suite;

@@ -4,7 +4,10 @@
 //! return-to-go starts at a target and is lowered by every reward the agent receives
 //! (DESIGN.md). A key/value cache makes a step cost its new tokens only.
 
-use crate::env::{Observation, Observations, PLANES, Plane, RewardScheme, StepEvent};
+use crate::env::{
+    HEURISTIC_PLANES, ObsKind, Observation, Observations, PLANES, Plane, RewardScheme, StepEvent,
+    rows_f32,
+};
 use crate::model::{ACTIONS, DecisionTransformer, Input, KvCache};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use dtzoo_mapf::Action;
@@ -167,10 +170,29 @@ impl Choice {
     }
 }
 
+/// What one episode's agents see at a step: the paper's planes, and for a model that
+/// reads them the heuristic planes (4 × F rows per agent, agent after agent; empty
+/// otherwise).
+#[derive(Debug, Clone, Copy)]
+pub struct Seen<'a> {
+    pub planes: &'a Observations,
+    pub heuristic: &'a [u64],
+}
+
+impl<'a> From<&'a Observations> for Seen<'a> {
+    fn from(planes: &'a Observations) -> Seen<'a> {
+        Seen {
+            planes,
+            heuristic: &[],
+        }
+    }
+}
+
 pub struct DtPolicy {
     model: DecisionTransformer,
     device: Device,
     context: usize,
+    observation: ObsKind,
     obs_len: usize,
     max_timestep: usize,
     scheme: RewardScheme,
@@ -202,7 +224,8 @@ impl DtPolicy {
             model,
             device,
             context: config.context,
-            obs_len: PLANES * config.obs_size * config.obs_size,
+            observation: config.observation,
+            obs_len: config.observation.planes() * config.obs_size * config.obs_size,
             max_timestep: config.max_timestep,
             scheme,
             window: Window::default(),
@@ -289,19 +312,33 @@ impl DtPolicy {
         }
     }
 
+    /// What the model reads per step.
+    pub fn observation(&self) -> ObsKind {
+        self.observation
+    }
+
     /// Every lane's action logits (`[lanes × 5]`) for the current observations, given
-    /// as one [`Observations`] per episode in lane order. Call [`DtPolicy::record`]
-    /// with the actions taken before the next call.
-    pub fn logits(&mut self, observations: &[&Observations]) -> Vec<f32> {
+    /// as one [`Seen`] per episode in lane order. Call [`DtPolicy::record`] with the
+    /// actions taken before the next call.
+    pub fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32> {
         let (k, n) = (self.context, self.obs_len);
-        let given: usize = observations.iter().map(|o| o.agents()).sum();
+        let given: usize = observations.iter().map(|o| o.planes.agents()).sum();
         assert_eq!(given, self.lanes, "reset() with one target per agent first");
         let slot = self.push_slot();
         let mut lane = 0;
         for o in observations {
-            for i in 0..o.agents() {
+            let f = o.planes.size();
+            let (paper, h) = (PLANES * f * f, HEURISTIC_PLANES * f);
+            if self.observation == ObsKind::Heuristic {
+                assert_eq!(o.heuristic.len(), o.planes.agents() * h, "heuristic planes");
+            }
+            for i in 0..o.planes.agents() {
                 let at = lane * k + slot;
-                o.agent(i).write_f32(&mut self.obs[at * n..(at + 1) * n]);
+                let out = &mut self.obs[at * n..(at + 1) * n];
+                o.planes.agent(i).write_f32(&mut out[..paper]);
+                if self.observation == ObsKind::Heuristic {
+                    rows_f32(&o.heuristic[i * h..(i + 1) * h], f, &mut out[paper..]);
+                }
                 self.rtg[at] = self.returns[lane];
                 self.actions[at] = 0;
                 self.steps[at] = self.t.min(self.max_timestep - 1) as i64;
@@ -448,7 +485,7 @@ mod tests {
             let mut len = 0;
             for t in 0..t_max {
                 observer.observe_all(&world, &mut obs);
-                let logits = policy.logits(&[&obs]);
+                let logits = policy.logits(&[(&obs).into()]);
                 let joint: Vec<Action> = (0..n)
                     .map(|_| Action::ALL[rng.random_range(0..5)])
                     .collect();
@@ -580,11 +617,11 @@ mod tests {
         let events = [StepEvent::default(); 4];
         for t in 0..7 {
             let l_both = if t < 3 {
-                both.logits(&[&oa, &ob])
+                both.logits(&[(&oa).into(), (&ob).into()])
             } else {
-                both.logits(&[&ob])
+                both.logits(&[(&ob).into()])
             };
-            let l_alone = alone.logits(&[&ob]);
+            let l_alone = alone.logits(&[(&ob).into()]);
             let from = if t < 3 { 2 * ACTIONS } else { 0 };
             let got = &l_both[from..from + 2 * ACTIONS];
             assert!(
@@ -641,7 +678,7 @@ mod tests {
             let mut events = vec![StepEvent::default(); 2];
             while !world.is_done() {
                 observer.observe_all(&world, &mut obs);
-                let logits = policy.logits(&[&obs]);
+                let logits = policy.logits(&[(&obs).into()]);
                 let joint: Vec<Action> = (0..2)
                     .map(|a| {
                         choice.pick(

@@ -1,9 +1,10 @@
 //! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{Choice, DtPolicy, Target, Window, shortest_path_return};
+use super::policy::{Choice, DtPolicy, Seen, Target, Window, shortest_path_return};
 use crate::env::{
-    EpisodeMetrics, Observations, Observer, OnTarget, RewardScheme, StepEvent, World,
+    Descent, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
+    RewardScheme, StepEvent, World,
 };
 use crate::llm::{Query, Steer, Takeover, Tally};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
@@ -90,6 +91,10 @@ struct Play<'a> {
     world: World,
     observer: Observer,
     obs: Observations,
+    /// The heuristic planes (4 × F rows per agent) when the model reads them.
+    heuristic: Vec<u64>,
+    /// Per goal: which moves lead to it (heuristic planes).
+    descents: HashMap<Pos, Descent>,
     events: Vec<StepEvent>,
     joint: Vec<Action>,
     actions: Vec<u8>,
@@ -122,6 +127,23 @@ impl Play<'_> {
             } else {
                 self.stalled[i] += 1;
             }
+        }
+    }
+
+    /// Writes every agent's heuristic planes for the current positions and goals.
+    fn write_heuristic(&mut self, size: usize) {
+        let h = HEURISTIC_PLANES * size;
+        let grid = self.instance.grid();
+        for i in 0..self.instance.agents() {
+            let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
+            if !self.descents.contains_key(&g) {
+                let field = self
+                    .fields
+                    .entry(g)
+                    .or_insert_with(|| DistanceField::new(grid, g));
+                self.descents.insert(g, Descent::from_field(grid, field));
+            }
+            self.descents[&g].write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
         }
     }
 
@@ -187,6 +209,11 @@ pub fn play_wave(
             world: World::new(instance, OnTarget::Nothing),
             observer,
             obs: Observations::new(n, obs_size),
+            heuristic: match policy.observation() {
+                ObsKind::Paper => Vec::new(),
+                ObsKind::Heuristic => vec![0; n * HEURISTIC_PLANES * obs_size],
+            },
+            descents: HashMap::new(),
             events: vec![StepEvent::default(); n],
             joint: vec![Action::Wait; n],
             actions: Vec::with_capacity(n * instance.max_steps() as usize),
@@ -219,8 +246,17 @@ pub fn play_wave(
         }
         for p in &mut plays {
             p.observer.observe_all(&p.world, &mut p.obs);
+            if !p.heuristic.is_empty() {
+                p.write_heuristic(obs_size);
+            }
         }
-        let views: Vec<&Observations> = plays.iter().map(|p| &p.obs).collect();
+        let views: Vec<Seen<'_>> = plays
+            .iter()
+            .map(|p| Seen {
+                planes: &p.obs,
+                heuristic: &p.heuristic,
+            })
+            .collect();
         let logits = policy.logits(&views);
         let mut lane = 0;
         let mut joint = Vec::with_capacity(policy.lanes());

@@ -13,9 +13,10 @@
 
 use super::rollout::{AgentOutcome, Episode};
 use crate::env::EpisodeMetrics;
+use crate::env::{OnTarget, StepEvent, World};
 use crate::llm::Tally;
-use dtzoo_mapf::Instance;
 use dtzoo_mapf::format::json::{instance_to_string, parse_instance};
+use dtzoo_mapf::{Action, Instance, Pos};
 use rusqlite::{Connection, OptionalExtension, params};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -461,4 +462,65 @@ fn run_info(r: &rusqlite::Row<'_>) -> rusqlite::Result<RunInfo> {
         seconds: r.get(9)?,
         created: r.get(10)?,
     })
+}
+
+/// Where an episode stood after some step: every agent's cell and goal.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ReplayState {
+    /// Steps played (at most the one asked for: an episode may end earlier).
+    pub step: u32,
+    pub positions: Vec<Pos>,
+    pub goals: Vec<Pos>,
+}
+
+/// Replays a stored episode's joint actions (as [`RunStore::replay`] gives them) and
+/// returns its state after each of `steps` (ascending), one pass for all of them. A
+/// step past the episode's end gives its last state.
+pub fn replay_states(instance: &Instance, actions: &[Vec<u8>], steps: &[u32]) -> Vec<ReplayState> {
+    let mut world = World::new(instance, OnTarget::Nothing);
+    let mut events = vec![StepEvent::default(); instance.agents()];
+    let mut joint = vec![Action::Wait; instance.agents()];
+    let mut out = Vec::with_capacity(steps.len());
+    let mut played = actions.iter();
+    for &at in steps {
+        while world.steps() < at && !world.is_done() {
+            let Some(step) = played.next() else { break };
+            for (slot, &a) in joint.iter_mut().zip(step) {
+                *slot = Action::from_index(a).unwrap_or(Action::Wait);
+            }
+            if world.step(&joint, &mut events).is_err() {
+                break;
+            }
+        }
+        out.push(ReplayState {
+            step: world.steps(),
+            positions: world.positions().to_vec(),
+            goals: world.goals().to_vec(),
+        });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dtzoo_mapf::Grid;
+
+    #[test]
+    fn replayed_states_are_where_the_actions_put_the_agents() {
+        let grid = Grid::from_rows(&["....", "...."]).unwrap();
+        let starts = vec![Pos::new(0, 0), Pos::new(1, 3)];
+        let goals = vec![Pos::new(0, 3), Pos::new(1, 0)];
+        let instance = Instance::new("r", grid, starts.clone(), goals.clone(), 8).unwrap();
+        let (right, left) = (Action::Right.index(), Action::Left.index());
+        let actions = vec![vec![right, left]; 3];
+        let states = replay_states(&instance, &actions, &[0, 1, 3, 7]);
+        let at = |s: &ReplayState| (s.step, s.positions.clone());
+        assert_eq!(at(&states[0]), (0, starts));
+        assert_eq!(at(&states[1]), (1, vec![Pos::new(0, 1), Pos::new(1, 2)]));
+        assert_eq!(at(&states[2]), (3, goals.clone()));
+        // Past the episode's end (every agent home after 3 steps): its last state.
+        assert_eq!(at(&states[3]), (3, goals.clone()));
+        assert!(states.iter().all(|s| s.goals == goals));
+    }
 }

@@ -9,13 +9,12 @@
 //! their shortest distances left / 10; the *simple* example is the lowest score, the
 //! *challenging* one the highest (another episode).
 
-use crate::env::{OnTarget, StepEvent, World};
 use crate::eval::RunStore;
 use crate::llm::prompt::{Example, Prompts, State};
 use crate::llm::steer::plan_next;
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::expert::Expert;
-use dtzoo_mapf::{Action, Grid, Instance, Pos};
+use dtzoo_mapf::{Action, Grid, Pos};
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -38,26 +37,6 @@ pub struct Candidate {
     pub goals: Vec<Pos>,
 }
 
-/// Replays `actions` on `instance` up to step `at` (or its end).
-fn state_at(instance: &Instance, actions: &[Vec<u8>], at: u32) -> (Vec<Pos>, Vec<Pos>, u32) {
-    let mut world = World::new(instance, OnTarget::Nothing);
-    let mut events = vec![StepEvent::default(); instance.agents()];
-    for step in actions.iter().take(at as usize) {
-        let joint: Vec<Action> = step
-            .iter()
-            .map(|&a| Action::from_index(a).unwrap_or(Action::Wait))
-            .collect();
-        if world.is_done() || world.step(&joint, &mut events).is_err() {
-            break;
-        }
-    }
-    (
-        world.positions().to_vec(),
-        world.goals().to_vec(),
-        world.steps(),
-    )
-}
-
 /// The failed episodes' states of `run`, scored by the rule above.
 pub fn candidates(
     store: &RunStore,
@@ -74,7 +53,14 @@ pub fn candidates(
                 .unwrap_or(instance.max_steps() / 2)
                 .min(instance.max_steps().saturating_sub(1)),
         };
-        let (positions, goals, step) = state_at(&instance, &actions, at);
+        let Some(crate::eval::ReplayState {
+            step,
+            positions,
+            goals,
+        }) = crate::eval::replay_states(&instance, &actions, &[at]).pop()
+        else {
+            continue;
+        };
         let grid = instance.grid();
         let mut off_goal = 0;
         let mut distance_left = 0;

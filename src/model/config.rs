@@ -1,8 +1,9 @@
 //! What a model is made of: the `[model]` table of a variant.
 
+use crate::env::ObsKind;
 use serde::{Deserialize, Serialize};
 
-/// How one step's (4, F, F) observation becomes a token.
+/// How one step's (P, F, F) observation becomes a token.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Encoder {
@@ -30,6 +31,9 @@ pub struct ModelConfig {
     /// Observation window (F).
     #[serde(default = "default_obs_size")]
     pub obs_size: usize,
+    /// The paper's four planes, or those and the four shortest-path heuristic planes.
+    #[serde(default, skip_serializing_if = "is_paper")]
+    pub observation: ObsKind,
     /// Timesteps with their own embedding; later steps share the last one.
     #[serde(default = "default_max_timestep")]
     pub max_timestep: usize,
@@ -40,6 +44,9 @@ pub struct ModelConfig {
     pub rtg_scale: f64,
 }
 
+fn is_paper(kind: &ObsKind) -> bool {
+    *kind == ObsKind::Paper
+}
 fn default_encoder() -> Encoder {
     Encoder::Conv
 }
@@ -75,6 +82,7 @@ impl Default for ModelConfig {
             heads: default_heads(),
             context: default_context(),
             obs_size: default_obs_size(),
+            observation: ObsKind::Paper,
             max_timestep: default_max_timestep(),
             dropout: 0.0,
             rtg_scale: default_rtg_scale(),

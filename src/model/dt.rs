@@ -3,7 +3,6 @@
 //! interleaves (return-to-go, observation, action) tokens per step.
 
 use super::config::{Encoder, ModelConfig};
-use crate::env::PLANES;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{
@@ -18,7 +17,7 @@ use burn::tensor::{Bool, Device, Int, Tensor};
 /// Number of actions (wait, up, down, left, right).
 pub const ACTIONS: usize = 5;
 
-/// One step's (4, F, F) planes → a d-wide token.
+/// One step's (P, F, F) planes (P = 4, or 8 with the heuristic planes) → a d-wide token.
 #[derive(Module, Debug)]
 pub struct ObsEncoder {
     conv1: Option<Conv2d>,
@@ -28,13 +27,13 @@ pub struct ObsEncoder {
 
 impl ObsEncoder {
     pub fn new(config: &ModelConfig, device: &Device) -> ObsEncoder {
-        let f = config.obs_size;
+        let (f, planes) = (config.obs_size, config.observation.planes());
         match config.encoder {
             Encoder::Conv => {
                 let reduced = (f - 1) / 2 + 1;
                 ObsEncoder {
                     conv1: Some(
-                        Conv2dConfig::new([PLANES, 16], [3, 3])
+                        Conv2dConfig::new([planes, 16], [3, 3])
                             .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
                             .init(device),
                     ),
@@ -50,17 +49,17 @@ impl ObsEncoder {
             Encoder::Linear => ObsEncoder {
                 conv1: None,
                 conv2: None,
-                linear: LinearConfig::new(PLANES * f * f, config.d_model).init(device),
+                linear: LinearConfig::new(planes * f * f, config.d_model).init(device),
             },
         }
     }
 
-    /// `[N, 4·F·F]` → `[N, d]`.
+    /// `[N, P·F·F]` → `[N, d]`.
     pub fn forward(&self, x: Tensor<2>, obs_size: usize) -> Tensor<2> {
-        let n = x.dims()[0];
+        let [n, len] = x.dims();
         match (&self.conv1, &self.conv2) {
             (Some(c1), Some(c2)) => {
-                let x = x.reshape([n, PLANES, obs_size, obs_size]);
+                let x = x.reshape([n, len / (obs_size * obs_size), obs_size, obs_size]);
                 let x = relu(c2.forward(relu(c1.forward(x))));
                 relu(self.linear.forward(x.flatten::<2>(1, 3)))
             }
@@ -166,8 +165,11 @@ impl Attention {
             }) if t + m <= pk.dims()[2] => {
                 let range = [0..b, 0..h, t..t + m, 0..d / h];
                 let (kb, vb) = (pk.slice_assign(range.clone(), k), pv.slice_assign(range, v));
-                let keys = kb.dims()[2];
-                let y = attention(q, kb.clone(), vb.clone(), Some(mask(t, keys)), None, masked);
+                // Attend over the slots in use only, not the whole buffer: a history
+                // averages half its capacity, and the scores' softmax is what costs.
+                let keys = t + m;
+                let (ku, vu) = (kb.clone().narrow(2, 0, keys), vb.clone().narrow(2, 0, keys));
+                let y = attention(q, ku, vu, Some(mask(t, keys)), None, masked);
                 (
                     y,
                     Kv {
@@ -452,7 +454,11 @@ mod tests {
     fn input(c: &ModelConfig, seed: u64, device: &Device) -> Input {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let (b, k, n) = (3, c.context, PLANES * c.obs_size * c.obs_size);
+        let (b, k, n) = (
+            3,
+            c.context,
+            c.observation.planes() * c.obs_size * c.obs_size,
+        );
         let obs: Vec<f32> = (0..b * k * n)
             .map(|_| f32::from(rng.random_bool(0.3)))
             .collect();

@@ -149,6 +149,12 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
     }
     for input in inputs {
         let conn = schema::open(input, true)?;
+        if schema::has_offsets(&conn, input)? {
+            return Err(StoreError::bad(
+                input,
+                "a relabelled store (collect --from-run): relabel every run into one store instead",
+            ));
+        }
         for (key, want) in &meta {
             if schema::meta(&conn, input, key)?.as_deref() != Some(want.as_str()) {
                 return Err(StoreError::bad(

@@ -4,8 +4,12 @@
 //! read, from the stored events and the chosen reward scheme.
 
 use super::schema::{self, Context, StoreError};
-use crate::env::{Observation, RewardScheme, StepEvent, returns_to_go, unpack_f32};
+use crate::env::{
+    Descent, HEURISTIC_PLANES, ObsKind, Observation, PLANES, RewardScheme, StepEvent,
+    returns_to_go, rows_f32, unpack_f32,
+};
 use dtzoo_mapf::hash::FastHasher;
+use dtzoo_mapf::{Action, format::json};
 use rusqlite::{Connection, params};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
@@ -48,6 +52,9 @@ pub struct ReadOptions {
     pub context: Option<usize>,
     pub scheme: RewardScheme,
     pub split: Split,
+    /// What a step's observation holds; heuristic planes are derived from the stored
+    /// instance and the agent's moves, so one store serves both kinds.
+    pub observation: ObsKind,
 }
 
 impl Default for ReadOptions {
@@ -56,6 +63,7 @@ impl Default for ReadOptions {
             context: None,
             scheme: RewardScheme::Standard,
             split: Split::All,
+            observation: ObsKind::Paper,
         }
     }
 }
@@ -63,7 +71,7 @@ impl Default for ReadOptions {
 /// K steps of one agent's trajectory, as the Decision Transformer reads them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chunk {
-    /// `[K, 4, F, F]`, 0/1.
+    /// `[K, P, F, F]`, 0/1 (P = 4, or 8 with the heuristic planes).
     pub observations: Vec<f32>,
     /// `[K]`, 0..4 (0 where padded).
     pub actions: Vec<i64>,
@@ -79,6 +87,8 @@ struct Entry {
     id: i64,
     length: u32,
     success: bool,
+    /// The episode step of the trajectory's first step (relabelled states).
+    first_step: u32,
     /// Index of this trajectory's first chunk.
     first_chunk: u64,
 }
@@ -93,6 +103,7 @@ pub struct TrajectoryStore {
     obs_size: usize,
     max_steps: u32,
     scheme: RewardScheme,
+    observation: ObsKind,
     entries: Vec<Entry>,
     chunks: u64,
 }
@@ -110,12 +121,15 @@ impl TrajectoryStore {
         let mut entries = Vec::new();
         let mut chunks = 0u64;
         {
-            let mut stmt = conn
-                .prepare(
-                    "SELECT t.id, t.length, i.key, i.success FROM trajectories t
-                     JOIN instances i ON t.instance_id = i.id ORDER BY t.id",
-                )
-                .at(path)?;
+            let query = if schema::has_offsets(&conn, path)? {
+                "SELECT t.id, t.length, i.key, i.success, coalesce(o.first_step, 0)
+                 FROM trajectories t JOIN instances i ON t.instance_id = i.id
+                 LEFT JOIN offsets o ON o.instance_id = i.id ORDER BY t.id"
+            } else {
+                "SELECT t.id, t.length, i.key, i.success, 0 FROM trajectories t
+                 JOIN instances i ON t.instance_id = i.id ORDER BY t.id"
+            };
+            let mut stmt = conn.prepare(query).at(path)?;
             let rows = stmt
                 .query_map([], |r| {
                     Ok((
@@ -123,11 +137,12 @@ impl TrajectoryStore {
                         r.get::<_, u32>(1)?,
                         r.get::<_, String>(2)?,
                         r.get::<_, bool>(3)?,
+                        r.get::<_, u32>(4)?,
                     ))
                 })
                 .at(path)?;
             for row in rows {
-                let (id, length, key, success) = row.at(path)?;
+                let (id, length, key, success, first_step) = row.at(path)?;
                 if length == 0 || !options.split.keeps(&key) {
                     continue;
                 }
@@ -135,6 +150,7 @@ impl TrajectoryStore {
                     id,
                     length,
                     success,
+                    first_step,
                     first_chunk: chunks,
                 });
                 chunks += u64::from(length).div_ceil(context as u64);
@@ -155,6 +171,7 @@ impl TrajectoryStore {
             obs_size,
             max_steps,
             scheme: options.scheme,
+            observation: options.observation,
             entries,
             chunks,
         })
@@ -177,9 +194,13 @@ impl TrajectoryStore {
         self.obs_size
     }
 
-    /// Floats of one step's observation (4 × F × F).
+    /// Floats of one step's observation (P × F × F).
     pub fn obs_len(&self) -> usize {
-        crate::env::PLANES * self.obs_size * self.obs_size
+        self.observation.planes() * self.obs_size * self.obs_size
+    }
+
+    pub fn observation(&self) -> ObsKind {
+        self.observation
     }
 
     /// The episode step budget of the recipe (the largest timestep + 1).
@@ -213,6 +234,19 @@ impl TrajectoryStore {
                 |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
             )
             .at(&self.path)?;
+        let instance = if self.observation == ObsKind::Heuristic {
+            Some(
+                conn.query_row(
+                    "SELECT t.agent, i.instance FROM trajectories t
+                     JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1",
+                    params![e.id],
+                    |r| Ok((r.get::<_, u32>(0)? as usize, r.get::<_, String>(1)?)),
+                )
+                .at(&self.path)?,
+            )
+        } else {
+            None
+        };
         drop(conn);
         let len = e.length as usize;
         let bytes = Observation::packed_len(self.obs_size);
@@ -235,17 +269,176 @@ impl TrajectoryStore {
             timesteps: vec![0; k],
             mask: vec![false; k],
         };
+        let heuristic = match instance {
+            Some((agent, text)) => {
+                Some(self.heuristic_planes(e.id, agent, &text, &actions, &events)?)
+            }
+            None => None,
+        };
+        let (f, paper) = (self.obs_size, PLANES * self.obs_size * self.obs_size);
         for (j, t) in (start..len.min(start + k)).enumerate() {
+            let out = &mut chunk.observations[j * n..(j + 1) * n];
             unpack_f32(
                 &observations[t * bytes..(t + 1) * bytes],
-                self.obs_size,
-                &mut chunk.observations[j * n..(j + 1) * n],
+                f,
+                &mut out[..paper],
             );
+            if let Some(rows) = &heuristic {
+                let h = HEURISTIC_PLANES * f;
+                rows_f32(&rows[t * h..(t + 1) * h], f, &mut out[paper..]);
+            }
             chunk.actions[j] = i64::from(actions[t]);
             chunk.returns_to_go[j] = rtg[t];
-            chunk.timesteps[j] = t as i64;
+            chunk.timesteps[j] = i64::from(e.first_step) + t as i64;
             chunk.mask[j] = true;
         }
         Ok(chunk)
+    }
+
+    /// The heuristic planes of every step of one agent's trajectory (4 × F rows per
+    /// step): its positions follow from its start, actions and moved flags.
+    fn heuristic_planes(
+        &self,
+        id: i64,
+        agent: usize,
+        text: &str,
+        actions: &[u8],
+        events: &[StepEvent],
+    ) -> Result<Vec<u64>, StoreError> {
+        let bad =
+            |problem: String| StoreError::bad(&self.path, format!("trajectory {id}: {problem}"));
+        let instance = json::parse_instance(text, "stored").map_err(|e| bad(e.to_string()))?;
+        let (Some(&start), Some(&goal)) =
+            (instance.starts().get(agent), instance.goals().get(agent))
+        else {
+            return Err(bad(format!("agent {agent} is not in its instance")));
+        };
+        let grid = instance.grid();
+        let descent = Descent::new(grid, goal);
+        let (f, h) = (self.obs_size, HEURISTIC_PLANES * self.obs_size);
+        let mut rows = vec![0u64; actions.len() * h];
+        let mut pos = start;
+        for (t, (&a, e)) in actions.iter().zip(events).enumerate() {
+            if !e.gone() {
+                descent.write(pos, f, &mut rows[t * h..(t + 1) * h]);
+            }
+            if e.moved() {
+                let action = Action::from_index(a).ok_or_else(|| bad(format!("action {a}")))?;
+                pos = grid
+                    .step(pos, action)
+                    .ok_or_else(|| bad(format!("a move off the free cells at step {t}")))?;
+            }
+        }
+        Ok(rows)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{OnTarget, World};
+    use crate::store::{CollectOptions, Recipe, collect};
+
+    const RECIPE: &str = "name = \"t\"\nkind = \"random\"\nsizes = [9]\ndensities = [0.2]\nagents = [3]\nmaps_per_combo = 3\nseed = 2\nmax_steps = 48\ntime_limit = 0.2\ncontext = 8\n";
+
+    fn store(dir: &Path) -> PathBuf {
+        let db = dir.join("t.db");
+        let recipe = Recipe::parse(RECIPE, &dir.join("t.toml")).unwrap();
+        let expert = crate::experts::Registry::load(Path::new("plugins"))
+            .unwrap()
+            .get("lacam-first")
+            .unwrap();
+        let opts = CollectOptions {
+            db: db.clone(),
+            expert: "lacam-first".into(),
+            jobs: 1,
+            time_limit: None,
+            shard: None,
+            force: false,
+            progress: false,
+        };
+        collect(&recipe, expert.as_ref(), &opts).unwrap();
+        db
+    }
+
+    /// The heuristic planes derived when reading (from the agent's start, actions and
+    /// moved flags) are those of the cells the simulator puts the agent in, step by
+    /// step; the paper's planes are unchanged beside them.
+    #[test]
+    fn heuristic_planes_follow_the_agent_through_the_simulator() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let open = |observation| {
+            let read = ReadOptions {
+                context: Some(1000),
+                observation,
+                ..ReadOptions::default()
+            };
+            TrajectoryStore::open(&db, read).unwrap()
+        };
+        let (paper, guided) = (open(ObsKind::Paper), open(ObsKind::Heuristic));
+        assert_eq!(guided.obs_len(), 2 * paper.obs_len());
+        assert!(guided.len() >= 6, "one chunk per trajectory");
+        let conn = schema::open(&db, true).unwrap();
+        let f = paper.obs_size();
+        let (n_paper, h) = (paper.obs_len(), HEURISTIC_PLANES * f);
+        let mut checked = 0;
+        for (index, entry) in guided.entries.iter().enumerate() {
+            let (agent, text): (u32, String) = conn
+                .query_row(
+                    "SELECT t.agent, i.instance FROM trajectories t JOIN instances i
+                     ON t.instance_id = i.id WHERE t.id = ?1",
+                    [entry.id],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .unwrap();
+            let instance = json::parse_instance(&text, "t").unwrap();
+            // Every agent's stored actions replay the episode.
+            let mut joint_steps: Vec<Vec<Action>> = Vec::new();
+            let mut stmt = conn
+                .prepare(
+                    "SELECT agent, actions FROM trajectories WHERE instance_id =
+                     (SELECT instance_id FROM trajectories WHERE id = ?1) ORDER BY agent",
+                )
+                .unwrap();
+            let rows: Vec<(u32, Vec<u8>)> = stmt
+                .query_map([entry.id], |r| Ok((r.get(0)?, r.get(1)?)))
+                .unwrap()
+                .map(Result::unwrap)
+                .collect();
+            for (i, actions) in &rows {
+                for (t, &a) in actions.iter().enumerate() {
+                    if joint_steps.len() <= t {
+                        joint_steps.push(vec![Action::Wait; instance.agents()]);
+                    }
+                    joint_steps[t][*i as usize] = Action::from_index(a).unwrap();
+                }
+            }
+            let (p, g) = (paper.get(index).unwrap(), guided.get(index).unwrap());
+            let descent = Descent::new(instance.grid(), instance.goals()[agent as usize]);
+            let mut world = World::new(&instance, OnTarget::Nothing);
+            let mut events = vec![StepEvent::default(); instance.agents()];
+            let mut rows_h = vec![0u64; h];
+            let mut want = vec![0.0f32; h * f];
+            assert_eq!(joint_steps.len(), entry.length as usize);
+            for (t, joint) in joint_steps.iter().enumerate() {
+                let (obs_p, obs_g) = (
+                    &p.observations[t * n_paper..(t + 1) * n_paper],
+                    &g.observations[t * 2 * n_paper..(t + 1) * 2 * n_paper],
+                );
+                assert_eq!(&obs_g[..n_paper], obs_p, "the paper's planes come first");
+                descent.write(world.positions()[agent as usize], f, &mut rows_h);
+                rows_f32(&rows_h, f, &mut want);
+                assert_eq!(
+                    &obs_g[n_paper..],
+                    &want[..],
+                    "trajectory {} step {t}",
+                    entry.id
+                );
+                world.step(joint, &mut events).unwrap();
+                checked += 1;
+            }
+        }
+        assert!(checked > 50, "{checked} steps checked");
     }
 }

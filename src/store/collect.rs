@@ -52,15 +52,17 @@ pub struct CollectReport {
 }
 
 /// One instance's outcome, ready to be written.
-struct Outcome {
-    key: String,
-    name: String,
-    width: u16,
-    height: u16,
-    agents: usize,
-    obstacles: usize,
-    instance: String,
-    result: Result<(Solution, Episode), String>,
+pub(super) struct Outcome {
+    pub key: String,
+    pub name: String,
+    pub width: u16,
+    pub height: u16,
+    pub agents: usize,
+    pub obstacles: usize,
+    pub instance: String,
+    /// The episode step the instance starts at (relabelled states; 0 for a recipe's).
+    pub first_step: u32,
+    pub result: Result<(Solution, Episode), String>,
 }
 
 /// Opens (or makes) the store for `recipe` and `expert`: a store of another recipe or
@@ -130,7 +132,7 @@ fn prepare(
     )
 }
 
-fn first_line(s: &str) -> String {
+pub(super) fn first_line(s: &str) -> String {
     let line = s.lines().next().unwrap_or("");
     if s.lines().count() > 1 {
         format!("{line} ...")
@@ -167,12 +169,13 @@ fn run_one(spec: &InstanceSpec, recipe: &Recipe, expert: &dyn Expert, budget: &B
             .as_ref()
             .map(instance_to_string)
             .unwrap_or_default(),
+        first_step: 0,
         result,
     }
 }
 
 /// Writes one instance and its trajectories in one transaction.
-fn write(
+pub(super) fn write(
     conn: &mut Connection,
     path: &Path,
     expert: &str,
@@ -202,6 +205,13 @@ fn write(
     )
     .at(path)?;
     let id = tx.last_insert_rowid();
+    if o.first_step > 0 {
+        tx.execute(
+            "INSERT INTO offsets (instance_id, first_step) VALUES (?1, ?2)",
+            params![id, o.first_step],
+        )
+        .at(path)?;
+    }
     let mut written = 0;
     if let Ok((_, ep)) = &o.result {
         let mut insert = tx

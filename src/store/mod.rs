@@ -6,6 +6,7 @@ mod collect;
 mod dataset;
 pub mod recipe;
 mod record;
+mod relabel;
 mod schema;
 
 pub use admin::{MergeReport, StoreStats, merge, stats};
@@ -14,4 +15,5 @@ pub use collect::{CollectOptions, CollectReport, collect};
 pub use dataset::{ChunkDataset, DtBatch, DtBatcher};
 pub use recipe::{Recipe, RecipeError};
 pub use record::{Episode, Trajectory, record};
+pub use relabel::{RELABEL, RelabelOptions, RelabelReport, relabel};
 pub use schema::{SCHEMA_VERSION, StoreError};

@@ -45,6 +45,27 @@ CREATE TABLE trajectories (
 );
 ";
 
+/// Relabelled stores only (`collect --from-run`): the episode step at which an
+/// instance's state was taken, so its chunks carry the timesteps the DT saw there.
+/// A store without the table (or an instance without a row) starts at step 0.
+pub const OFFSETS: &str = "
+CREATE TABLE IF NOT EXISTS offsets (
+    instance_id INTEGER PRIMARY KEY REFERENCES instances(id),
+    first_step INTEGER NOT NULL
+);
+";
+
+/// Whether the store has an `offsets` table.
+pub fn has_offsets(conn: &Connection, path: &Path) -> Result<bool, StoreError> {
+    conn.query_row(
+        "SELECT count(*) FROM sqlite_master WHERE type = 'table' AND name = 'offsets'",
+        [],
+        |r| r.get::<_, i64>(0),
+    )
+    .map(|n| n > 0)
+    .at(path)
+}
+
 #[derive(Debug, Error)]
 pub enum StoreError {
     #[error("{}: {problem}", path.display())]

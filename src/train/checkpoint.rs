@@ -42,6 +42,21 @@ pub struct Card {
     /// The store it was trained on: its file and fingerprint.
     pub store: String,
     pub store_fingerprint: String,
+    /// A second store mixed into every batch (relabelled states), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mix: Option<MixCard>,
+    /// The checkpoint whose weights training started from, if not from scratch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<String>,
+}
+
+/// The mixed-in store of a [`Card`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MixCard {
+    pub store: String,
+    pub store_fingerprint: String,
+    /// The share of each batch drawn from it.
+    pub ratio: f64,
 }
 
 /// Writes weights and card into `dir` (created), replacing what was there only once
@@ -150,6 +165,8 @@ mod tests {
             step: 0,
             store: "s.db".into(),
             store_fingerprint: "0".into(),
+            mix: None,
+            init: None,
         }
     }
 

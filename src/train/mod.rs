@@ -8,6 +8,6 @@ mod variant;
 pub use backend::Backend;
 pub use checkpoint::{Card, CheckpointError};
 pub use trainer::{
-    TrainError, TrainOptions, TrainSummary, evaluate, peak_rss_mb, store_fingerprint, train,
+    Mix, TrainError, TrainOptions, TrainSummary, evaluate, peak_rss_mb, store_fingerprint, train,
 };
 pub use variant::{OptimConfig, Variant, VariantError};

@@ -2,7 +2,7 @@
 //! validation on held-out instances, resumable checkpoints and a JSON-lines log.
 
 use super::backend::Backend;
-use super::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError};
+use super::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
 use super::variant::Variant;
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{
@@ -57,6 +57,24 @@ pub struct TrainOptions {
     /// Start the run again if its folder holds one.
     pub force: bool,
     pub progress: bool,
+    /// A second store (relabelled states) and the share of each batch drawn from it.
+    pub mix: Option<Mix>,
+    /// Start from this checkpoint's weights (same model shape) instead of from scratch.
+    pub init: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mix {
+    pub db: PathBuf,
+    pub ratio: f64,
+}
+
+impl Mix {
+    /// Chunks of a batch of `batch` drawn from the mixed-in store (at least one, and
+    /// at least one left for the main store).
+    pub fn take(&self, batch: usize) -> usize {
+        ((self.ratio * batch as f64).round() as usize).clamp(1, batch.saturating_sub(1).max(1))
+    }
 }
 
 /// What `dtzoo train --json` prints.
@@ -80,6 +98,11 @@ pub struct TrainSummary {
     pub seconds: f64,
     pub train_chunks: usize,
     pub val_chunks: usize,
+    /// Chunks of the mixed-in store, and how many of each batch came from it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mix_chunks: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mix_per_batch: Option<usize>,
     pub peak_rss_mb: Option<f64>,
     pub checkpoint: PathBuf,
     pub store: PathBuf,
@@ -279,6 +302,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         context: Some(v.model.context),
         scheme: v.reward,
         split,
+        observation: v.model.observation,
     };
     let train_store = TrajectoryStore::open(
         &opts.db,
@@ -308,6 +332,41 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         )));
     }
     let fingerprint = store_fingerprint(&opts.db)?;
+    let mix = match &opts.mix {
+        None => None,
+        Some(m) => {
+            if !(m.ratio > 0.0 && m.ratio < 1.0) {
+                return Err(TrainError::Input(format!(
+                    "a mix ratio of {} is outside (0, 1)",
+                    m.ratio
+                )));
+            }
+            let store = TrajectoryStore::open(&m.db, read(Split::All))?;
+            if store.is_empty() {
+                return Err(TrainError::Input(format!(
+                    "{}: no chunks to mix in (is it empty?)",
+                    m.db.display()
+                )));
+            }
+            if store.obs_size() != v.model.obs_size {
+                return Err(TrainError::Input(format!(
+                    "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
+                    m.db.display(),
+                    store.obs_size(),
+                    v.name,
+                    v.model.obs_size
+                )));
+            }
+            let card = MixCard {
+                store: m.db.display().to_string(),
+                store_fingerprint: store_fingerprint(&m.db)?,
+                ratio: m.ratio,
+            };
+            Some((store, card, m.take(v.batch_size)))
+        }
+    };
+    let mix_card = mix.as_ref().map(|(_, c, _)| c.clone());
+    let init = opts.init.as_ref().map(|p| p.display().to_string());
     let plain = opts.backend.device().map_err(TrainError::Input)?;
     let device = plain.clone().autodiff();
     let ckpt_dir = opts.run_dir.join("checkpoint");
@@ -342,6 +401,12 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
                 card.store
             )));
         }
+        if card.mix != mix_card || card.init != init {
+            return Err(TrainError::Input(format!(
+                "{}: the run was started with another --mix or --init; `--force` to start again",
+                ckpt_dir.display()
+            )));
+        }
         let optim_path = ckpt_dir.join("optim.bpk");
         let optim = optimizer(v)
             .load(&optim_path)
@@ -351,11 +416,11 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         let state: RunState = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
         (model, optim, state)
     } else {
-        (
-            DecisionTransformer::new(&v.model, &device),
-            optimizer(v),
-            RunState::default(),
-        )
+        let model = match &opts.init {
+            None => DecisionTransformer::new(&v.model, &device),
+            Some(dir) => checkpoint::load(dir, Some(v), &device)?.0,
+        };
+        (model, optimizer(v), RunState::default())
     };
     // The log keeps exactly the lines of the steps the checkpoint holds.
     let mut log = std::fs::OpenOptions::new()
@@ -374,6 +439,8 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         step,
         store: opts.db.display().to_string(),
         store_fingerprint: fingerprint.clone(),
+        mix: mix_card.clone(),
+        init: init.clone(),
     };
     let total = v.steps;
     let start_step = state.step;
@@ -388,6 +455,8 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     );
     bar.set_position(start_step as u64);
     let mut perm = (0, usize::MAX, Vec::new());
+    let mut mix_perm = (0, usize::MAX, Vec::new());
+    let main_per_batch = v.batch_size - mix.as_ref().map_or(0, |m| m.2);
     let started = Instant::now();
     let seconds_before = state.seconds;
     let (mut window_loss, mut window_correct, mut window_steps, mut window_n) =
@@ -404,8 +473,13 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     };
 
     for step in start_step..total {
-        let indices = batch_indices(v.seed, train_store.len(), v.batch_size, step, &mut perm);
-        let chunks = read_chunks(&train_store, &indices)?;
+        let indices = batch_indices(v.seed, train_store.len(), main_per_batch, step, &mut perm);
+        let mut chunks = read_chunks(&train_store, &indices)?;
+        if let Some((store, _, take)) = &mix {
+            let seed = v.seed ^ 0x6d69_7865_645f_696e; // its own order
+            let indices = batch_indices(seed, store.len(), *take, step, &mut mix_perm);
+            chunks.extend(read_chunks(store, &indices)?);
+        }
         let real = real_steps(&chunks);
         let (inp, mask) = input(DtBatcher.batch(chunks, &device));
         let (loss, correct) = model.loss(inp, mask);
@@ -502,6 +576,8 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         seconds: seconds_before + run_seconds,
         train_chunks: train_store.len(),
         val_chunks: val_store.len(),
+        mix_chunks: mix.as_ref().map(|m| m.0.len()),
+        mix_per_batch: mix.as_ref().map(|m| m.2),
         peak_rss_mb: peak_rss_mb(),
         checkpoint: final_dir,
         store: opts.db.clone(),

@@ -183,11 +183,19 @@ impl Registry {
         self.shipped.iter().any(|e| e.name == name)
     }
 
+    /// Reads the data registry again: a training that ran for an hour must not write
+    /// back the registry it read at its start over what other commands did since.
+    fn reload(&mut self) -> Result<(), ZooError> {
+        self.trained = read_file(&self.data_file, false)?;
+        Ok(())
+    }
+
     /// Adds or replaces a trained entry, and writes the data registry.
     pub fn put(&mut self, entry: Entry) -> Result<(), ZooError> {
         if self.is_shipped(&entry.name) {
             return Err(ZooError::Shipped(entry.name));
         }
+        self.reload()?;
         self.trained.retain(|e| e.name != entry.name);
         self.trained.push(entry);
         self.write()
@@ -198,6 +206,7 @@ impl Registry {
         if self.is_shipped(name) {
             return Err(ZooError::Shipped(name.to_string()));
         }
+        self.reload()?;
         let i = self
             .trained
             .iter()

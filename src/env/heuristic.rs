@@ -1,0 +1,199 @@
+//! Shortest-path heuristic planes (as DHC and DCC use): for each of the four moves,
+//! the window cells from which that move brings an agent one step closer to its goal.
+//!
+//! They come from one distance field per goal, computed once ([`Descent::new`]), so a
+//! step's planes cost one lookup per window cell. An agent's own cell, at the window's
+//! centre, then says which of its moves lead home, even when its goal is far outside
+//! the window and behind obstacles (where the paper's projected goal marker misleads).
+//! Plane order follows the moves: up, down, left, right. Cells off the map, blocked or
+//! cut off from the goal set no bit.
+
+use dtzoo_mapf::{Action, DistanceField, Grid, Pos};
+use serde::{Deserialize, Serialize};
+
+/// Number of heuristic planes (one per move).
+pub const HEURISTIC_PLANES: usize = 4;
+
+/// What an observation holds: the paper's four planes, or those and the four
+/// heuristic ones. A variant chooses; the store keeps the paper's planes and the
+/// heuristic ones are derived when read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObsKind {
+    #[default]
+    Paper,
+    Heuristic,
+}
+
+impl ObsKind {
+    /// Planes per step.
+    pub fn planes(self) -> usize {
+        match self {
+            ObsKind::Paper => super::PLANES,
+            ObsKind::Heuristic => super::PLANES + HEURISTIC_PLANES,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ObsKind::Paper => "paper",
+            ObsKind::Heuristic => "heuristic",
+        }
+    }
+}
+
+/// For every cell of a map, which moves descend the distance field of one goal.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Descent {
+    width: u16,
+    height: u16,
+    /// Bit m: move `Action::MOVES[m]` from this cell is one step closer.
+    masks: Vec<u8>,
+}
+
+impl Descent {
+    /// The descending moves of `grid` towards `goal`.
+    pub fn new(grid: &Grid, goal: Pos) -> Descent {
+        Descent::from_field(grid, &DistanceField::new(grid, goal))
+    }
+
+    /// The same, from a distance field already computed for the goal.
+    pub fn from_field(grid: &Grid, field: &DistanceField) -> Descent {
+        let mut masks = vec![0u8; grid.cells()];
+        for p in grid.free_cells() {
+            let Some(d) = field.get(p).filter(|&d| d > 0) else {
+                continue;
+            };
+            let mut m = 0;
+            for (k, a) in Action::MOVES.into_iter().enumerate() {
+                if grid.step(p, a).and_then(|q| field.get(q)) == Some(d - 1) {
+                    m |= 1 << k;
+                }
+            }
+            masks[grid.index(p)] = m;
+        }
+        Descent {
+            width: grid.width(),
+            height: grid.height(),
+            masks,
+        }
+    }
+
+    /// The moves from `p` that bring an agent closer (bit m: `Action::MOVES[m]`).
+    pub fn at(&self, p: Pos) -> u8 {
+        if p.row >= self.height || p.col >= self.width {
+            return 0;
+        }
+        self.masks[usize::from(p.row) * usize::from(self.width) + usize::from(p.col)]
+    }
+
+    /// The four planes of the F×F window around `pos` into `out` (4 × F rows, bit j of
+    /// a row is column j), the window placed as [`super::Observer`] places it.
+    pub fn write(&self, pos: Pos, size: usize, out: &mut [u64]) {
+        assert_eq!(out.len(), HEURISTIC_PLANES * size, "4 × F rows");
+        out.fill(0);
+        let lo = -((size as i32 - 1) / 2);
+        let (h, w) = (i32::from(self.height), i32::from(self.width));
+        for r in 0..size {
+            let row = i32::from(pos.row) + lo + r as i32;
+            if !(0..h).contains(&row) {
+                continue;
+            }
+            let base = row as usize * self.width as usize;
+            for c in 0..size {
+                let col = i32::from(pos.col) + lo + c as i32;
+                if !(0..w).contains(&col) {
+                    continue;
+                }
+                let m = self.masks[base + col as usize];
+                for k in 0..HEURISTIC_PLANES {
+                    out[k * size + r] |= u64::from(m >> k & 1) << c;
+                }
+            }
+        }
+    }
+}
+
+/// Rows of bit planes (bit j of a row is column j) as the 0/1 floats of `[P, F, F]`.
+pub fn rows_f32(rows: &[u64], size: usize, out: &mut [f32]) {
+    assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
+    for (k, &row) in rows.iter().enumerate() {
+        for j in 0..size {
+            out[k * size + j] = (row >> j & 1) as f32;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn draw(rows: &[u64], size: usize) -> Vec<String> {
+        rows.iter()
+            .map(|&r| {
+                (0..size)
+                    .map(|j| if r >> j & 1 == 1 { '#' } else { '.' })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn each_plane_marks_the_cells_its_move_descends_from() {
+        // Goal at the right end of the corridor; the wall forces a detour below.
+        let grid = Grid::from_rows(&["..#..", "....."]).unwrap();
+        let d = Descent::new(&grid, Pos::new(0, 4));
+        let mut out = vec![0u64; 4 * 3];
+        d.write(Pos::new(0, 1), 3, &mut out);
+        // Window rows −1..=1, cols 0..=2 of the map; only map rows 0 and 1 exist.
+        let (up, down, left, right) = (&out[0..3], &out[3..6], &out[6..9], &out[9..12]);
+        assert_eq!(draw(up, 3), ["...", "...", "..."]);
+        // From (0,0) and (0,1) the way round goes down (right from (0,1) hits the wall).
+        assert_eq!(draw(down, 3), ["...", "##.", "..."]);
+        assert_eq!(draw(left, 3), ["...", "...", "..."]);
+        // Along row 1 every cell leads right; (0,0) right to (0,1) also descends.
+        assert_eq!(draw(right, 3), ["...", "#..", "###"]);
+        assert_eq!(d.at(Pos::new(0, 4)), 0, "nothing descends from the goal");
+        assert_eq!(d.at(Pos::new(0, 2)), 0, "nor from a wall");
+    }
+
+    #[test]
+    fn every_free_cell_that_reaches_the_goal_has_a_descending_move() {
+        let grid = Grid::from_rows(&[".#...", "...#.", "#.#..", "....#"]).unwrap();
+        let goal = Pos::new(0, 4);
+        let field = DistanceField::new(&grid, goal);
+        let d = Descent::from_field(&grid, &field);
+        for p in grid.free_cells() {
+            match field.get(p) {
+                Some(0) | None => assert_eq!(d.at(p), 0),
+                Some(dist) => {
+                    assert_ne!(d.at(p), 0, "{p:?}");
+                    for (k, a) in Action::MOVES.into_iter().enumerate() {
+                        let closer = grid.step(p, a).and_then(|q| field.get(q)) == Some(dist - 1);
+                        assert_eq!(d.at(p) >> k & 1 == 1, closer);
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cut_off_cells_and_the_outside_set_nothing() {
+        let grid = Grid::from_rows(&["..#.", "..#."]).unwrap();
+        let d = Descent::new(&grid, Pos::new(0, 0));
+        assert_eq!(d.at(Pos::new(0, 3)), 0);
+        assert_eq!(d.at(Pos::new(9, 9)), 0);
+        let mut out = vec![0u64; 4 * 10];
+        d.write(Pos::new(1, 3), 10, &mut out);
+        assert!(out.iter().enumerate().all(|(k, &r)| {
+            // Only cells (0,1), (1,0), (1,1) of the map descend: up, left, both.
+            r == 0 || k % 10 <= 5
+        }));
+        let floats = {
+            let mut f = vec![0.0; 4 * 100];
+            rows_f32(&out, 10, &mut f);
+            f
+        };
+        assert_eq!(floats.iter().filter(|&&x| x == 1.0).count(), 4);
+    }
+}

@@ -1,0 +1,222 @@
+//! The policy levers end to end: a run's states relabelled by an expert (DAgger), mixed
+//! into training at a ratio, a round fine-tuned from the last model, and a variant that
+//! reads the heuristic planes, trained and evaluated from the same stores.
+
+use assert_cmd::Command;
+use dtzoo::store::{ReadOptions, TrajectoryStore};
+use serde_json::Value;
+use std::path::Path;
+
+fn dtzoo(data: &Path) -> Command {
+    let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
+    c.arg("--data-dir").arg(data);
+    c
+}
+
+fn run_json(data: &Path, args: &[&str]) -> Value {
+    let out = dtzoo(data)
+        .args(args)
+        .arg("--json")
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    serde_json::from_slice(&out).expect("one JSON document")
+}
+
+#[test]
+fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
+    let data = tempfile::tempdir().unwrap();
+    let d = data.path();
+    run_json(
+        d,
+        &[
+            "collect",
+            "--recipe",
+            "datasets/tiny.toml",
+            "--expert",
+            "lacam-first",
+        ],
+    );
+    run_json(d, &["train", "--variant", "tiny", "--steps", "20"]);
+    let eval = run_json(
+        d,
+        &[
+            "eval",
+            "--model",
+            "tiny",
+            "--suite",
+            "random-12",
+            "--limit",
+            "16",
+        ],
+    );
+    let run = eval["run"].to_string();
+    let relabel = d.join("relabel.db");
+    let relabel_s = relabel.to_str().unwrap();
+    let args = [
+        "collect",
+        "--from-run",
+        &run,
+        "--expert",
+        "lacam-first",
+        "--time-limit",
+        "0.5",
+        "--db",
+        relabel_s,
+    ];
+    let first = run_json(d, &args);
+    let states = first["states"].as_u64().unwrap();
+    assert!(first["failed_episodes"].as_u64().unwrap() > 0, "{first}");
+    assert!(
+        states > 0 && first["solved"].as_u64().unwrap() > 0,
+        "{first}"
+    );
+    assert!(first["trajectories"].as_u64().unwrap() > 0);
+    // Again: every state is already stored.
+    let again = run_json(d, &args);
+    assert_eq!(again["resumed"].as_u64(), Some(states));
+    assert_eq!(again["solved"].as_u64(), Some(0));
+    let stats = run_json(d, &["store", "stats", "--db", relabel_s]);
+    assert_eq!(stats["recipe"], "relabel");
+
+    // Each state keeps its episode step: tiny's context is 16, so states start at
+    // steps 16, 32, ... and so do their chunks' timesteps.
+    let store = TrajectoryStore::open(
+        &relabel,
+        ReadOptions {
+            context: Some(16),
+            ..ReadOptions::default()
+        },
+    )
+    .unwrap();
+    let mut firsts = std::collections::BTreeSet::new();
+    for i in 0..store.len() {
+        let t0 = store.get(i).unwrap().timesteps[0];
+        assert!(t0 >= 16 && t0 % 16 == 0, "chunk {i} starts at step {t0}");
+        firsts.insert(t0);
+    }
+    assert!(firsts.contains(&16));
+
+    // A DAgger round: the relabelled chunks make half of each batch, from tiny's weights.
+    let tuned = run_json(
+        d,
+        &[
+            "train",
+            "--variant",
+            "tiny",
+            "--name",
+            "tiny-dagger",
+            "--init",
+            "tiny",
+            "--mix",
+            relabel_s,
+            "--mix-ratio",
+            "0.5",
+            "--steps",
+            "10",
+        ],
+    );
+    assert_eq!(tuned["mix_per_batch"], 8);
+    assert_eq!(tuned["mix_chunks"].as_u64(), Some(store.len() as u64));
+    let card: Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("runs/train/tiny-dagger/final/card.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(card["mix"]["ratio"], 0.5);
+    assert!(card["init"].as_str().unwrap().ends_with("final"), "{card}");
+    // Fine-tuning starts where tiny ended, not from scratch.
+    let scratch = run_json(
+        d,
+        &[
+            "train",
+            "--variant",
+            "tiny",
+            "--name",
+            "tiny-scratch",
+            "--steps",
+            "10",
+        ],
+    );
+    assert!(
+        tuned["initial_loss"].as_f64() < scratch["initial_loss"].as_f64(),
+        "{tuned} vs {scratch}"
+    );
+
+    // The heuristic planes come from the same stores: train, mix and evaluate.
+    let variant = d.join("tiny-heuristic.toml");
+    let text = std::fs::read_to_string("zoo/variants/tiny.toml")
+        .unwrap()
+        .replace("name = \"tiny\"", "name = \"tiny-heuristic\"")
+        .replace(
+            "obs_size = 10",
+            "obs_size = 10\nobservation = \"heuristic\"",
+        );
+    std::fs::write(&variant, text).unwrap();
+    let v = variant.to_str().unwrap();
+    let db = d.join("stores/tiny.db");
+    run_json(
+        d,
+        &[
+            "train",
+            "--variant",
+            v,
+            "--db",
+            db.to_str().unwrap(),
+            "--mix",
+            relabel_s,
+            "--steps",
+            "10",
+        ],
+    );
+    let h = run_json(
+        d,
+        &[
+            "eval",
+            "--model",
+            "tiny-heuristic",
+            "--suite",
+            "random-12",
+            "--limit",
+            "4",
+        ],
+    );
+    assert_eq!(h["episodes"], 4);
+
+    // What is refused, and how.
+    for bad in [
+        vec!["collect", "--from-run", "999", "--expert", "lacam-first"],
+        vec![
+            "train",
+            "--variant",
+            "tiny",
+            "--name",
+            "x",
+            "--mix",
+            relabel_s,
+            "--mix-ratio",
+            "1.5",
+        ],
+        vec![
+            "train",
+            "--variant",
+            "tiny",
+            "--name",
+            "y",
+            "--init",
+            "tiny-heuristic",
+        ],
+        vec![
+            "collect",
+            "--from-run",
+            &run,
+            "--recipe",
+            "datasets/tiny.toml",
+            "--expert",
+            "lacam",
+        ],
+    ] {
+        dtzoo(d).args(&bad).assert().code(2);
+    }
+}

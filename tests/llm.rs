@@ -229,7 +229,7 @@ fn the_oracle_helps_and_failures_are_mined_into_the_prompt() {
                 "--suite",
                 "random-20",
                 "--limit",
-                "32",
+                "48",
                 "--target",
                 "replan",
                 "--json",

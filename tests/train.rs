@@ -126,6 +126,7 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         split: Split::Validation {
             validation: variant.validation,
         },
+        observation: variant.model.observation,
     };
     let val = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
     let (loss, acc) = evaluate(
@@ -294,6 +295,7 @@ fn a_killed_training_resumes_to_the_same_model() {
         context: Some(resumable.model.context),
         scheme: resumable.reward,
         split: Split::All,
+        observation: resumable.model.observation,
     };
     let store = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
     let figures = |name: &str| {
@@ -398,13 +400,18 @@ fn bad_variants_stores_backends_and_checkpoints_exit_2() {
 #[test]
 fn the_shipped_model_is_listed_loads_and_stays() {
     let data = tempfile::tempdir().unwrap();
-    let small = listed(data.path(), "small");
-    assert_eq!(small["shipped"], true);
-    assert_eq!(small["variant"], "small");
-    let variant = Variant::find(Path::new("zoo/variants"), "small").unwrap();
-    let (_, card) = checkpoint::load(Path::new("zoo/small"), Some(&variant), &Device::flex())
-        .expect("zoo/small loads");
-    assert_eq!(card.params, small["params"].as_u64().unwrap() as usize);
+    // The shipped models: `small` (the best reachable here) and `small-paper` (the
+    // paper's recipe at this scale, the ablation's baseline).
+    for (name, variant) in [("small", "small-heuristic"), ("small-paper", "small")] {
+        let entry = listed(data.path(), name);
+        assert_eq!(entry["shipped"], true);
+        assert_eq!(entry["variant"], variant);
+        let v = Variant::find(Path::new("zoo/variants"), variant).unwrap();
+        let dir = Path::new("zoo").join(name);
+        let (_, card) = checkpoint::load(&dir, Some(&v), &Device::flex())
+            .unwrap_or_else(|e| panic!("zoo/{name} loads: {e}"));
+        assert_eq!(card.params, entry["params"].as_u64().unwrap() as usize);
+    }
     dtzoo(data.path())
         .args(["zoo", "remove", "small"])
         .assert()

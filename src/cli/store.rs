@@ -179,10 +179,15 @@ fn relabel(
     let runs = super::eval::run_store(data_dir)?;
     let info = runs.run(run).map_err(input)?;
     // The run's model gives the window and, by default, the spacing of the states.
-    let card = crate::train::checkpoint::read_card(Path::new(&info.checkpoint)).ok();
-    let (obs_size, context) = card.map_or((crate::env::DEFAULT_SIZE, 50), |c| {
-        (c.variant.model.obs_size, c.variant.model.context)
-    });
+    let (obs_size, context) = match crate::train::checkpoint::read_card(Path::new(&info.checkpoint))
+    {
+        Ok(c) => (c.variant.model.obs_size, c.variant.model.context),
+        Err(e) => {
+            let size = crate::env::DEFAULT_SIZE;
+            eprintln!("note: {e}: relabelling with a {size}x{size} window and K = 50");
+            (size, 50)
+        }
+    };
     let every = a.every.unwrap_or(context as u32);
     if every == 0 {
         return Err(input(anyhow!("--every must be at least 1")));

@@ -227,26 +227,20 @@ impl TrajectoryStore {
         let conn = self.connections[slot]
             .lock()
             .unwrap_or_else(|p| p.into_inner());
-        let (actions, events, observations): (Vec<u8>, Vec<u8>, Vec<u8>) = conn
-            .query_row(
-                "SELECT actions, events, observations FROM trajectories WHERE id = ?1",
-                params![e.id],
-                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
-            )
-            .at(&self.path)?;
-        let instance = if self.observation == ObsKind::Heuristic {
-            Some(
-                conn.query_row(
-                    "SELECT t.agent, i.instance FROM trajectories t
-                     JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1",
-                    params![e.id],
-                    |r| Ok((r.get::<_, u32>(0)? as usize, r.get::<_, String>(1)?)),
-                )
-                .at(&self.path)?,
-            )
+        // One row read; the heuristic planes also need the agent and its instance.
+        let heuristic = self.observation == ObsKind::Heuristic;
+        let query = if heuristic {
+            "SELECT t.actions, t.events, t.observations, t.agent, i.instance
+             FROM trajectories t JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1"
         } else {
-            None
+            "SELECT actions, events, observations, NULL, NULL FROM trajectories WHERE id = ?1"
         };
+        type Row = (Vec<u8>, Vec<u8>, Vec<u8>, Option<u32>, Option<String>);
+        let (actions, events, observations, agent, text): Row = conn
+            .query_row(query, params![e.id], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+            })
+            .at(&self.path)?;
         drop(conn);
         let len = e.length as usize;
         let bytes = Observation::packed_len(self.obs_size);
@@ -269,14 +263,19 @@ impl TrajectoryStore {
             timesteps: vec![0; k],
             mask: vec![false; k],
         };
-        let heuristic = match instance {
-            Some((agent, text)) => {
-                Some(self.heuristic_planes(e.id, agent, &text, &actions, &events)?)
-            }
-            None => None,
+        let steps = start..len.min(start + k);
+        let heuristic = match (agent, text) {
+            (Some(agent), Some(text)) => Some(self.heuristic_planes(
+                e.id,
+                agent as usize,
+                &text,
+                (&actions, &events),
+                steps.clone(),
+            )?),
+            _ => None,
         };
         let (f, paper) = (self.obs_size, PLANES * self.obs_size * self.obs_size);
-        for (j, t) in (start..len.min(start + k)).enumerate() {
+        for (j, t) in steps.enumerate() {
             let out = &mut chunk.observations[j * n..(j + 1) * n];
             unpack_f32(
                 &observations[t * bytes..(t + 1) * bytes],
@@ -285,7 +284,7 @@ impl TrajectoryStore {
             );
             if let Some(rows) = &heuristic {
                 let h = HEURISTIC_PLANES * f;
-                rows_f32(&rows[t * h..(t + 1) * h], f, &mut out[paper..]);
+                rows_f32(&rows[j * h..(j + 1) * h], f, &mut out[paper..]);
             }
             chunk.actions[j] = i64::from(actions[t]);
             chunk.returns_to_go[j] = rtg[t];
@@ -295,15 +294,16 @@ impl TrajectoryStore {
         Ok(chunk)
     }
 
-    /// The heuristic planes of every step of one agent's trajectory (4 × F rows per
-    /// step): its positions follow from its start, actions and moved flags.
+    /// The heuristic planes of steps `steps` of one agent's trajectory (4 × F rows per
+    /// step, from `steps.start`): its positions follow from its start, actions and moved
+    /// flags.
     fn heuristic_planes(
         &self,
         id: i64,
         agent: usize,
         text: &str,
-        actions: &[u8],
-        events: &[StepEvent],
+        (actions, events): (&[u8], &[StepEvent]),
+        steps: std::ops::Range<usize>,
     ) -> Result<Vec<u64>, StoreError> {
         let bad =
             |problem: String| StoreError::bad(&self.path, format!("trajectory {id}: {problem}"));
@@ -316,11 +316,12 @@ impl TrajectoryStore {
         let grid = instance.grid();
         let descent = Descent::new(grid, goal);
         let (f, h) = (self.obs_size, HEURISTIC_PLANES * self.obs_size);
-        let mut rows = vec![0u64; actions.len() * h];
+        let mut rows = vec![0u64; steps.len() * h];
         let mut pos = start;
-        for (t, (&a, e)) in actions.iter().zip(events).enumerate() {
-            if !e.gone() {
-                descent.write(pos, f, &mut rows[t * h..(t + 1) * h]);
+        for (t, (&a, e)) in actions.iter().zip(events).enumerate().take(steps.end) {
+            if steps.contains(&t) && !e.gone() {
+                let j = t - steps.start;
+                descent.write(pos, f, &mut rows[j * h..(j + 1) * h]);
             }
             if e.moved() {
                 let action = Action::from_index(a).ok_or_else(|| bad(format!("action {a}")))?;
@@ -440,5 +441,38 @@ mod tests {
             }
         }
         assert!(checked > 50, "{checked} steps checked");
+    }
+
+    /// Chunks of K steps carry the same planes as the one chunk of a whole trajectory.
+    #[test]
+    fn short_chunks_derive_the_planes_of_their_own_steps() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let open = |k| {
+            let read = ReadOptions {
+                context: Some(k),
+                observation: ObsKind::Heuristic,
+                ..ReadOptions::default()
+            };
+            TrajectoryStore::open(&db, read).unwrap()
+        };
+        let (whole, short) = (open(1000), open(8));
+        let n = whole.obs_len();
+        let mut next = 0;
+        for (i, entry) in whole.entries.iter().enumerate() {
+            let all = whole.get(i).unwrap();
+            for part in 0..(entry.length as usize).div_ceil(8) {
+                let c = short.get(next).unwrap();
+                next += 1;
+                for j in (0..c.mask.len()).filter(|&j| c.mask[j]) {
+                    let t = part * 8 + j;
+                    assert_eq!(
+                        &c.observations[j * n..(j + 1) * n],
+                        &all.observations[t * n..(t + 1) * n]
+                    );
+                }
+            }
+        }
+        assert_eq!(next, short.len());
     }
 }

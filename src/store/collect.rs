@@ -238,6 +238,98 @@ pub(super) fn write(
     Ok(written)
 }
 
+/// Keys of the instances a store holds: what a rerun skips.
+pub(super) fn stored_keys(conn: &Connection, path: &Path) -> Result<HashSet<String>, StoreError> {
+    let mut stmt = conn.prepare("SELECT key FROM instances").at(path)?;
+    stmt.query_map([], |r| r.get(0))
+        .at(path)?
+        .collect::<Result<_, _>>()
+        .at(path)
+}
+
+/// What [`solve_all`] wrote.
+pub(super) struct Written {
+    pub solved: usize,
+    pub failed: usize,
+    pub trajectories: usize,
+}
+
+/// Solves `todo` on `jobs` threads with `solve` and writes each outcome as it arrives,
+/// one transaction each; the first write error stops the solving and is returned.
+/// `noun` names the items on the progress bar (shown when `progress`).
+pub(super) fn solve_all<T: Sync>(
+    conn: &mut Connection,
+    path: &Path,
+    expert: &str,
+    (jobs, progress): (usize, bool),
+    noun: &str,
+    todo: &[T],
+    solve: impl Fn(&T) -> Outcome + Sync,
+) -> Result<Written, StoreError> {
+    let started = Instant::now();
+    let bar = if progress {
+        ProgressBar::new(todo.len() as u64)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{bar:30}} {{pos}}/{{len}} {noun}, {{msg}} [{{elapsed}} < {{eta}}]"
+        ))
+        .expect("a valid template"),
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| StoreError::bad(path, e.to_string()))?;
+    let (tx, rx) = mpsc::sync_channel::<Outcome>(4 * jobs.max(1));
+    let mut w = Written {
+        solved: 0,
+        failed: 0,
+        trajectories: 0,
+    };
+    let mut write_error = None;
+    let stop = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, item| {
+                    if stop.load(Ordering::Relaxed) {
+                        return; // the writer stopped on an error
+                    }
+                    let _ = tx.send(solve(item));
+                });
+            });
+        });
+        for outcome in rx {
+            match write(conn, path, expert, &outcome) {
+                Ok(n) => {
+                    w.trajectories += n;
+                    if outcome.result.is_ok() {
+                        w.solved += 1
+                    } else {
+                        w.failed += 1
+                    }
+                }
+                Err(e) => {
+                    write_error = Some(e);
+                    stop.store(true, Ordering::Relaxed);
+                    break;
+                }
+            }
+            let done = w.solved + w.failed;
+            let rate = done as f64 / started.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!("{} failed, {rate:.1}/s", w.failed));
+            bar.inc(1);
+        }
+    });
+    bar.finish_and_clear();
+    match write_error {
+        Some(e) => Err(e),
+        None => Ok(w),
+    }
+}
+
 /// Collects `recipe` with `expert` into the store of `opts`.
 pub fn collect(
     recipe: &Recipe,
@@ -257,69 +349,20 @@ pub fn collect(
         .collect();
     let mut conn = prepare(recipe, opts, &plan.skipped)?;
     let path = opts.db.as_path();
-    let done: HashSet<String> = {
-        let mut stmt = conn.prepare("SELECT key FROM instances").at(path)?;
-        stmt.query_map([], |r| r.get(0))
-            .at(path)?
-            .collect::<Result<_, _>>()
-            .at(path)?
-    };
+    let done = stored_keys(&conn, path)?;
     let todo: Vec<&InstanceSpec> = specs.iter().filter(|s| !done.contains(&s.key)).collect();
     let resumed = specs.len() - todo.len();
     let budget = Budget::seconds(opts.time_limit.unwrap_or(recipe.time_limit));
-    let bar = if opts.progress {
-        ProgressBar::new(todo.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} instances, {msg} [{elapsed} < {eta}]")
-            .expect("a valid template"),
-    );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
-        .build()
-        .map_err(|e| StoreError::bad(path, e.to_string()))?;
-    let (tx, rx) = mpsc::sync_channel::<Outcome>(4 * opts.jobs.max(1));
-    let (mut solved, mut failed, mut trajectories) = (0, 0, 0);
-    let mut write_error = None;
-    let stop = AtomicBool::new(false);
-    std::thread::scope(|s| {
-        s.spawn(|| {
-            pool.install(|| {
-                todo.par_iter().for_each_with(tx, |tx, spec| {
-                    if stop.load(Ordering::Relaxed) {
-                        return; // the writer stopped on an error
-                    }
-                    let _ = tx.send(run_one(spec, recipe, expert, &budget));
-                });
-            });
-        });
-        for outcome in rx {
-            match write(&mut conn, path, &opts.expert, &outcome) {
-                Ok(n) => {
-                    trajectories += n;
-                    if outcome.result.is_ok() {
-                        solved += 1
-                    } else {
-                        failed += 1
-                    }
-                }
-                Err(e) => {
-                    write_error = Some(e);
-                    stop.store(true, Ordering::Relaxed);
-                    break;
-                }
-            }
-            let rate = (solved + failed) as f64 / started.elapsed().as_secs_f64().max(1e-9);
-            bar.set_message(format!("{failed} failed, {rate:.1}/s"));
-            bar.inc(1);
-        }
-    });
-    bar.finish_and_clear();
-    if let Some(e) = write_error {
-        return Err(e);
-    }
+    let w = solve_all(
+        &mut conn,
+        path,
+        &opts.expert,
+        (opts.jobs, opts.progress),
+        "instances",
+        &todo,
+        |spec| run_one(spec, recipe, expert, &budget),
+    )?;
+    let (solved, failed, trajectories) = (w.solved, w.failed, w.trajectories);
     let seconds = started.elapsed().as_secs_f64();
     Ok(CollectReport {
         db: opts.db.clone(),

@@ -11,20 +11,16 @@
 //! some agent is off its goal. Like `collect`, one transaction per state: a killed run
 //! loses at most the states in flight, and the same command resumes.
 
-use super::collect::{Outcome, first_line, write};
+use super::collect::{Outcome, first_line, solve_all, stored_keys};
 use super::record::record;
 use super::schema::{self, Context, StoreError};
 use crate::eval::{RunStore, replay_states};
 use crate::experts::solve_checked;
 use dtzoo_mapf::format::json::instance_to_string;
 use dtzoo_mapf::{Budget, Expert, Instance};
-use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use rusqlite::Connection;
 use serde::Serialize;
-use std::collections::HashSet;
 use std::path::PathBuf;
-use std::sync::mpsc;
 use std::time::Instant;
 
 /// The recipe name of a relabelled store.
@@ -216,64 +212,19 @@ pub fn relabel(
         .unwrap_or(1);
     let mut conn = prepare(opts, max_steps)?;
     let path = opts.db.as_path();
-    let done: HashSet<String> = {
-        let mut stmt = conn.prepare("SELECT key FROM instances").at(path)?;
-        stmt.query_map([], |r| r.get(0))
-            .at(path)?
-            .collect::<Result<_, _>>()
-            .at(path)?
-    };
+    let done = stored_keys(&conn, path)?;
     let todo: Vec<&State> = states.iter().filter(|s| !done.contains(&s.key)).collect();
     let resumed = states.len() - todo.len();
     let budget = Budget::seconds(opts.time_limit);
-    let bar = if opts.progress {
-        ProgressBar::new(todo.len() as u64)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} states, {msg} [{elapsed} < {eta}]")
-            .expect("a valid template"),
-    );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
-        .build()
-        .map_err(|e| StoreError::bad(path, e.to_string()))?;
-    let (tx, rx) = mpsc::sync_channel::<Outcome>(4 * opts.jobs.max(1));
-    let (mut solved, mut failed, mut trajectories) = (0, 0, 0);
-    let mut write_error = None;
-    std::thread::scope(|s| {
-        s.spawn(|| {
-            pool.install(|| {
-                todo.par_iter().for_each_with(tx, |tx, state| {
-                    // A closed channel: the writer stopped on an error.
-                    let _ = tx.send(solve(state, expert, &budget, opts.obs_size));
-                });
-            });
-        });
-        for outcome in rx {
-            if write_error.is_some() {
-                continue;
-            }
-            match write(&mut conn, path, &opts.expert, &outcome) {
-                Ok(n) => {
-                    trajectories += n;
-                    if outcome.result.is_ok() {
-                        solved += 1;
-                    } else {
-                        failed += 1;
-                    }
-                }
-                Err(e) => write_error = Some(e),
-            }
-            bar.set_message(format!("{failed} unsolved"));
-            bar.inc(1);
-        }
-    });
-    bar.finish_and_clear();
-    if let Some(e) = write_error {
-        return Err(e);
-    }
+    let w = solve_all(
+        &mut conn,
+        path,
+        &opts.expert,
+        (opts.jobs, opts.progress),
+        "states",
+        &todo,
+        |state| solve(state, expert, &budget, opts.obs_size),
+    )?;
     Ok(RelabelReport {
         db: opts.db.clone(),
         run: opts.run,
@@ -282,9 +233,9 @@ pub fn relabel(
         failed_episodes,
         states: states.len(),
         resumed,
-        solved,
-        failed,
-        trajectories,
+        solved: w.solved,
+        failed: w.failed,
+        trajectories: w.trajectories,
         seconds: started.elapsed().as_secs_f64(),
     })
 }

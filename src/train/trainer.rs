@@ -294,6 +294,20 @@ fn optimizer(v: &Variant) -> ModuleOptimizer {
         .init()
 }
 
+/// Refuses a store whose observation window is not the variant's.
+fn same_window(store: &TrajectoryStore, db: &Path, v: &Variant) -> Result<(), TrainError> {
+    if store.obs_size() == v.model.obs_size {
+        return Ok(());
+    }
+    Err(TrainError::Input(format!(
+        "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
+        db.display(),
+        store.obs_size(),
+        v.name,
+        v.model.obs_size
+    )))
+}
+
 /// Trains `opts.variant` on `opts.db`; returns the summary and leaves the final model
 /// in `RUN/final` (and the best by validation loss in `RUN/best`).
 pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
@@ -322,15 +336,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
             opts.db.display()
         )));
     }
-    if train_store.obs_size() != v.model.obs_size {
-        return Err(TrainError::Input(format!(
-            "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
-            opts.db.display(),
-            train_store.obs_size(),
-            v.name,
-            v.model.obs_size
-        )));
-    }
+    same_window(&train_store, &opts.db, v)?;
     let fingerprint = store_fingerprint(&opts.db)?;
     let mix = match &opts.mix {
         None => None,
@@ -348,15 +354,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
                     m.db.display()
                 )));
             }
-            if store.obs_size() != v.model.obs_size {
-                return Err(TrainError::Input(format!(
-                    "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
-                    m.db.display(),
-                    store.obs_size(),
-                    v.name,
-                    v.model.obs_size
-                )));
-            }
+            same_window(&store, &m.db, v)?;
             let card = MixCard {
                 store: m.db.display().to_string(),
                 store_fingerprint: store_fingerprint(&m.db)?,

@@ -128,6 +128,17 @@ fn a_run_is_stored_reproducible_and_reported() {
         .success();
     let svg = std::fs::read_to_string(&plot).unwrap();
     assert!(svg.contains("<svg") && svg.contains("CSR against agents"));
+    // The same figure as a PNG, by the extension: 1000 × 420 pixels.
+    let png = data.path().join("plot.png");
+    dtzoo(data.path())
+        .args(["compare", &id, "--json", "--plot"])
+        .arg(&png)
+        .assert()
+        .success();
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let size = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!((size(16), size(20)), (1000, 420));
 
     // Any episode renders as an animated SVG.
     let out_svg = data.path().join("e.svg");
@@ -248,4 +259,57 @@ fn the_quickstart_runs_the_pipeline_and_compares() {
     );
     assert!(cols[1]["label"].as_str().unwrap().starts_with("small"));
     assert!(data.path().join("runs.db").is_file());
+}
+
+/// `compare --variants A,B --suite S` evaluates each model that has no run on S with
+/// these acting options, then reuses those runs; the acting options label the columns.
+#[test]
+fn variants_compare_in_one_command_and_reuse_their_runs() {
+    let data = tempfile::tempdir().unwrap();
+    let compare = || {
+        let out = dtzoo(data.path())
+            .args([
+                "compare",
+                "--variants",
+                "small,small-paper",
+                "--suite",
+                "random-12",
+                "--limit",
+                "4",
+                "--target",
+                "replan",
+                "--yield-after",
+                "2",
+                "--json",
+            ])
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        json(&out)
+    };
+    let first = compare();
+    let runs = first["runs"].as_array().unwrap().clone();
+    assert_eq!(runs.len(), 2);
+    let labels: Vec<&str> = first["columns"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["label"].as_str().unwrap())
+        .collect();
+    assert!(labels[0].starts_with("small (run") && labels[1].starts_with("small-paper (run"));
+    assert!(
+        labels
+            .iter()
+            .all(|l| l.contains("replan") && l.contains("yield 2")),
+        "{labels:?}"
+    );
+    // The second time nothing is evaluated: the same runs.
+    assert_eq!(compare()["runs"].as_array().unwrap(), &runs);
+    let out = dtzoo(data.path())
+        .args(["runs", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(json(&out.stdout).as_array().unwrap().len(), 2);
 }

@@ -31,7 +31,8 @@ pub struct CompareArgs {
     /// A Markdown table instead of aligned text.
     #[arg(long)]
     markdown: bool,
-    /// Also write the plots (CSR and SoC against agents) to this SVG file.
+    /// Also write the plots (CSR and SoC against agents) to this file: PNG where it
+    /// ends in `.png`, SVG otherwise.
     #[arg(long)]
     plot: Option<PathBuf>,
     #[command(flatten)]
@@ -114,7 +115,7 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     if let Some(path) = &args.plot {
         let mut suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
         suites.dedup();
-        plot::write_svg(path, &format!("dtzoo compare: {}", suites.join(", ")), &all)
+        plot::write(path, &format!("dtzoo compare: {}", suites.join(", ")), &all)
             .map_err(|e| Failure::Work(anyhow!(e)))?;
     }
     let value = json!({
@@ -150,6 +151,9 @@ fn option_summary(o: &serde_json::Value) -> String {
     if let Some(w) = o["window"].as_str().filter(|w| *w != "chunked") {
         parts.push(format!("{w} window"));
     }
+    if let Some(c) = o["clock"].as_str().filter(|c| *c != "episode") {
+        parts.push(format!("{c} clock"));
+    }
     if let Some(l) = o["llm"].as_str().filter(|l| *l != "none") {
         parts.push(l.to_string());
     }
@@ -161,6 +165,12 @@ fn option_summary(o: &serde_json::Value) -> String {
     }
     if let Some(n) = o["unstick_after"].as_u64() {
         parts.push(format!("unstick {n}"));
+    }
+    if let Some(n) = o["yield_after"].as_u64() {
+        parts.push(format!("yield {n}"));
+    }
+    if let Some(t) = o["unstick_temperature"].as_f64().filter(|t| *t != 1.0) {
+        parts.push(format!("T {t}"));
     }
     parts.iter().map(|p| format!(", {p}")).collect()
 }

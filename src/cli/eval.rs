@@ -3,7 +3,7 @@
 use super::{Failure, Output, input, output};
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{Acting, Choice, RunStore, Target, Window, evaluate, suite};
+use crate::eval::{Acting, Choice, Clock, RunStore, Target, Window, evaluate, suite};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
 use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Takeover, Tally};
@@ -32,6 +32,11 @@ pub struct ActingArgs {
     /// `sliding` (the last K-1: the whole context recomputed every step).
     #[arg(long, default_value = "chunked")]
     window: String,
+    /// The timesteps a history carries: `episode` (the episode's step, the paper's) or
+    /// `history` (the step within the agent's current history, so every history reads
+    /// as an episode's start, as most of training's chunks are).
+    #[arg(long, default_value = "episode")]
+    clock: String,
     /// Acting option: never choose a move into an obstacle the agent sees (the paper's
     /// agents may).
     #[arg(long)]
@@ -47,10 +52,15 @@ pub struct ActingArgs {
     /// samples its actions (at --unstick-temperature, seeded by --seed) until it does.
     #[arg(long, value_name = "N")]
     unstick_after: Option<u32>,
-    /// Softmax temperature of --unstick-after.
+    /// Acting option: an agent that has rested on its goal for N steps with an agent
+    /// beside it that stands on no goal it sees steps aside once (a move sampled at
+    /// --unstick-temperature into a free cell, seeded by --seed).
+    #[arg(long, value_name = "N")]
+    yield_after: Option<u32>,
+    /// Softmax temperature of --unstick-after and --yield-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
-    /// Seed of --sample and --unstick-after (episode i uses seed + i).
+    /// Seed of --sample, --unstick-after and --yield-after (episode i uses seed + i).
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Episodes of one agent count played together as one batch.
@@ -120,16 +130,19 @@ impl ActingArgs {
             ),
         };
         let window: Window = self.window.parse().map_err(|e: String| input(anyhow!(e)))?;
+        let clock: Clock = self.clock.parse().map_err(|e: String| input(anyhow!(e)))?;
         if self.sample && (self.temperature.is_nan() || self.temperature <= 0.0) {
             return Err(input(anyhow!("--temperature must be above 0")));
         }
         Ok(Acting {
             target,
             window,
+            clock,
             choice: Choice {
                 mask_walls: self.mask_walls,
                 temperature: self.sample.then_some(self.temperature),
                 unstick_after: self.unstick_after,
+                yield_after: self.yield_after,
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
@@ -143,18 +156,26 @@ impl ActingArgs {
 
     /// What the run store keeps as the run's options (runs with equal options compare).
     pub(crate) fn options(&self) -> serde_json::Value {
-        json!({
+        let mut options = json!({
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.sample || self.unstick_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
+            "seed": if self.sample || self.unstick_after.is_some() || self.yield_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
             "unstick_after": self.unstick_after,
-            "unstick_temperature": if self.unstick_after.is_some() { Some(self.unstick_temperature) } else { None },
+            "unstick_temperature": if self.unstick_after.is_some() || self.yield_after.is_some() { Some(self.unstick_temperature) } else { None },
             "llm": self.llm,
             "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
             "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
             "llm_after": if self.llm == "none" { None } else { self.llm_after },
             "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
-        })
+        });
+        // Only where it differs from the paper's, so that earlier runs compare equal.
+        if self.clock != "episode" {
+            options["clock"] = json!(self.clock);
+        }
+        if let Some(n) = self.yield_after {
+            options["yield_after"] = json!(n);
+        }
+        options
     }
 
     /// The steerer `--llm` names (none for `none`).
@@ -446,6 +467,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
                 |k: &str, d: &str| o.get(k).and_then(|v| v.as_str()).unwrap_or(d).to_string();
             acting.target = text("target", "auto");
             acting.window = text("window", "chunked");
+            acting.clock = text("clock", "episode");
             acting.mask_walls = o
                 .get("mask_walls")
                 .and_then(|v| v.as_bool())
@@ -456,6 +478,10 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.seed = o.get("seed").and_then(|v| v.as_u64()).unwrap_or(0);
             acting.unstick_after = o
                 .get("unstick_after")
+                .and_then(|v| v.as_u64())
+                .map(|v| v as u32);
+            acting.yield_after = o
+                .get("yield_after")
                 .and_then(|v| v.as_u64())
                 .map(|v| v as u32);
             acting.unstick_temperature = o

@@ -62,6 +62,39 @@ impl fmt::Display for Window {
     }
 }
 
+/// Which timestep each history step carries into the model's timestep embedding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Clock {
+    /// The step of the episode (the paper's): beyond the expert episodes' lengths the
+    /// embeddings are ones training rarely or never saw.
+    #[default]
+    Episode,
+    /// The step within the agent's current history (0 where it starts): every new
+    /// history reads as the start of an episode from the state the agent is in, as
+    /// training's first chunks do.
+    History,
+}
+
+impl FromStr for Clock {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "episode" => Ok(Clock::Episode),
+            "history" => Ok(Clock::History),
+            _ => Err(format!("unknown clock `{s}` (episode, history)")),
+        }
+    }
+}
+
+impl fmt::Display for Clock {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Clock::Episode => "episode",
+            Clock::History => "history",
+        })
+    }
+}
+
 /// Where each agent's return-to-go starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Target {
@@ -111,6 +144,36 @@ fn is_free(view: &Observation<'_>, action: Action) -> bool {
     !inside || !view.get(Plane::Obstacles, r as usize, col as usize)
 }
 
+/// Whether the cell `action` leads to holds an agent the agent sees.
+fn is_taken(view: &Observation<'_>, action: Action) -> bool {
+    let c = (view.size() - 1) / 2;
+    let (dr, dc) = action.delta();
+    let (r, col) = (c as i32 + dr, c as i32 + dc);
+    let inside = r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
+    inside && view.get(Plane::Agents, r as usize, col as usize)
+}
+
+/// Whether the agent stands on its own goal with another agent beside it (one of the
+/// four cells it can step to) that stands on no goal the agent sees, so is off its own:
+/// the situation in which a resting agent may be in someone's way.
+pub fn is_crowded(view: &Observation<'_>) -> bool {
+    let c = (view.size() - 1) / 2;
+    if !view.get(Plane::OwnGoal, c, c) {
+        return false;
+    }
+    [Action::Up, Action::Down, Action::Left, Action::Right]
+        .into_iter()
+        .any(|a| {
+            let (dr, dc) = a.delta();
+            let (r, col) = (c as i32 + dr, c as i32 + dc);
+            let inside =
+                r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
+            inside
+                && view.get(Plane::Agents, r as usize, col as usize)
+                && !view.get(Plane::OtherGoals, r as usize, col as usize)
+        })
+}
+
 /// How an agent turns its logits into an action.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Choice {
@@ -123,6 +186,10 @@ pub struct Choice {
     /// until it does.
     pub unstick_after: Option<u32>,
     pub unstick_temperature: f32,
+    /// Acting option: an agent that has rested on its goal for this many steps with an
+    /// agent beside it that is off its own goal ([`is_crowded`]) steps aside: it
+    /// samples a move (not a wait) into a free cell at `unstick_temperature`.
+    pub yield_after: Option<u32>,
 }
 
 impl Choice {
@@ -137,6 +204,25 @@ impl Choice {
         }
     }
 
+    /// Whether an agent that has been crowded for `crowded` steps steps aside.
+    pub fn yields(&self, crowded: u32) -> bool {
+        self.yield_after.is_some_and(|n| crowded >= n)
+    }
+
+    /// The move of an agent stepping aside: sampled from the model's distribution at
+    /// `unstick_temperature` over the moves into cells without obstacles or agents it
+    /// sees; a wait where there is none.
+    pub fn pick_aside(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
+        let aside = Choice {
+            mask_walls: true,
+            temperature: Some(self.unstick_temperature),
+            ..*self
+        };
+        aside.sample(logits, rng, |a| {
+            a != Action::Wait && is_free(view, a) && !is_taken(view, a)
+        })
+    }
+
     /// The action for one agent: greedy, or sampled with `rng` when a temperature is set.
     pub fn pick(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
         let allowed = |a: Action| !self.mask_walls || is_free(view, a);
@@ -146,27 +232,46 @@ impl Choice {
                 .filter(|&a| allowed(a))
                 .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
                 .unwrap_or(Action::Wait),
-            Some(temp) => {
-                let temp = temp.max(1e-3);
-                let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let mut weights = [0.0f32; ACTIONS];
-                for a in Action::ALL {
-                    if allowed(a) {
-                        weights[a.index() as usize] =
-                            ((logits[a.index() as usize] - top) / temp).exp();
-                    }
-                }
-                let total: f32 = weights.iter().sum();
-                let mut u = rng.random::<f32>() * total;
-                for a in Action::ALL {
-                    u -= weights[a.index() as usize];
-                    if u < 0.0 {
-                        return a;
-                    }
-                }
-                Action::Wait
+            Some(_) => self.sample(logits, rng, allowed),
+        }
+    }
+
+    /// Samples among the `allowed` actions from softmax(logits / temperature); a wait
+    /// where none is allowed.
+    fn sample(
+        &self,
+        logits: &[f32],
+        rng: &mut impl Rng,
+        allowed: impl Fn(Action) -> bool,
+    ) -> Action {
+        let temp = self.temperature.unwrap_or(1.0).max(1e-3);
+        let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut weights = [0.0f32; ACTIONS];
+        for a in Action::ALL {
+            if allowed(a) {
+                weights[a.index() as usize] = ((logits[a.index() as usize] - top) / temp).exp();
             }
         }
+        let total: f32 = weights.iter().sum();
+        if total <= 0.0 {
+            return Action::Wait;
+        }
+        let mut u = rng.random::<f32>() * total;
+        for a in Action::ALL {
+            u -= weights[a.index() as usize];
+            if u < 0.0 {
+                return a;
+            }
+        }
+        // Rounding left u at the top: a wait, or where it is not allowed the last move that is.
+        if allowed(Action::Wait) {
+            return Action::Wait;
+        }
+        Action::ALL
+            .into_iter()
+            .rev()
+            .find(|&a| allowed(a))
+            .unwrap_or(Action::Wait)
     }
 }
 
@@ -197,6 +302,7 @@ pub struct DtPolicy {
     max_timestep: usize,
     scheme: RewardScheme,
     window: Window,
+    clock: Clock,
     lanes: usize,
     /// Steps in each lane's history (≤ context).
     len: usize,
@@ -229,6 +335,7 @@ impl DtPolicy {
             max_timestep: config.max_timestep,
             scheme,
             window: Window::default(),
+            clock: Clock::default(),
             lanes: 0,
             len: 0,
             t: 0,
@@ -244,6 +351,12 @@ impl DtPolicy {
     /// What a full history keeps (see [`Window`]).
     pub fn with_window(mut self, window: Window) -> DtPolicy {
         self.window = window;
+        self
+    }
+
+    /// Which timesteps the histories carry (see [`Clock`]).
+    pub fn with_clock(mut self, clock: Clock) -> DtPolicy {
+        self.clock = clock;
         self
     }
 
@@ -280,6 +393,11 @@ impl DtPolicy {
                 self.rtg.copy_within(a * k + from..(a + 1) * k, a * k);
                 self.actions.copy_within(a * k + from..(a + 1) * k, a * k);
                 self.steps.copy_within(a * k + from..(a + 1) * k, a * k);
+                if self.clock == Clock::History {
+                    for (j, step) in self.steps[a * k..a * k + keep].iter_mut().enumerate() {
+                        *step = j as i64;
+                    }
+                }
             }
             self.len = keep;
             self.cache.clear();
@@ -341,7 +459,11 @@ impl DtPolicy {
                 }
                 self.rtg[at] = self.returns[lane];
                 self.actions[at] = 0;
-                self.steps[at] = self.t.min(self.max_timestep - 1) as i64;
+                let step = match self.clock {
+                    Clock::Episode => self.t,
+                    Clock::History => slot,
+                };
+                self.steps[at] = step.min(self.max_timestep - 1) as i64;
                 lane += 1;
             }
         }
@@ -426,6 +548,7 @@ mod tests {
     use super::*;
     use crate::env::{Observer, OnTarget, World};
     use crate::model::ModelConfig;
+    use dtzoo_mapf::Instance;
     use dtzoo_mapf::generate::{GenSpec, MapKind};
     use rand::SeedableRng;
 
@@ -567,6 +690,138 @@ mod tests {
         assert_eq!(c.for_stalled(3).temperature, None);
         assert_eq!(c.for_stalled(4).temperature, Some(1.5));
         assert_eq!(Choice::default().for_stalled(100).temperature, None);
+    }
+
+    /// Agent 0 rests on its goal in a corridor; agent 1 stands beside it on a cell that
+    /// is nobody's goal. One open row above agent 0's cell at `(0, 2)` when `up` is set.
+    fn corridor(up: bool, second_goal: &str) -> (Instance, Observations) {
+        let top = if up { "@@.@@" } else { "@@@@@" };
+        let text = format!(
+            r#"{{"name": "c", "grid": ["{top}", ".....", "@@@@@"], "starts": [[1, 2], [1, 1]], "goals": [[1, 2], {second_goal}], "max_steps": 16}}"#
+        );
+        let instance = dtzoo_mapf::format::json::parse_instance(&text, "c").unwrap();
+        let world = World::new(&instance, OnTarget::Nothing);
+        let mut obs = Observations::new(2, 10);
+        Observer::new(instance.grid(), 10)
+            .unwrap()
+            .observe_all(&world, &mut obs);
+        (instance, obs)
+    }
+
+    #[test]
+    fn a_resting_agent_is_crowded_by_a_neighbour_off_every_goal_it_sees() {
+        let (_, obs) = corridor(false, "[1, 4]");
+        assert!(is_crowded(&obs.agent(0)));
+        // Agent 1 is off its goal itself, so never crowded.
+        assert!(!is_crowded(&obs.agent(1)));
+        // A neighbour standing on a goal may be resting there: not crowded.
+        let (_, obs) = corridor(false, "[1, 1]");
+        assert!(!is_crowded(&obs.agent(0)));
+    }
+
+    /// Stepping aside never waits, never walks into a wall or an agent it sees, and
+    /// samples among the moves left, whatever the model prefers.
+    #[test]
+    fn stepping_aside_moves_into_free_cells_only() {
+        let c = Choice {
+            yield_after: Some(2),
+            unstick_temperature: 2.0,
+            ..Choice::default()
+        };
+        assert!(!c.yields(1) && c.yields(2) && !Choice::default().yields(100));
+        // The model wants to wait, then to push into agent 1 on the left.
+        let logits = [9.0, 0.0, 0.0, 5.0, -3.0];
+        let (_, obs) = corridor(false, "[1, 4]");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for _ in 0..50 {
+            assert_eq!(
+                c.pick_aside(&logits, &obs.agent(0), &mut rng),
+                Action::Right
+            );
+        }
+        let (_, obs) = corridor(true, "[1, 4]");
+        let picks: Vec<Action> = (0..200)
+            .map(|_| c.pick_aside(&logits, &obs.agent(0), &mut rng))
+            .collect();
+        assert!(
+            picks
+                .iter()
+                .all(|a| matches!(a, Action::Up | Action::Right))
+        );
+        assert!(picks.contains(&Action::Up) && picks.contains(&Action::Right));
+        // Walled in on every side but the agent's: it waits.
+        let text = r#"{"name": "w", "grid": ["@@@", "@..", "@@@"], "starts": [[1, 1], [1, 2]], "goals": [[1, 1], [1, 2]], "max_steps": 4}"#;
+        let instance = dtzoo_mapf::format::json::parse_instance(text, "w").unwrap();
+        let mut obs = Observations::new(2, 10);
+        Observer::new(instance.grid(), 10)
+            .unwrap()
+            .observe_all(&World::new(&instance, OnTarget::Nothing), &mut obs);
+        assert_eq!(c.pick_aside(&logits, &obs.agent(0), &mut rng), Action::Wait);
+    }
+
+    /// With the history clock, each new chunked history predicts what a policy reset at
+    /// that step (the episode's clock starting again at 0) predicts from the same state.
+    #[test]
+    fn the_history_clock_starts_every_history_at_zero() {
+        let device = Device::flex();
+        let config = ModelConfig {
+            d_model: 16,
+            layers: 1,
+            heads: 2,
+            context: 4,
+            max_timestep: 64,
+            ..ModelConfig::default()
+        };
+        let model = DecisionTransformer::new(&config, &device);
+        let spec = GenSpec {
+            kind: MapKind::Random,
+            width: 8,
+            height: 8,
+            density: 0.1,
+            agents: 2,
+            seed: 4,
+            max_steps: 64,
+        };
+        let instance = dtzoo_mapf::generate::instance(&spec, "h").unwrap();
+        let mut clocked = DtPolicy::new(
+            model.clone(),
+            device.clone(),
+            &config,
+            RewardScheme::Standard,
+        )
+        .with_clock(Clock::History);
+        let mut fresh = DtPolicy::new(model, device, &config, RewardScheme::Standard);
+        clocked.reset(&[12.0, 14.0]);
+        let mut world = World::new(&instance, OnTarget::Nothing);
+        let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
+        let mut obs = Observations::new(2, config.obs_size);
+        let mut events = vec![StepEvent::default(); 2];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for t in 0..11 {
+            if t % config.context == 0 {
+                fresh.reset(&clocked.returns.clone());
+            }
+            observer.observe_all(&world, &mut obs);
+            let (a, b) = (
+                clocked.logits(&[(&obs).into()]),
+                fresh.logits(&[(&obs).into()]),
+            );
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-4),
+                "step {t}"
+            );
+            if t >= config.context {
+                assert!(clocked.steps.iter().all(|&s| s < config.context as i64));
+            }
+            let joint: Vec<Action> = (0..2)
+                .map(|_| Action::ALL[rng.random_range(0..5)])
+                .collect();
+            clocked.record(&joint);
+            fresh.record(&joint);
+            world.step(&joint, &mut events).unwrap();
+            clocked.observe(&events);
+            fresh.observe(&events);
+        }
     }
 
     /// Dropping an episode's lanes leaves the others' predictions as they were.

@@ -1,7 +1,9 @@
 //! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{Choice, DtPolicy, Seen, Target, Window, shortest_path_return};
+use super::policy::{
+    Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_return,
+};
 use crate::env::{
     Descent, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
     RewardScheme, StepEvent, World,
@@ -21,6 +23,7 @@ use std::collections::HashMap;
 pub struct Acting {
     pub target: Target,
     pub window: Window,
+    pub clock: Clock,
     pub choice: Choice,
     /// Seeds the sampling (with `choice.temperature`); episode i uses seed + i.
     pub seed: u64,
@@ -35,6 +38,7 @@ impl Default for Acting {
         Acting {
             target: Target::ShortestPath,
             window: Window::default(),
+            clock: Clock::default(),
             choice: Choice::default(),
             seed: 0,
             wave: 8,
@@ -110,6 +114,9 @@ struct Play<'a> {
     /// since it last came closer (for `Choice::unstick_after`).
     best: Vec<u32>,
     stalled: Vec<u32>,
+    /// Per agent: the steps in a row it has been crowded on its goal (for
+    /// `Choice::yield_after`).
+    crowded: Vec<u32>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
@@ -226,6 +233,7 @@ pub fn play_wave(
             steered: Vec::new(),
             best: vec![u32::MAX; n],
             stalled: vec![0; n],
+            crowded: vec![0; n],
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
         });
@@ -263,8 +271,23 @@ pub fn play_wave(
         for p in &mut plays {
             for i in 0..p.instance.agents() {
                 let l = &logits[lane * ACTIONS..(lane + 1) * ACTIONS];
-                let choice = acting.choice.for_stalled(p.stalled[i]);
-                p.joint[i] = choice.pick(l, &p.obs.agent(i), &mut p.rng);
+                let view = p.obs.agent(i);
+                if acting.choice.yield_after.is_some() {
+                    p.crowded[i] = if is_crowded(&view) {
+                        p.crowded[i] + 1
+                    } else {
+                        0
+                    };
+                }
+                p.joint[i] = if acting.choice.yields(p.crowded[i]) {
+                    p.crowded[i] = 0;
+                    acting.choice.pick_aside(l, &view, &mut p.rng)
+                } else {
+                    acting
+                        .choice
+                        .for_stalled(p.stalled[i])
+                        .pick(l, &view, &mut p.rng)
+                };
                 lane += 1;
             }
         }
@@ -428,7 +451,8 @@ pub fn evaluate(
         for _ in 0..workers {
             scope.spawn(|_| {
                 let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
-                    .with_window(acting.window);
+                    .with_window(acting.window)
+                    .with_clock(acting.clock);
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(wave) = waves.get(i) else { break };
@@ -510,8 +534,10 @@ mod tests {
                     temperature: Some(1.0),
                     unstick_after: Some(3),
                     unstick_temperature: 2.0,
+                    yield_after: Some(2),
                     ..Choice::default()
                 },
+                clock: Clock::History,
                 seed: 3,
                 ..Acting::default()
             };

@@ -9,7 +9,7 @@ use burn::nn::{
     Dropout, DropoutConfig, Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear,
     LinearConfig, PaddingConfig2d,
 };
-use burn::tensor::activation::{gelu, log_softmax, relu};
+use burn::tensor::activation::{gelu, log_softmax, relu, softmax};
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Device, Int, Tensor};
@@ -105,13 +105,15 @@ impl Attention {
     }
 
     /// [`Attention::forward`] for `m` new tokens after the `past` ones (see [`Kv`]):
-    /// new token i sees the past and new tokens 0..=i. Returns the output and the keys
-    /// and values of all the tokens so far.
+    /// new token i sees the past and new tokens 0..=i. Returns the output (of the last
+    /// new token only when `last_only`, `[B, 1, d]`) and the keys and values of all
+    /// the tokens so far.
     pub fn forward_cached(
         &self,
         x: Tensor<3>,
         past: Option<Kv>,
         capacity: usize,
+        last_only: bool,
     ) -> (Tensor<3>, Kv) {
         let [b, m, d] = x.dims();
         let h = self.heads;
@@ -122,31 +124,14 @@ impl Attention {
             .permute([2, 0, 3, 1, 4]);
         let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, m, d / h]);
         let (q, k, v) = (part(0), part(1), part(2));
-        let device = q.device();
-        // An explicit mask where there is a past: backends align `is_causal` differently
-        // when the query is shorter than the keys. Key j is hidden from new token i when
-        // j > t + i (later, or an unused slot of the buffer).
-        let mask = |t: usize, keys: usize| {
-            let blocked: Vec<bool> = (0..m)
-                .flat_map(|i| (0..keys).map(move |j| j > t + i))
-                .collect();
-            Tensor::<4, Bool>::from_data(
-                burn::tensor::TensorData::new(blocked, [1, 1, m, keys]),
-                &device,
-            )
-            .expand([b, h, m, keys])
-        };
-        let causal = AttentionModuleOptions {
-            is_causal: true,
-            ..Default::default()
-        };
-        let masked = AttentionModuleOptions::default();
-        let (y, kv) = match past {
+        // The queries whose outputs are wanted: new tokens `from..m`.
+        let from = if last_only { m - 1 } else { 0 };
+        let q = if last_only { q.narrow(2, m - 1, 1) } else { q };
+        let (keys_before, kv) = match past {
             None => {
-                let y = attention(q, k.clone(), v.clone(), None, None, causal);
                 let kv = if capacity > m {
                     // A buffer the next steps write into in place.
-                    let zeros = || Tensor::<4>::zeros([b, h, capacity, d / h], &device);
+                    let zeros = || Tensor::<4>::zeros([b, h, capacity, d / h], &q.device());
                     let range = [0..b, 0..h, 0..m, 0..d / h];
                     Kv {
                         k: zeros().slice_assign(range.clone(), k),
@@ -156,7 +141,7 @@ impl Attention {
                 } else {
                     Kv { k, v, len: m }
                 };
-                (y, kv)
+                (0, kv)
             }
             Some(Kv {
                 k: pk,
@@ -165,13 +150,8 @@ impl Attention {
             }) if t + m <= pk.dims()[2] => {
                 let range = [0..b, 0..h, t..t + m, 0..d / h];
                 let (kb, vb) = (pk.slice_assign(range.clone(), k), pv.slice_assign(range, v));
-                // Attend over the slots in use only, not the whole buffer: a history
-                // averages half its capacity, and the scores' softmax is what costs.
-                let keys = t + m;
-                let (ku, vu) = (kb.clone().narrow(2, 0, keys), vb.clone().narrow(2, 0, keys));
-                let y = attention(q, ku, vu, Some(mask(t, keys)), None, masked);
                 (
-                    y,
+                    t,
                     Kv {
                         k: kb,
                         v: vb,
@@ -186,12 +166,56 @@ impl Attention {
             }) => {
                 let (pk, pv) = (pk.narrow(2, 0, t), pv.narrow(2, 0, t));
                 let (k, v) = (Tensor::cat(vec![pk, k], 2), Tensor::cat(vec![pv, v], 2));
-                let y = attention(q, k.clone(), v.clone(), Some(mask(t, t + m)), None, masked);
-                (y, Kv { k, v, len: t + m })
+                (t, Kv { k, v, len: t + m })
             }
         };
-        (self.proj.forward(y.swap_dims(1, 2).reshape([b, m, d])), kv)
+        // Attend over the slots in use only (views into the buffers: the matmuls read
+        // them in place, where the fused attention would first copy them whole).
+        let keys = kv.len;
+        let (ku, vu) = (
+            kv.k.clone().narrow(2, 0, keys),
+            kv.v.clone().narrow(2, 0, keys),
+        );
+        let y = attend(q, ku, vu, keys_before + from);
+        let rows = m - from;
+        (
+            self.proj.forward(y.swap_dims(1, 2).reshape([b, rows, d])),
+            kv,
+        )
     }
+}
+
+/// Softmax attention of queries `q` `[B, H, m, d/h]` over `k`, `v` `[B, H, keys, d/h]`
+/// (views of any layout), query i seeing keys 0..=`first` + i: the causal rule for
+/// queries that are the tokens from index `first` on.
+fn attend(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>, first: usize) -> Tensor<4> {
+    let [_, _, m, dh] = q.dims();
+    let keys = k.dims()[2];
+    let scores = q
+        .matmul(k.swap_dims(2, 3))
+        .mul_scalar(1.0 / (dh as f64).sqrt());
+    // A single query (the last token) sees every key: nothing to hide.
+    let scores = if m > 1 {
+        let hidden: Vec<f32> = (0..m)
+            .flat_map(|i| {
+                (0..keys).map(move |j| {
+                    if j > first + i {
+                        f32::NEG_INFINITY
+                    } else {
+                        0.0
+                    }
+                })
+            })
+            .collect();
+        let bias = Tensor::<4>::from_data(
+            burn::tensor::TensorData::new(hidden, [1, 1, m, keys]),
+            &scores.device(),
+        );
+        scores + bias
+    } else {
+        scores
+    };
+    softmax(scores, 3).matmul(v)
 }
 
 /// One layer's keys and values `[B, H, slots, d/h]`, of which the first `len` tokens
@@ -237,16 +261,19 @@ impl Block {
 
     /// [`Block::forward`] for new tokens after cached ones (see
     /// [`Attention::forward_cached`]).
+    /// With `last_only`, the output is the last token's only (`[B, 1, d]`).
     pub fn forward_cached(
         &self,
         x: Tensor<3>,
         past: Option<Kv>,
         capacity: usize,
+        last_only: bool,
     ) -> (Tensor<3>, Kv) {
-        let (a, kv) = self
-            .attn
-            .forward_cached(self.ln1.forward(x.clone()), past, capacity);
-        let x = x + a;
+        let (a, kv) =
+            self.attn
+                .forward_cached(self.ln1.forward(x.clone()), past, capacity, last_only);
+        let m = x.dims()[1];
+        let x = if last_only { x.narrow(1, m - 1, 1) } else { x } + a;
         let m = self
             .fc_out
             .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
@@ -370,6 +397,32 @@ impl DecisionTransformer {
         ])
     }
 
+    /// The three new tokens of an acting step, `[B, 3, d]`: from `input`'s two steps,
+    /// the first step's action token, then the second's return-to-go and observation
+    /// (what [`DecisionTransformer::embed`] gives at indices 2..5, without encoding the
+    /// first step's observation again).
+    fn embed_step(&self, input: Input) -> Tensor<3> {
+        let [b, _, n] = input.observations.dims();
+        let time = self
+            .embed_timestep
+            .forward(input.timesteps.clamp_max(self.max_timestep as i64 - 1));
+        let (t0, t1) = (time.clone().narrow(1, 0, 1), time.narrow(1, 1, 1));
+        let obs = self.encoder.forward(
+            input.observations.narrow(1, 1, 1).reshape([b, n]),
+            self.obs_size,
+        );
+        let d = obs.dims()[1];
+        let obs = obs.reshape([b, 1, d]);
+        let rtg = self.embed_rtg.forward(
+            input
+                .returns_to_go
+                .narrow(1, 1, 1)
+                .div_scalar(self.rtg_scale),
+        );
+        let act = self.embed_action.forward(input.actions.narrow(1, 0, 1));
+        Tensor::cat(vec![act + t0, rtg + t1.clone(), obs + t1], 1)
+    }
+
     /// Action logits `[B, K, 5]`, read from each step's observation token.
     pub fn forward(&self, input: Input) -> Tensor<3> {
         let [b, k, _] = input.observations.dims();
@@ -397,20 +450,27 @@ impl DecisionTransformer {
     /// the new return-to-go and observation. Exactly [`DecisionTransformer::forward`]
     /// on the whole history (a test checks it).
     pub fn forward_step(&self, input: Input, first: usize, cache: &mut KvCache) -> Tensor<2> {
-        let tokens = self.embed(input);
-        let [b, t, d] = tokens.dims();
-        let tokens = tokens.narrow(1, first, t - 1 - first);
+        let steps = input.observations.dims()[1];
+        let tokens = if first == 2 && steps == 2 {
+            self.embed_step(input)
+        } else {
+            let tokens = self.embed(input);
+            let t = tokens.dims()[1];
+            tokens.narrow(1, first, t - 1 - first)
+        };
+        let [b, _, d] = tokens.dims();
         let mut x = self.ln_in.forward(tokens);
         let past = std::mem::take(&mut cache.layers);
         let mut past = past.into_iter().map(Some).collect::<Vec<_>>();
         past.resize(self.blocks.len(), None);
-        for (block, p) in self.blocks.iter().zip(past) {
-            let (y, kv) = block.forward_cached(x, p, cache.capacity);
+        let layers = self.blocks.len();
+        for (l, (block, p)) in self.blocks.iter().zip(past).enumerate() {
+            // The last layer's outputs are read at the observation token only.
+            let (y, kv) = block.forward_cached(x, p, cache.capacity, l + 1 == layers);
             x = y;
             cache.layers.push(kv);
         }
-        let m = x.dims()[1];
-        let last = self.ln_out.forward(x.narrow(1, m - 1, 1)).reshape([b, d]);
+        let last = self.ln_out.forward(x).reshape([b, d]);
         self.head.forward(last)
     }
     /// Mean cross-entropy over the real (`mask` true) steps, and how many of them the

@@ -170,7 +170,9 @@ impl Attention {
             }
         };
         // Attend over the slots in use only (views into the buffers: the matmuls read
-        // them in place, where the fused attention would first copy them whole).
+        // them in place, where burn-flex's fused attention would first copy them whole;
+        // and burn-tch 0.22.1's fused attention reads an explicit mask the wrong way
+        // round, see the tests).
         let keys = kv.len;
         let (ku, vu) = (
             kv.k.clone().narrow(2, 0, keys),
@@ -590,7 +592,20 @@ mod tests {
     /// the whole-sequence forward predicts there.
     #[test]
     fn acting_through_the_cache_is_the_whole_sequence_forward() {
-        let device = Device::flex();
+        cached_steps_match_the_whole_forward(Device::flex());
+    }
+
+    /// The same on LibTorch (`cargo test --features tch`): burn-tch 0.22.1 hands an
+    /// explicit attention mask to PyTorch, whose boolean masks mean the opposite of
+    /// burn's, so the cached path must not go through the fused attention.
+    #[cfg(feature = "tch")]
+    #[test]
+    #[allow(deprecated)]
+    fn acting_through_the_cache_is_the_whole_sequence_forward_on_libtorch() {
+        cached_steps_match_the_whole_forward(Device::libtorch());
+    }
+
+    fn cached_steps_match_the_whole_forward(device: Device) {
         let c = tiny();
         let model = DecisionTransformer::new(&c, &device);
         let a = input(&c, 5, &device);

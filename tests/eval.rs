@@ -280,6 +280,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "replan",
                 "--yield-after",
                 "2",
+                "--clock",
+                "cap:64",
                 "--json",
             ])
             .assert()
@@ -302,7 +304,7 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
     assert!(
         labels
             .iter()
-            .all(|l| l.contains("replan") && l.contains("yield 2")),
+            .all(|l| l.contains("replan") && l.contains("yield 2") && l.contains("cap:64 clock")),
         "{labels:?}"
     );
     // The second time nothing is evaluated: the same runs.

@@ -32,9 +32,10 @@ pub struct ActingArgs {
     /// `sliding` (the last K-1: the whole context recomputed every step).
     #[arg(long, default_value = "chunked")]
     window: String,
-    /// The timesteps a history carries: `episode` (the episode's step, the paper's) or
+    /// The timesteps a history carries: `episode` (the episode's step, the paper's),
     /// `history` (the step within the agent's current history, so every history reads
-    /// as an episode's start, as most of training's chunks are).
+    /// as an episode's start, as most of training's chunks are) or `cap:N` (the
+    /// episode's step, held at N from step N on).
     #[arg(long, default_value = "episode")]
     clock: String,
     /// Acting option: never choose a move into an obstacle the agent sees (the paper's
@@ -169,8 +170,10 @@ impl ActingArgs {
             "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
         });
         // Only where it differs from the paper's, so that earlier runs compare equal.
-        if self.clock != "episode" {
-            options["clock"] = json!(self.clock);
+        let clock = self.clock.parse::<Clock>().map(|c| c.to_string());
+        let clock = clock.unwrap_or_else(|_| self.clock.clone());
+        if clock != "episode" {
+            options["clock"] = json!(clock);
         }
         if let Some(n) = self.yield_after {
             options["yield_after"] = json!(n);

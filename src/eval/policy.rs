@@ -73,25 +73,33 @@ pub enum Clock {
     /// history reads as the start of an episode from the state the agent is in, as
     /// training's first chunks do.
     History,
+    /// The step of the episode, held at N once it gets there: late steps read like the
+    /// last step that the expert episodes of training reach.
+    Capped(usize),
 }
 
 impl FromStr for Clock {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || format!("unknown clock `{s}` (episode, history, cap:N)");
         match s {
             "episode" => Ok(Clock::Episode),
             "history" => Ok(Clock::History),
-            _ => Err(format!("unknown clock `{s}` (episode, history)")),
+            _ => match s.strip_prefix("cap:").map(str::parse::<usize>) {
+                Some(Ok(n)) => Ok(Clock::Capped(n)),
+                _ => Err(unknown()),
+            },
         }
     }
 }
 
 impl fmt::Display for Clock {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Clock::Episode => "episode",
-            Clock::History => "history",
-        })
+        match self {
+            Clock::Episode => f.write_str("episode"),
+            Clock::History => f.write_str("history"),
+            Clock::Capped(n) => write!(f, "cap:{n}"),
+        }
     }
 }
 
@@ -462,6 +470,7 @@ impl DtPolicy {
                 let step = match self.clock {
                     Clock::Episode => self.t,
                     Clock::History => slot,
+                    Clock::Capped(n) => self.t.min(n),
                 };
                 self.steps[at] = step.min(self.max_timestep - 1) as i64;
                 lane += 1;
@@ -757,6 +766,59 @@ mod tests {
             .unwrap()
             .observe_all(&World::new(&instance, OnTarget::Nothing), &mut obs);
         assert_eq!(c.pick_aside(&logits, &obs.agent(0), &mut rng), Action::Wait);
+    }
+
+    #[test]
+    fn clocks_parse_and_print_as_given() {
+        for text in ["episode", "history", "cap:80"] {
+            assert_eq!(text.parse::<Clock>().unwrap().to_string(), text);
+        }
+        assert_eq!("cap:7".parse::<Clock>(), Ok(Clock::Capped(7)));
+        for bad in ["cap:", "cap:x", "capped", "cap:-1"] {
+            assert!(bad.parse::<Clock>().is_err(), "{bad}");
+        }
+    }
+
+    /// The capped clock carries the episode's step up to N and N from there on.
+    #[test]
+    fn the_capped_clock_holds_the_step_at_its_cap() {
+        let device = Device::flex();
+        let config = ModelConfig {
+            d_model: 16,
+            layers: 1,
+            heads: 2,
+            context: 4,
+            max_timestep: 64,
+            ..ModelConfig::default()
+        };
+        let model = DecisionTransformer::new(&config, &device);
+        let spec = GenSpec {
+            kind: MapKind::Random,
+            width: 8,
+            height: 8,
+            density: 0.1,
+            agents: 2,
+            seed: 4,
+            max_steps: 64,
+        };
+        let instance = dtzoo_mapf::generate::instance(&spec, "c").unwrap();
+        let mut policy = DtPolicy::new(model, device, &config, RewardScheme::Standard)
+            .with_clock(Clock::Capped(6));
+        policy.reset(&[12.0, 14.0]);
+        let world = World::new(&instance, OnTarget::Nothing);
+        let mut observer = Observer::new(instance.grid(), config.obs_size).unwrap();
+        let mut obs = Observations::new(2, config.obs_size);
+        let events = vec![StepEvent::default(); 2];
+        for t in 0..11 {
+            observer.observe_all(&world, &mut obs);
+            policy.logits(&[(&obs).into()]);
+            let slot = policy.len - 1;
+            for lane in 0..2 {
+                assert_eq!(policy.steps[lane * config.context + slot], t.min(6) as i64);
+            }
+            policy.record(&[Action::Wait, Action::Wait]);
+            policy.observe(&events);
+        }
     }
 
     /// With the history clock, each new chunked history predicts what a policy reset at

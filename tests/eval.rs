@@ -250,14 +250,15 @@ fn the_quickstart_runs_the_pipeline_and_compares() {
         .clone();
     let v = json(&out);
     let cols = v["columns"].as_array().unwrap();
-    assert_eq!(cols.len(), 2);
+    let labels: Vec<&str> = cols.iter().map(|c| c["label"].as_str().unwrap()).collect();
+    assert_eq!(labels.len(), 3, "{labels:?}");
+    assert!(labels[0].starts_with("quickstart-tiny (run 1, auto)"));
+    assert!(labels[1].starts_with("small (run 2, auto)"));
+    // The shipped model again, acting as its card's figures were measured.
     assert!(
-        cols[0]["label"]
-            .as_str()
-            .unwrap()
-            .starts_with("quickstart-tiny")
+        labels[2].starts_with("small (run 3, replan, cap:64 clock, mask-walls"),
+        "{labels:?}"
     );
-    assert!(cols[1]["label"].as_str().unwrap().starts_with("small"));
     assert!(data.path().join("runs.db").is_file());
 }
 

@@ -1,11 +1,28 @@
 //! `dtzoo quickstart`: the whole pipeline on the CI-sized defaults, in minutes. It runs
 //! the same commands a user would: collect `datasets/tiny.toml` with LaCAM, train the
-//! `tiny` variant, evaluate it and the shipped model on a built-in suite, compare.
+//! `tiny` variant, evaluate it and the shipped model (as the paper's agents act, and with
+//! the acting options its card gives) on a built-in suite, compare.
 
 use super::{Cli, Failure, Output, input, run as run_command};
 use anyhow::anyhow;
 use clap::{Args, Parser};
 use std::path::{Path, PathBuf};
+
+/// The acting options the shipped model's figures are measured with (its registry entry,
+/// book/src/levers.md).
+const SHIPPED_ACTING: &[&str] = &[
+    "--target",
+    "replan",
+    "--mask-walls",
+    "--unstick-after",
+    "4",
+    "--yield-after",
+    "4",
+    "--unstick-temperature",
+    "2",
+    "--clock",
+    "cap:64",
+];
 
 /// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).
 const TINY_RECIPE: &str = include_str!("../../datasets/tiny.toml");
@@ -83,23 +100,27 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
     )?;
     eprintln!("{trained}");
     let mut runs = Vec::new();
-    for model in ["quickstart-tiny", "small"] {
-        let out = step(
-            data_dir,
-            &[
-                "eval",
-                "--model",
-                model,
-                "--suite",
-                &args.suite,
-                "--zoo",
-                &zoo,
-                "--json",
-            ],
-        )?;
-        runs.push(run_id(&out)?);
+    for (model, acting) in [
+        ("quickstart-tiny", &[][..]),
+        ("small", &[][..]),
+        ("small", SHIPPED_ACTING),
+    ] {
+        let mut eval = vec![
+            "eval",
+            "--model",
+            model,
+            "--suite",
+            &args.suite,
+            "--zoo",
+            &zoo,
+            "--json",
+        ];
+        eval.extend_from_slice(acting);
+        runs.push(run_id(&step(data_dir, &eval)?)?);
     }
-    let mut compare = vec!["compare", runs[0].as_str(), runs[1].as_str(), "--zoo", &zoo];
+    let mut compare = vec!["compare"];
+    compare.extend(runs.iter().map(String::as_str));
+    compare.extend(["--zoo", &zoo]);
     if args.json {
         compare.push("--json");
     }
@@ -107,7 +128,7 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
     eprintln!(
         "quickstart done in {:.0} s: `dtzoo render --run {} --episode 0 --out episode.svg` draws an episode",
         started.elapsed().as_secs_f64(),
-        runs[1]
+        runs[2]
     );
     Ok(out)
 }

@@ -779,9 +779,8 @@ mod tests {
         }
     }
 
-    /// The capped clock carries the episode's step up to N and N from there on.
-    #[test]
-    fn the_capped_clock_holds_the_step_at_its_cap() {
+    /// A one-layer model with K = 4 and a two-agent 8×8 instance, for the clock tests.
+    fn clock_fixture() -> (Device, ModelConfig, DecisionTransformer, Instance) {
         let device = Device::flex();
         let config = ModelConfig {
             d_model: 16,
@@ -801,7 +800,14 @@ mod tests {
             seed: 4,
             max_steps: 64,
         };
-        let instance = dtzoo_mapf::generate::instance(&spec, "c").unwrap();
+        let instance = dtzoo_mapf::generate::instance(&spec, "clock").unwrap();
+        (device, config, model, instance)
+    }
+
+    /// The capped clock carries the episode's step up to N and N from there on.
+    #[test]
+    fn the_capped_clock_holds_the_step_at_its_cap() {
+        let (device, config, model, instance) = clock_fixture();
         let mut policy = DtPolicy::new(model, device, &config, RewardScheme::Standard)
             .with_clock(Clock::Capped(6));
         policy.reset(&[12.0, 14.0]);
@@ -825,26 +831,7 @@ mod tests {
     /// that step (the episode's clock starting again at 0) predicts from the same state.
     #[test]
     fn the_history_clock_starts_every_history_at_zero() {
-        let device = Device::flex();
-        let config = ModelConfig {
-            d_model: 16,
-            layers: 1,
-            heads: 2,
-            context: 4,
-            max_timestep: 64,
-            ..ModelConfig::default()
-        };
-        let model = DecisionTransformer::new(&config, &device);
-        let spec = GenSpec {
-            kind: MapKind::Random,
-            width: 8,
-            height: 8,
-            density: 0.1,
-            agents: 2,
-            seed: 4,
-            max_steps: 64,
-        };
-        let instance = dtzoo_mapf::generate::instance(&spec, "h").unwrap();
+        let (device, config, model, instance) = clock_fixture();
         let mut clocked = DtPolicy::new(
             model.clone(),
             device.clone(),

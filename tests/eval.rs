@@ -177,6 +177,25 @@ fn a_run_is_stored_reproducible_and_reported() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("pogema_export.py"));
+    for (flag, bad) in [
+        ("--clock", "cap:soon"),
+        ("--window", "all"),
+        ("--target", "far"),
+    ] {
+        dtzoo(data.path())
+            .args([
+                "eval",
+                "--model",
+                "small",
+                "--suite",
+                "random-10",
+                flag,
+                bad,
+            ])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(bad));
+    }
 }
 
 /// A run killed part-way keeps the episodes of its finished waves; `--resume` plays

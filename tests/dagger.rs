@@ -220,3 +220,69 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
         dtzoo(d).args(&bad).assert().code(2);
     }
 }
+
+/// `--expert own` stores a run's successful episodes as its agents played them: one
+/// state per episode, at its start, every agent's whole trajectory.
+#[test]
+fn a_runs_own_successes_are_stored_as_played() {
+    let data = tempfile::tempdir().unwrap();
+    let d = data.path();
+    let eval = run_json(
+        d,
+        &[
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-12",
+            "--limit",
+            "16",
+            "--target",
+            "replan",
+            "--yield-after",
+            "4",
+        ],
+    );
+    let run = eval["run"].to_string();
+    let episodes = eval["episodes"].as_u64().unwrap();
+    let (mut solved_episodes, mut solved_agents) = (0, 0);
+    for row in eval["by_agents"].as_array().unwrap() {
+        let n = (row["CSR"].as_f64().unwrap() * row["episodes"].as_f64().unwrap()).round() as u64;
+        solved_episodes += n;
+        solved_agents += n * row["agents"].as_u64().unwrap();
+    }
+    assert!(solved_episodes > 0 && solved_episodes <= episodes, "{eval}");
+    let own = d.join("own.db");
+    let own_s = own.to_str().unwrap();
+    let args = [
+        "collect",
+        "--from-run",
+        &run,
+        "--expert",
+        "own",
+        "--db",
+        own_s,
+    ];
+    let first = run_json(d, &args);
+    assert_eq!(first["states"].as_u64(), Some(solved_episodes), "{first}");
+    assert_eq!(first["solved"].as_u64(), Some(solved_episodes), "{first}");
+    assert_eq!(first["trajectories"].as_u64(), Some(solved_agents));
+    let again = run_json(d, &args);
+    assert_eq!(again["resumed"].as_u64(), Some(solved_episodes));
+    let stats = run_json(d, &["store", "stats", "--db", own_s]);
+    assert_eq!(stats["recipe"], "relabel");
+    let store = TrajectoryStore::open(&own, ReadOptions::default()).unwrap();
+    assert!(!store.is_empty());
+    assert!((0..store.len()).any(|i| store.get(i).unwrap().timesteps[0] == 0));
+    // Its own episodes are a run's: no recipe is collected "by" them.
+    dtzoo(d)
+        .args([
+            "collect",
+            "--recipe",
+            "datasets/tiny.toml",
+            "--expert",
+            "own",
+        ])
+        .assert()
+        .code(2);
+}

@@ -30,7 +30,8 @@ pub struct CollectArgs {
     /// With --from-run: also the states of episodes that succeeded.
     #[arg(long, requires = "from_run")]
     successes: bool,
-    /// NAME, NAME:key=value,... or cmd:/path/to/solver.
+    /// NAME, NAME:key=value,... or cmd:/path/to/solver; with --from-run also `own`:
+    /// the run's own successful episodes, as its agents played them (self-imitation).
     #[arg(long)]
     expert: String,
     /// Store file [default: DATA_DIR/stores/RECIPE.db].
@@ -116,20 +117,36 @@ fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
 }
 
 pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let expert = Registry::load(&a.plugins)
-        .map_err(input)?
-        .get(&a.expert)
-        .map_err(input)?;
+    let own = a.expert == store::OWN;
+    if own && a.from_run.is_none() {
+        return Err(input(anyhow!(
+            "--expert {}: a run's own episodes, for --from-run only",
+            store::OWN
+        )));
+    }
+    let expert = if own {
+        None
+    } else {
+        Some(
+            Registry::load(&a.plugins)
+                .map_err(input)?
+                .get(&a.expert)
+                .map_err(input)?,
+        )
+    };
     if let Some(t) = a.time_limit.filter(|t| !(*t > 0.0 && t.is_finite())) {
         return Err(input(anyhow!(
             "--time-limit {t} must be a positive number of seconds"
         )));
     }
     if let Some(run) = a.from_run {
-        return relabel(a, run, expert.as_ref(), data_dir);
+        return relabel(a, run, expert.as_deref(), data_dir);
     }
     let Some(recipe_path) = &a.recipe else {
         return Err(input(anyhow!("give --recipe FILE or --from-run RUN")));
+    };
+    let Some(expert) = expert else {
+        return Err(input(anyhow!("a recipe is collected with an expert")));
     };
     let recipe = Recipe::read(recipe_path).map_err(input)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
@@ -168,7 +185,7 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
 fn relabel(
     a: CollectArgs,
     run: i64,
-    expert: &dyn dtzoo_mapf::Expert,
+    expert: Option<&dyn dtzoo_mapf::Expert>,
     data_dir: &Path,
 ) -> Result<Output, Failure> {
     if a.shard.is_some() || a.force {

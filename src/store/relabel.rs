@@ -10,6 +10,10 @@
 //! is exactly what the acting DT reads at that point), from step `every` on, while
 //! some agent is off its goal. Like `collect`, one transaction per state: a killed run
 //! loses at most the states in flight, and the same command resumes.
+//!
+//! With the expert [`OWN`] the run's own successful episodes are stored instead, whole,
+//! as the DT's agents (with their acting options) played them: self-imitation data,
+//! decided from each agent's own window.
 
 use super::collect::{Outcome, first_line, solve_all, stored_keys};
 use super::record::record;
@@ -17,7 +21,7 @@ use super::schema::{self, Context, StoreError};
 use crate::eval::{RunStore, replay_states};
 use crate::experts::solve_checked;
 use dtzoo_mapf::format::json::instance_to_string;
-use dtzoo_mapf::{Budget, Expert, Instance};
+use dtzoo_mapf::{Budget, Expert, Instance, Solution};
 use rusqlite::Connection;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -25,6 +29,9 @@ use std::time::Instant;
 
 /// The recipe name of a relabelled store.
 pub const RELABEL: &str = "relabel";
+
+/// The expert name that stores a run's own successful episodes (self-imitation).
+pub const OWN: &str = "own";
 
 #[derive(Debug, Clone)]
 pub struct RelabelOptions {
@@ -62,11 +69,13 @@ pub struct RelabelReport {
     pub seconds: f64,
 }
 
-/// One chosen state: the instance that starts there.
+/// One chosen state: the instance that starts there, and with [`OWN`] the episode's
+/// own paths from it.
 struct State {
     key: String,
     first_step: u32,
     instance: Instance,
+    own: Option<Solution>,
 }
 
 fn prepare(opts: &RelabelOptions, max_steps: u32) -> Result<Connection, StoreError> {
@@ -173,17 +182,66 @@ fn choose(
                 key,
                 first_step: s.step,
                 instance: made,
+                own: None,
             });
         }
     }
     Ok((states, episodes, failed))
 }
 
-fn solve(state: &State, expert: &dyn Expert, budget: &Budget, obs_size: usize) -> Outcome {
+/// The successful episodes of `opts.run` without goal changes, each as one state at
+/// its start with the paths its agents took (moves the simulator cancelled are waits).
+fn choose_own(
+    runs: &RunStore,
+    opts: &RelabelOptions,
+) -> Result<(Vec<State>, usize, usize), StoreError> {
+    let bad = |e: crate::eval::RunsError| StoreError::bad(&opts.db, e.to_string());
+    let rows = runs.episodes(opts.run).map_err(bad)?;
+    let failed = rows.iter().filter(|r| !r.metrics.success()).count();
+    let mut states = Vec::new();
+    for row in rows
+        .iter()
+        .filter(|r| r.metrics.success() && r.changed == 0)
+    {
+        if opts.limit.is_some_and(|l| states.len() >= l) {
+            break;
+        }
+        let (instance, actions) = runs.replay(opts.run, row.episode).map_err(bad)?;
+        let steps: Vec<u32> = (0..=row.metrics.ep_length).collect();
+        let mut paths = vec![Vec::with_capacity(steps.len()); instance.agents()];
+        for s in replay_states(&instance, &actions, &steps) {
+            for (path, &p) in paths.iter_mut().zip(&s.positions) {
+                path.push(p);
+            }
+        }
+        let key = format!("run{}/ep{}/own", opts.run, row.episode);
+        let made = Instance::new(
+            &key,
+            instance.grid().clone(),
+            instance.starts().to_vec(),
+            instance.goals().to_vec(),
+            instance.max_steps(),
+        )
+        .map_err(|e| StoreError::bad(&opts.db, format!("{key}: {e}")))?;
+        let own = Solution::from_paths(OWN, paths, instance.goals(), 0.0);
+        states.push(State {
+            key,
+            first_step: 0,
+            instance: made,
+            own: Some(own),
+        });
+    }
+    Ok((states, rows.len(), failed))
+}
+
+fn solve(state: &State, expert: Option<&dyn Expert>, budget: &Budget, obs_size: usize) -> Outcome {
     let inst = &state.instance;
-    let result = solve_checked(expert, inst, budget)
-        .map_err(|e| e.to_string())
-        .and_then(|sol| record(inst, &sol, obs_size, false).map(|ep| (sol, ep)));
+    let plan = match (&state.own, expert) {
+        (Some(own), _) => Ok(own.clone()),
+        (None, Some(expert)) => solve_checked(expert, inst, budget).map_err(|e| e.to_string()),
+        (None, None) => Err("no expert to solve the state".to_string()),
+    };
+    let result = plan.and_then(|sol| record(inst, &sol, obs_size, false).map(|ep| (sol, ep)));
     Outcome {
         key: state.key.clone(),
         name: state.key.clone(),
@@ -197,14 +255,19 @@ fn solve(state: &State, expert: &dyn Expert, budget: &Budget, obs_size: usize) -
     }
 }
 
-/// Relabels the states of `opts.run` (in `runs`) with `expert` into `opts.db`.
+/// Relabels the states of `opts.run` (in `runs`) with `expert` into `opts.db`; with
+/// the expert [`OWN`] (and no `expert`) stores the run's own successful episodes.
 pub fn relabel(
     runs: &RunStore,
-    expert: &dyn Expert,
+    expert: Option<&dyn Expert>,
     opts: &RelabelOptions,
 ) -> Result<RelabelReport, StoreError> {
     let started = Instant::now();
-    let (states, episodes, failed_episodes) = choose(runs, opts)?;
+    let (states, episodes, failed_episodes) = if opts.expert == OWN {
+        choose_own(runs, opts)?
+    } else {
+        choose(runs, opts)?
+    };
     let max_steps = states
         .iter()
         .map(|s| s.first_step + s.instance.max_steps())

@@ -170,8 +170,10 @@ impl ActingArgs {
             "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
         });
         // Only where it differs from the paper's, so that earlier runs compare equal.
-        let clock = self.clock.parse::<Clock>().map(|c| c.to_string());
-        let clock = clock.unwrap_or_else(|_| self.clock.clone());
+        let clock = self
+            .clock
+            .parse::<Clock>()
+            .map_or_else(|_| self.clock.clone(), |c| c.to_string());
         if clock != "episode" {
             options["clock"] = json!(clock);
         }

@@ -6,6 +6,7 @@ use crate::store::{self, CollectOptions, Recipe, StoreError};
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
@@ -116,37 +117,32 @@ fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
     }
 }
 
-pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let own = a.expert == store::OWN;
-    if own && a.from_run.is_none() {
+/// The expert `--expert` names (`own` is no expert: it is for `--from-run` only).
+fn load_expert(a: &CollectArgs) -> Result<Arc<dyn dtzoo_mapf::Expert>, Failure> {
+    if a.expert == store::OWN {
         return Err(input(anyhow!(
             "--expert {}: a run's own episodes, for --from-run only",
             store::OWN
         )));
     }
-    let expert = if own {
-        None
-    } else {
-        Some(
-            Registry::load(&a.plugins)
-                .map_err(input)?
-                .get(&a.expert)
-                .map_err(input)?,
-        )
-    };
+    Registry::load(&a.plugins)
+        .map_err(input)?
+        .get(&a.expert)
+        .map_err(input)
+}
+
+pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
     if let Some(t) = a.time_limit.filter(|t| !(*t > 0.0 && t.is_finite())) {
         return Err(input(anyhow!(
             "--time-limit {t} must be a positive number of seconds"
         )));
     }
     if let Some(run) = a.from_run {
-        return relabel(a, run, expert.as_deref(), data_dir);
+        return relabel(a, run, data_dir);
     }
+    let expert = load_expert(&a)?;
     let Some(recipe_path) = &a.recipe else {
         return Err(input(anyhow!("give --recipe FILE or --from-run RUN")));
-    };
-    let Some(expert) = expert else {
-        return Err(input(anyhow!("a recipe is collected with an expert")));
     };
     let recipe = Recipe::read(recipe_path).map_err(input)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
@@ -182,12 +178,13 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
 }
 
 /// `collect --from-run`: the run's states, solved again, into a relabelled store.
-fn relabel(
-    a: CollectArgs,
-    run: i64,
-    expert: Option<&dyn dtzoo_mapf::Expert>,
-    data_dir: &Path,
-) -> Result<Output, Failure> {
+fn relabel(a: CollectArgs, run: i64, data_dir: &Path) -> Result<Output, Failure> {
+    let expert = (a.expert != store::OWN)
+        .then(|| load_expert(&a))
+        .transpose()?;
+    let planner = expert
+        .as_deref()
+        .map_or(store::Planner::Own, store::Planner::Expert);
     if a.shard.is_some() || a.force {
         return Err(input(anyhow!(
             "--shard and --force are for recipes; relabelled states append to --db"
@@ -224,7 +221,7 @@ fn relabel(
         context,
         progress: !a.json,
     };
-    let r = store::relabel(&runs, expert, &opts).map_err(store_failure)?;
+    let r = store::relabel(&runs, planner, &opts).map_err(store_failure)?;
     output(a.json, &r, || {
         format!(
             "run {} ({} episodes, {} failed): {} states every {} steps ({} already stored), {} solved, {} unsolved, {} trajectories in {:.1} s\nstore: {}",

@@ -142,23 +142,24 @@ impl Target {
     }
 }
 
-/// Whether `action` keeps clear of the obstacles in the agent's window (waiting always
-/// does; cells off the map are obstacles there).
-fn is_free(view: &Observation<'_>, action: Action) -> bool {
+/// The window cell `action` leads the agent to, where that cell is inside its window.
+fn target_cell(view: &Observation<'_>, action: Action) -> Option<(usize, usize)> {
     let c = (view.size() - 1) / 2;
     let (dr, dc) = action.delta();
     let (r, col) = (c as i32 + dr, c as i32 + dc);
     let inside = r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
-    !inside || !view.get(Plane::Obstacles, r as usize, col as usize)
+    inside.then_some((r as usize, col as usize))
+}
+
+/// Whether `action` keeps clear of the obstacles in the agent's window (waiting always
+/// does; cells off the map are obstacles there).
+fn is_free(view: &Observation<'_>, action: Action) -> bool {
+    target_cell(view, action).is_none_or(|(r, c)| !view.get(Plane::Obstacles, r, c))
 }
 
 /// Whether the cell `action` leads to holds an agent the agent sees.
 fn is_taken(view: &Observation<'_>, action: Action) -> bool {
-    let c = (view.size() - 1) / 2;
-    let (dr, dc) = action.delta();
-    let (r, col) = (c as i32 + dr, c as i32 + dc);
-    let inside = r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
-    inside && view.get(Plane::Agents, r as usize, col as usize)
+    target_cell(view, action).is_some_and(|(r, c)| view.get(Plane::Agents, r, c))
 }
 
 /// Whether the agent stands on its own goal with another agent beside it (one of the
@@ -166,20 +167,14 @@ fn is_taken(view: &Observation<'_>, action: Action) -> bool {
 /// the situation in which a resting agent may be in someone's way.
 pub fn is_crowded(view: &Observation<'_>) -> bool {
     let c = (view.size() - 1) / 2;
-    if !view.get(Plane::OwnGoal, c, c) {
-        return false;
-    }
-    [Action::Up, Action::Down, Action::Left, Action::Right]
-        .into_iter()
-        .any(|a| {
-            let (dr, dc) = a.delta();
-            let (r, col) = (c as i32 + dr, c as i32 + dc);
-            let inside =
-                r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
-            inside
-                && view.get(Plane::Agents, r as usize, col as usize)
-                && !view.get(Plane::OtherGoals, r as usize, col as usize)
-        })
+    view.get(Plane::OwnGoal, c, c)
+        && [Action::Up, Action::Down, Action::Left, Action::Right]
+            .into_iter()
+            .any(|a| {
+                target_cell(view, a).is_some_and(|(r, c)| {
+                    view.get(Plane::Agents, r, c) && !view.get(Plane::OtherGoals, r, c)
+                })
+            })
 }
 
 /// How an agent turns its logits into an action.

@@ -15,5 +15,5 @@ pub use collect::{CollectOptions, CollectReport, collect};
 pub use dataset::{ChunkDataset, DtBatch, DtBatcher};
 pub use recipe::{Recipe, RecipeError};
 pub use record::{Episode, Trajectory, record};
-pub use relabel::{OWN, RELABEL, RelabelOptions, RelabelReport, relabel};
+pub use relabel::{OWN, Planner, RELABEL, RelabelOptions, RelabelReport, relabel};
 pub use schema::{SCHEMA_VERSION, StoreError};

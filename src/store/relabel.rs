@@ -33,6 +33,14 @@ pub const RELABEL: &str = "relabel";
 /// The expert name that stores a run's own successful episodes (self-imitation).
 pub const OWN: &str = "own";
 
+/// What plans the stored steps: an expert from each chosen state, or ([`OWN`]) the
+/// run's own agents, whose successful episodes are stored as they were played.
+#[derive(Clone, Copy)]
+pub enum Planner<'a> {
+    Expert(&'a dyn Expert),
+    Own,
+}
+
 #[derive(Debug, Clone)]
 pub struct RelabelOptions {
     pub db: PathBuf,
@@ -234,12 +242,11 @@ fn choose_own(
     Ok((states, rows.len(), failed))
 }
 
-fn solve(state: &State, expert: Option<&dyn Expert>, budget: &Budget, obs_size: usize) -> Outcome {
+fn solve(state: &State, planner: Planner<'_>, budget: &Budget, obs_size: usize) -> Outcome {
     let inst = &state.instance;
-    let plan = match (&state.own, expert) {
-        (Some(own), _) => Ok(own.clone()),
-        (None, Some(expert)) => solve_checked(expert, inst, budget).map_err(|e| e.to_string()),
-        (None, None) => Err("no expert to solve the state".to_string()),
+    let plan = match planner {
+        Planner::Own => (state.own.clone()).ok_or_else(|| "no episode to replay".to_string()),
+        Planner::Expert(expert) => solve_checked(expert, inst, budget).map_err(|e| e.to_string()),
     };
     let result = plan.and_then(|sol| record(inst, &sol, obs_size, false).map(|ep| (sol, ep)));
     Outcome {
@@ -255,18 +262,17 @@ fn solve(state: &State, expert: Option<&dyn Expert>, budget: &Budget, obs_size: 
     }
 }
 
-/// Relabels the states of `opts.run` (in `runs`) with `expert` into `opts.db`; with
-/// the expert [`OWN`] (and no `expert`) stores the run's own successful episodes.
+/// Relabels the states of `opts.run` (in `runs`) with an expert into `opts.db`, or
+/// with [`Planner::Own`] stores the run's own successful episodes there.
 pub fn relabel(
     runs: &RunStore,
-    expert: Option<&dyn Expert>,
+    planner: Planner<'_>,
     opts: &RelabelOptions,
 ) -> Result<RelabelReport, StoreError> {
     let started = Instant::now();
-    let (states, episodes, failed_episodes) = if opts.expert == OWN {
-        choose_own(runs, opts)?
-    } else {
-        choose(runs, opts)?
+    let (states, episodes, failed_episodes) = match planner {
+        Planner::Expert(_) => choose(runs, opts)?,
+        Planner::Own => choose_own(runs, opts)?,
     };
     let max_steps = states
         .iter()
@@ -286,7 +292,7 @@ pub fn relabel(
         (opts.jobs, opts.progress),
         "states",
         &todo,
-        |state| solve(state, expert, &budget, opts.obs_size),
+        |state| solve(state, planner, &budget, opts.obs_size),
     )?;
     Ok(RelabelReport {
         db: opts.db.clone(),

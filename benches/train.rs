@@ -34,7 +34,16 @@ fn batch(c: &ModelConfig, b: usize, device: &Device) -> (Input, Tensor<2, Bool>)
     )
 }
 
+/// Tune malloc as `dtzoo` does at start-up, unless `DTZOO_BENCH_GLIBC_DEFAULTS` is set
+/// (to measure what the tuning buys).
+fn allocator() {
+    if std::env::var_os("DTZOO_BENCH_GLIBC_DEFAULTS").is_none() {
+        dtzoo::allocator::tune_for_tensors();
+    }
+}
+
 fn train_step(c: &mut Criterion) {
+    allocator();
     let backends: Vec<Backend> = std::env::var("DTZOO_BENCH_BACKENDS")
         .unwrap_or_else(|_| "flex,tch".into())
         .split(',')
@@ -77,6 +86,7 @@ fn profile(_: &mut Criterion) {
     if std::env::var("DTZOO_BENCH_PROFILE").is_err() {
         return;
     }
+    allocator();
     let base = Variant::find(Path::new("zoo/variants"), "base")
         .expect("base")
         .model;
@@ -153,6 +163,7 @@ fn ops(_: &mut Criterion) {
     if std::env::var("DTZOO_BENCH_PROFILE").as_deref() != Ok("ops") {
         return;
     }
+    allocator();
     use burn::tensor::activation::softmax;
     use burn::tensor::module::attention;
     use burn::tensor::ops::AttentionModuleOptions;
@@ -242,5 +253,67 @@ fn ops(_: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, train_step, profile, ops);
+/// `DTZOO_BENCH_PROFILE=attn`: forward and backward on flex, at `base`'s shape, of
+/// burn's attention against dtzoo's (scaled queries, [`dtzoo::model::causal_softmax`])
+/// and of burn's GELU against dtzoo's.
+fn attn(_: &mut Criterion) {
+    if std::env::var("DTZOO_BENCH_PROFILE").as_deref() != Ok("attn") {
+        return;
+    }
+    allocator();
+    use burn::tensor::module::attention;
+    use burn::tensor::ops::AttentionModuleOptions;
+    use dtzoo::model::causal_softmax;
+    let device = Device::flex().autodiff();
+    let normal = burn::tensor::Distribution::Normal(0.0, 1.0);
+    let mk = || Tensor::<4>::random([32, 8, 150, 16], normal, &device).require_grad();
+    let (q, k, v) = (mk(), mk(), mk());
+    let x = Tensor::<2>::random([32 * 150, 512], normal, &device).require_grad();
+    let time = |name: &str, f: &dyn Fn() -> f32| {
+        f();
+        let t = std::time::Instant::now();
+        for _ in 0..5 {
+            std::hint::black_box(f());
+        }
+        let ms = t.elapsed().as_secs_f64() * 200.0;
+        eprintln!("attn {name:<36} {ms:7.2} ms forward + backward");
+    };
+    let grad4 = |y: Tensor<4>| {
+        let g = y.sum().backward();
+        q.grad(&g).map_or(0.0, |g| {
+            g.slice([0..1, 0..1, 0..1, 0..1]).into_scalar::<f32>()
+        })
+    };
+    let grad2 = |y: Tensor<2>| {
+        let g = y.sum().backward();
+        x.grad(&g)
+            .map_or(0.0, |g| g.slice([0..1, 0..1]).into_scalar::<f32>())
+    };
+    let causal = AttentionModuleOptions {
+        is_causal: true,
+        ..Default::default()
+    };
+    time("burn attention() [32,8,150,16]", &|| {
+        grad4(attention(
+            q.clone(),
+            k.clone(),
+            v.clone(),
+            None,
+            None,
+            causal,
+        ))
+    });
+    time("dtzoo causal_softmax attention", &|| {
+        let scores = q.clone().mul_scalar(0.25).matmul(k.clone().swap_dims(2, 3));
+        grad4(causal_softmax(scores).matmul(v.clone()))
+    });
+    time("burn gelu [4800,512]", &|| {
+        grad2(burn::tensor::activation::gelu(x.clone()))
+    });
+    time("dtzoo gelu [4800,512]", &|| {
+        grad2(dtzoo::model::gelu(x.clone()))
+    });
+}
+
+criterion_group!(benches, train_step, profile, ops, attn);
 criterion_main!(benches);

@@ -3,6 +3,7 @@ use dtzoo::cli::{Cli, run};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    dtzoo::allocator::tune_for_tensors();
     match run(Cli::parse()) {
         Ok(out) => {
             println!("{out}");

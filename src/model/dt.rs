@@ -3,13 +3,14 @@
 //! interleaves (return-to-go, observation, action) tokens per step.
 
 use super::config::{Encoder, ModelConfig};
+use super::gelu;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{
     Dropout, DropoutConfig, Embedding, EmbeddingConfig, LayerNorm, LayerNormConfig, Linear,
     LinearConfig, PaddingConfig2d,
 };
-use burn::tensor::activation::{gelu, log_softmax, relu, softmax};
+use burn::tensor::activation::{log_softmax, relu, softmax};
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Device, Int, Tensor};
@@ -85,10 +86,11 @@ impl Attention {
         }
     }
 
-    /// `[B, T, d]` → `[B, T, d]`; token t sees tokens 0..=t.
-    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
-        let [b, t, d] = x.dims();
-        let h = self.heads;
+    /// `[B·T, d]` (B sequences of T tokens, flattened) → `[B·T, d]`; token t of a
+    /// sequence sees its tokens 0..=t.
+    pub fn forward(&self, x: Tensor<2>, b: usize) -> Tensor<2> {
+        let [bt, d] = x.dims();
+        let (t, h) = (bt / b, self.heads);
         // [B, T, 3, H, d/h] → [3, B, H, T, d/h]
         let qkv = self
             .qkv
@@ -96,12 +98,18 @@ impl Attention {
             .reshape([b, t, 3, h, d / h])
             .permute([2, 0, 3, 1, 4]);
         let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, t, d / h]);
-        let options = AttentionModuleOptions {
-            is_causal: true,
-            ..Default::default()
+        let (q, k, v) = (part(0), part(1), part(2));
+        let y = if q.device().inner() == Device::flex() {
+            causal_attention(q, k, v)
+        } else {
+            // LibTorch and CUDA have fused kernels (PyTorch's SDPA, flash attention).
+            let options = AttentionModuleOptions {
+                is_causal: true,
+                ..Default::default()
+            };
+            attention(q, k, v, None, None, options)
         };
-        let y = attention(part(0), part(1), part(2), None, None, options);
-        self.proj.forward(y.swap_dims(1, 2).reshape([b, t, d]))
+        self.proj.forward(y.swap_dims(1, 2).reshape([bt, d]))
     }
 
     /// [`Attention::forward`] for `m` new tokens after the `past` ones (see [`Kv`]):
@@ -198,26 +206,44 @@ fn attend(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>, first: usize) -> Tensor<4> {
         .mul_scalar(1.0 / (dh as f64).sqrt());
     // A single query (the last token) sees every key: nothing to hide.
     let scores = if m > 1 {
-        let hidden: Vec<f32> = (0..m)
-            .flat_map(|i| {
-                (0..keys).map(move |j| {
-                    if j > first + i {
-                        f32::NEG_INFINITY
-                    } else {
-                        0.0
-                    }
-                })
-            })
-            .collect();
-        let bias = Tensor::<4>::from_data(
-            burn::tensor::TensorData::new(hidden, [1, 1, m, keys]),
-            &scores.device(),
-        );
+        let bias = causal_bias(m, keys, first, &scores.device());
         scores + bias
     } else {
         scores
     };
     softmax(scores, 3).matmul(v)
+}
+
+/// Causal softmax attention over a whole sequence, `q`, `k`, `v` `[B, H, T, d/h]`, with
+/// [`causal_softmax`](super::causal_softmax): on burn-flex, whose fused attention is
+/// built from element-wise operations with no backward of its own, one pass over the
+/// `[B, H, T, T]` scores each way instead of a dozen (book/src/training.md). The scale
+/// goes on the queries (`T × d/h` values, not `T × T`).
+fn causal_attention(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Tensor<4> {
+    let dh = q.dims()[3];
+    let scores = q
+        .mul_scalar(1.0 / (dh as f64).sqrt())
+        .matmul(k.swap_dims(2, 3));
+    super::causal_softmax(scores).matmul(v)
+}
+
+/// `[1, 1, m, keys]`: 0 where query i may see key j (j ≤ `first` + i), −∞ elsewhere.
+fn causal_bias(m: usize, keys: usize, first: usize, device: &Device) -> Tensor<4> {
+    let hidden: Vec<f32> = (0..m)
+        .flat_map(|i| {
+            (0..keys).map(move |j| {
+                if j > first + i {
+                    f32::NEG_INFINITY
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    Tensor::from_data(
+        burn::tensor::TensorData::new(hidden, [1, 1, m, keys]),
+        device,
+    )
 }
 
 /// One layer's keys and values `[B, H, slots, d/h]`, of which the first `len` tokens
@@ -253,8 +279,14 @@ impl Block {
         }
     }
 
-    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
-        let x = x.clone() + self.dropout.forward(self.attn.forward(self.ln1.forward(x)));
+    /// `[B·T, d]` → `[B·T, d]` for `b` sequences. The per-token layers see one matrix
+    /// of all the batch's tokens: on burn-flex a `[B, T, d]` input would make each
+    /// linear layer, and its weight's gradient, B small products instead of one.
+    pub fn forward(&self, x: Tensor<2>, b: usize) -> Tensor<2> {
+        let x = x.clone()
+            + self
+                .dropout
+                .forward(self.attn.forward(self.ln1.forward(x), b));
         let m = self
             .fc_out
             .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
@@ -429,18 +461,21 @@ impl DecisionTransformer {
     pub fn forward(&self, input: Input) -> Tensor<3> {
         let [b, k, _] = input.observations.dims();
         let tokens = self.embed(input);
-        let d = tokens.dims()[2];
+        let [_, t, d] = tokens.dims();
+        let tokens = tokens.reshape([b * t, d]);
         let mut x = self.dropout.forward(self.ln_in.forward(tokens));
         for block in &self.blocks {
-            x = block.forward(x);
+            x = block.forward(x, b);
         }
         let x = self
             .ln_out
             .forward(x)
             .reshape([b, k, 3, d])
             .narrow(2, 1, 1)
-            .reshape([b, k, d]);
-        self.head.forward(x)
+            .reshape([b * k, d]);
+        let logits = self.head.forward(x);
+        let actions = logits.dims()[1];
+        logits.reshape([b, k, actions])
     }
 
     /// Acting incrementally: the action logits `[B, 5]` at the last step of `input`,

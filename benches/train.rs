@@ -313,6 +313,13 @@ fn attn(_: &mut Criterion) {
     time("dtzoo gelu [4800,512]", &|| {
         grad2(dtzoo::model::gelu(x.clone()))
     });
+    let ln = burn::nn::LayerNormConfig::new(128).init(&device);
+    let h = Tensor::<2>::random([32 * 150, 128], normal, &device).require_grad();
+    time("burn layer norm [4800,128]", &|| {
+        let g = ln.forward(h.clone()).sum().backward();
+        h.grad(&g)
+            .map_or(0.0, |g| g.slice([0..1, 0..1]).into_scalar::<f32>())
+    });
 }
 
 criterion_group!(benches, train_step, profile, ops, attn);

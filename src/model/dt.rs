@@ -3,7 +3,7 @@
 //! interleaves (return-to-go, observation, action) tokens per step.
 
 use super::config::{Encoder, ModelConfig};
-use super::gelu;
+use super::{gelu, layer_norm};
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{
@@ -283,13 +283,11 @@ impl Block {
     /// of all the batch's tokens: on burn-flex a `[B, T, d]` input would make each
     /// linear layer, and its weight's gradient, B small products instead of one.
     pub fn forward(&self, x: Tensor<2>, b: usize) -> Tensor<2> {
-        let x = x.clone()
-            + self
-                .dropout
-                .forward(self.attn.forward(self.ln1.forward(x), b));
+        let a = self.attn.forward(layer_norm(&self.ln1, x.clone()), b);
+        let x = x + self.dropout.forward(a);
         let m = self
             .fc_out
-            .forward(gelu(self.fc.forward(self.ln2.forward(x.clone()))));
+            .forward(gelu(self.fc.forward(layer_norm(&self.ln2, x.clone()))));
         x + self.dropout.forward(m)
     }
 
@@ -463,13 +461,11 @@ impl DecisionTransformer {
         let tokens = self.embed(input);
         let [_, t, d] = tokens.dims();
         let tokens = tokens.reshape([b * t, d]);
-        let mut x = self.dropout.forward(self.ln_in.forward(tokens));
+        let mut x = self.dropout.forward(layer_norm(&self.ln_in, tokens));
         for block in &self.blocks {
             x = block.forward(x, b);
         }
-        let x = self
-            .ln_out
-            .forward(x)
+        let x = layer_norm(&self.ln_out, x)
             .reshape([b, k, 3, d])
             .narrow(2, 1, 1)
             .reshape([b * k, d]);

@@ -5,9 +5,11 @@ mod config;
 mod dt;
 mod gelu;
 mod kernels;
+mod norm;
 mod softmax;
 
 pub use config::{Encoder, ModelConfig};
 pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache, ObsEncoder};
 pub use gelu::gelu;
+pub use norm::layer_norm;
 pub use softmax::causal_softmax;

@@ -307,6 +307,9 @@ fn attn(_: &mut Criterion) {
         let scores = q.clone().mul_scalar(0.25).matmul(k.clone().swap_dims(2, 3));
         grad4(causal_softmax(scores).matmul(v.clone()))
     });
+    time("dtzoo fused attention", &|| {
+        grad4(dtzoo::model::fused_causal_attention(q.clone(), k.clone(), v.clone()).expect("flex"))
+    });
     time("burn gelu [4800,512]", &|| {
         grad2(burn::tensor::activation::gelu(x.clone()))
     });

@@ -214,12 +214,14 @@ fn attend(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>, first: usize) -> Tensor<4> {
     softmax(scores, 3).matmul(v)
 }
 
-/// Causal softmax attention over a whole sequence, `q`, `k`, `v` `[B, H, T, d/h]`, with
-/// [`causal_softmax`](super::causal_softmax): on burn-flex, whose fused attention is
-/// built from element-wise operations with no backward of its own, one pass over the
-/// `[B, H, T, T]` scores each way instead of a dozen (book/src/training.md). The scale
-/// goes on the queries (`T × d/h` values, not `T × T`).
+/// Causal softmax attention over a whole sequence, `q`, `k`, `v` `[B, H, T, d/h]`, for
+/// training on burn-flex, whose `attention()` is built from element-wise operations
+/// with no backward of its own: dtzoo's fused operation (book/src/training.md) for f32,
+/// the scaled scores and [`causal_softmax`](super::causal_softmax) otherwise.
 fn causal_attention(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Tensor<4> {
+    if let Some(y) = super::fused_causal_attention(q.clone(), k.clone(), v.clone()) {
+        return y;
+    }
     let dh = q.dims()[3];
     let scores = q
         .mul_scalar(1.0 / (dh as f64).sqrt())

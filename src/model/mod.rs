@@ -3,6 +3,7 @@
 
 mod config;
 mod dt;
+mod fused_attention;
 mod gelu;
 mod kernels;
 mod norm;
@@ -10,6 +11,7 @@ mod softmax;
 
 pub use config::{Encoder, ModelConfig};
 pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache, ObsEncoder};
+pub use fused_attention::fused_causal_attention;
 pub use gelu::gelu;
 pub use norm::layer_norm;
 pub use softmax::causal_softmax;

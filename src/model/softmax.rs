@@ -133,7 +133,7 @@ fn rows(out: &mut [f32], t: usize, f: impl Fn(usize, usize, &mut [f32]) + Sync) 
 }
 
 /// Softmax of `row[..=query]` in place, zeros after.
-fn forward_row(row: &mut [f32], query: usize) {
+pub(super) fn forward_row(row: &mut [f32], query: usize) {
     simd::dispatch(
         #[inline(always)]
         || {
@@ -150,7 +150,7 @@ fn forward_row(row: &mut [f32], query: usize) {
 }
 
 /// The scores' gradient from the probabilities `p` and, in place, their gradient `g`.
-fn backward_row(p: &[f32], query: usize, g: &mut [f32]) {
+pub(super) fn backward_row(p: &[f32], query: usize, g: &mut [f32]) {
     simd::dispatch(
         #[inline(always)]
         || {

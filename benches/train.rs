@@ -254,8 +254,8 @@ fn ops(_: &mut Criterion) {
 }
 
 /// `DTZOO_BENCH_PROFILE=attn`: forward and backward on flex, at `base`'s shape, of
-/// burn's attention against dtzoo's (scaled queries, [`dtzoo::model::causal_softmax`])
-/// and of burn's GELU against dtzoo's.
+/// burn's attention against dtzoo's fused one, of burn's GELU against dtzoo's, and of
+/// burn's layer norm.
 fn attn(_: &mut Criterion) {
     if std::env::var("DTZOO_BENCH_PROFILE").as_deref() != Ok("attn") {
         return;
@@ -263,7 +263,6 @@ fn attn(_: &mut Criterion) {
     allocator();
     use burn::tensor::module::attention;
     use burn::tensor::ops::AttentionModuleOptions;
-    use dtzoo::model::causal_softmax;
     let device = Device::flex().autodiff();
     let normal = burn::tensor::Distribution::Normal(0.0, 1.0);
     let mk = || Tensor::<4>::random([32, 8, 150, 16], normal, &device).require_grad();
@@ -303,12 +302,12 @@ fn attn(_: &mut Criterion) {
             causal,
         ))
     });
-    time("dtzoo causal_softmax attention", &|| {
-        let scores = q.clone().mul_scalar(0.25).matmul(k.clone().swap_dims(2, 3));
-        grad4(causal_softmax(scores).matmul(v.clone()))
-    });
     time("dtzoo fused attention", &|| {
-        grad4(dtzoo::model::fused_causal_attention(q.clone(), k.clone(), v.clone()).expect("flex"))
+        grad4(dtzoo::model::fused_causal_attention(
+            q.clone(),
+            k.clone(),
+            v.clone(),
+        ))
     });
     time("burn gelu [4800,512]", &|| {
         grad2(burn::tensor::activation::gelu(x.clone()))

@@ -11,8 +11,6 @@ use burn::nn::{
     LinearConfig, PaddingConfig2d,
 };
 use burn::tensor::activation::{log_softmax, relu, softmax};
-use burn::tensor::module::attention;
-use burn::tensor::ops::AttentionModuleOptions;
 use burn::tensor::{Bool, Device, Int, Tensor};
 
 /// Number of actions (wait, up, down, left, right).
@@ -99,16 +97,7 @@ impl Attention {
             .permute([2, 0, 3, 1, 4]);
         let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, t, d / h]);
         let (q, k, v) = (part(0), part(1), part(2));
-        let y = if q.device().inner() == Device::flex() {
-            causal_attention(q, k, v)
-        } else {
-            // LibTorch and CUDA have fused kernels (PyTorch's SDPA, flash attention).
-            let options = AttentionModuleOptions {
-                is_causal: true,
-                ..Default::default()
-            };
-            attention(q, k, v, None, None, options)
-        };
+        let y = super::fused_causal_attention(q, k, v);
         self.proj.forward(y.swap_dims(1, 2).reshape([bt, d]))
     }
 
@@ -212,21 +201,6 @@ fn attend(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>, first: usize) -> Tensor<4> {
         scores
     };
     softmax(scores, 3).matmul(v)
-}
-
-/// Causal softmax attention over a whole sequence, `q`, `k`, `v` `[B, H, T, d/h]`, for
-/// training on burn-flex, whose `attention()` is built from element-wise operations
-/// with no backward of its own: dtzoo's fused operation (book/src/training.md) for f32,
-/// the scaled scores and [`causal_softmax`](super::causal_softmax) otherwise.
-fn causal_attention(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Tensor<4> {
-    if let Some(y) = super::fused_causal_attention(q.clone(), k.clone(), v.clone()) {
-        return y;
-    }
-    let dh = q.dims()[3];
-    let scores = q
-        .mul_scalar(1.0 / (dh as f64).sqrt())
-        .matmul(k.swap_dims(2, 3));
-    super::causal_softmax(scores).matmul(v)
 }
 
 /// `[1, 1, m, keys]`: 0 where query i may see key j (j ≤ `first` + i), −∞ elsewhere.

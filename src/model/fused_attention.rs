@@ -10,7 +10,7 @@
 //! `dS = P ⊙ (dP − Σ P ⊙ dP)`, `dQ = dS K/√d`, `dK = dSᵀ Q/√d`; the `T × T` `dP` never
 //! leaves its thread's scratch buffer.
 
-use super::kernels::writable;
+use super::kernels::{on_flex_f32, writable};
 use super::softmax::{backward_row, forward_row};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -18,19 +18,28 @@ use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::{FlexTensor, Layout};
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
-use burn::tensor::{Bytes, DType, Device, Tensor};
+use burn::tensor::module::attention;
+use burn::tensor::ops::AttentionModuleOptions;
+use burn::tensor::{Bytes, DType, Tensor};
 use rayon::prelude::*;
 
-/// Softmax attention of `q` over `k`, `v` (`[B, H, T, d/h]`), query i seeing keys 0..=i,
-/// on flex (f32); `None` elsewhere, for the caller to compose.
-pub fn fused_causal_attention(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Option<Tensor<4>> {
-    (q.device().inner() == Device::flex() && q.dtype() == DType::F32).then(|| {
+/// Softmax attention of `q` over `k`, `v` (`[B, H, T, d/h]`), query i seeing keys 0..=i:
+/// this operation on flex (f32), burn's `attention()` (PyTorch's SDPA on LibTorch, flash
+/// attention on CUDA) elsewhere.
+pub fn fused_causal_attention(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Tensor<4> {
+    if on_flex_f32(&q) {
         Tensor::from_dispatch(<Dispatch as FusedAttentionOps>::fused_causal_attention(
             q.into_dispatch(),
             k.into_dispatch(),
             v.into_dispatch(),
         ))
-    })
+    } else {
+        let options = AttentionModuleOptions {
+            is_causal: true,
+            ..Default::default()
+        };
+        attention(q, k, v, None, None, options)
+    }
 }
 
 #[backend_extension(Flex, Autodiff)]
@@ -307,7 +316,7 @@ impl<B: Backend + FusedAttentionKernels, C: CheckpointStrategy> FusedAttentionOp
 mod tests {
     use super::*;
     use burn::tensor::activation::softmax;
-    use burn::tensor::{Distribution, TensorData, Tolerance};
+    use burn::tensor::{Device, Distribution, TensorData, Tolerance};
 
     fn reference(q: Tensor<4>, k: Tensor<4>, v: Tensor<4>) -> Tensor<4> {
         let [_, _, t, d] = q.dims();
@@ -335,7 +344,7 @@ mod tests {
             let grad = |x: &Tensor<4>| x.grad(&g).expect("a gradient").into_data();
             [y.into_data(), grad(&q), grad(&k), grad(&v)]
         };
-        let got = run(&|q, k, v| fused_causal_attention(q, k, v).expect("flex"));
+        let got = run(&fused_causal_attention);
         let want = run(&reference);
         for (got, want) in got.iter().zip(&want) {
             got.assert_approx_eq::<f32>(want, Tolerance::absolute(2e-5));

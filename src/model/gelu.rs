@@ -7,19 +7,19 @@
 //! vectorised and split across threads, with an `erf` within 2·10⁻⁷ of libm's. The
 //! other backends use burn's own GELU.
 
-use super::kernels::{exp, simd, writable};
+use super::kernels::{exp, on_flex_f32, simd, writable};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
 use burn::backend::flex::{FlexTensor, Layout};
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
-use burn::tensor::{Bytes, DType, Device, Tensor};
+use burn::tensor::{Bytes, DType, Tensor};
 use rayon::prelude::*;
 
 /// GELU with the exact normal CDF, as `burn::tensor::activation::gelu`.
 pub fn gelu<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    if x.device().inner() == Device::flex() && x.dtype() == DType::F32 {
+    if on_flex_f32(&x) {
         Tensor::from_dispatch(<Dispatch as GeluOps>::exact_gelu(x.into_dispatch()))
     } else {
         burn::tensor::activation::gelu(x)
@@ -181,6 +181,7 @@ fn erf(x: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use burn::tensor::Device;
     use burn::tensor::{Distribution, TensorData, Tolerance};
 
     #[test]

@@ -3,6 +3,13 @@
 //! running a kernel compiled for AVX2 where the CPU has it.
 
 use burn::backend::flex::FlexTensor;
+use burn::tensor::{DType, Device, Tensor};
+
+/// Whether dtzoo's own kernels take `t`: an f32 tensor on burn-flex (with or without
+/// autodiff). Elsewhere the operations use burn's.
+pub fn on_flex_f32<const D: usize>(t: &Tensor<D>) -> bool {
+    t.dtype() == DType::F32 && t.device().inner() == Device::flex()
+}
 
 /// `t` as a contiguous tensor from offset 0 whose buffer [`FlexTensor::storage_mut`]
 /// writes in place when nothing else holds it (and copies first otherwise): a kernel's

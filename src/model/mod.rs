@@ -14,4 +14,3 @@ pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache,
 pub use fused_attention::fused_causal_attention;
 pub use gelu::gelu;
 pub use norm::layer_norm;
-pub use softmax::causal_softmax;

@@ -7,7 +7,7 @@
 //! across threads, and the backward is the closed form (`dx = σ⁻¹ (ĝ − mean ĝ − x̂
 //! mean(ĝ x̂))` with `ĝ = γ g`). The other backends use burn's `LayerNorm`.
 
-use super::kernels::{simd, writable};
+use super::kernels::{on_flex_f32, simd, writable};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
@@ -15,7 +15,7 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::{FlexTensor, Layout};
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
 use burn::nn::LayerNorm;
-use burn::tensor::{Bytes, DType, Device, Shape, Tensor};
+use burn::tensor::{Bytes, DType, Shape, Tensor};
 use rayon::prelude::*;
 
 /// The epsilon of every `LayerNorm` in the model (`LayerNormConfig`'s default; the
@@ -26,7 +26,7 @@ const EPSILON: f32 = 1e-5;
 pub fn layer_norm(norm: &LayerNorm, x: Tensor<2>) -> Tensor<2> {
     let beta = norm.beta.as_ref();
     match beta {
-        Some(beta) if x.device().inner() == Device::flex() && x.dtype() == DType::F32 => {
+        Some(beta) if on_flex_f32(&x) => {
             Tensor::from_dispatch(<Dispatch as LayerNormOps>::row_layer_norm(
                 x.into_dispatch(),
                 norm.gamma.val().into_dispatch(),
@@ -232,6 +232,7 @@ impl<B: Backend + LayerNormOps + LayerNormBackward, C: CheckpointStrategy> Layer
 mod tests {
     use super::*;
     use burn::nn::LayerNormConfig;
+    use burn::tensor::Device;
     use burn::tensor::{Distribution, TensorData, Tolerance};
 
     #[test]

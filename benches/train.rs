@@ -302,12 +302,24 @@ fn attn(_: &mut Criterion) {
             causal,
         ))
     });
-    time("dtzoo fused attention", &|| {
-        grad4(dtzoo::model::fused_causal_attention(
-            q.clone(),
-            k.clone(),
-            v.clone(),
-        ))
+    // From the q/k/v projection to the heads' outputs, as a block runs it.
+    let qkv = Tensor::<2>::random([32 * 150, 384], normal, &device).require_grad();
+    let grad_qkv = |y: Tensor<2>| {
+        let g = y.sum().backward();
+        qkv.grad(&g)
+            .map_or(0.0, |g| g.slice([0..1, 0..1]).into_scalar::<f32>())
+    };
+    time("burn: [4800,384] permuted, attention()", &|| {
+        let parts = qkv
+            .clone()
+            .reshape([32, 150, 3, 8, 16])
+            .permute([2, 0, 3, 1, 4]);
+        let part = |i: usize| parts.clone().narrow(0, i, 1).reshape([32, 8, 150, 16]);
+        let y = attention(part(0), part(1), part(2), None, None, causal);
+        grad_qkv(y.swap_dims(1, 2).reshape([4800, 128]))
+    });
+    time("dtzoo: [4800,384] → [4800,128] fused", &|| {
+        grad_qkv(dtzoo::model::causal_self_attention(qkv.clone(), 32, 8))
     });
     time("burn gelu [4800,512]", &|| {
         grad2(burn::tensor::activation::gelu(x.clone()))

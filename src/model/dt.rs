@@ -87,18 +87,8 @@ impl Attention {
     /// `[B·T, d]` (B sequences of T tokens, flattened) → `[B·T, d]`; token t of a
     /// sequence sees its tokens 0..=t.
     pub fn forward(&self, x: Tensor<2>, b: usize) -> Tensor<2> {
-        let [bt, d] = x.dims();
-        let (t, h) = (bt / b, self.heads);
-        // [B, T, 3, H, d/h] → [3, B, H, T, d/h]
-        let qkv = self
-            .qkv
-            .forward(x)
-            .reshape([b, t, 3, h, d / h])
-            .permute([2, 0, 3, 1, 4]);
-        let part = |i: usize| qkv.clone().narrow(0, i, 1).reshape([b, h, t, d / h]);
-        let (q, k, v) = (part(0), part(1), part(2));
-        let y = super::fused_causal_attention(q, k, v);
-        self.proj.forward(y.swap_dims(1, 2).reshape([bt, d]))
+        let y = super::causal_self_attention(self.qkv.forward(x), b, self.heads);
+        self.proj.forward(y)
     }
 
     /// [`Attention::forward`] for `m` new tokens after the `past` ones (see [`Kv`]):

@@ -11,6 +11,6 @@ mod softmax;
 
 pub use config::{Encoder, ModelConfig};
 pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache, ObsEncoder};
-pub use fused_attention::fused_causal_attention;
+pub use fused_attention::causal_self_attention;
 pub use gelu::gelu;
 pub use norm::layer_norm;

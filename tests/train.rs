@@ -400,9 +400,14 @@ fn bad_variants_stores_backends_and_checkpoints_exit_2() {
 #[test]
 fn the_shipped_model_is_listed_loads_and_stays() {
     let data = tempfile::tempdir().unwrap();
-    // The shipped models: `small` (the best reachable here) and `small-paper` (the
-    // paper's recipe at this scale, the ablation's baseline).
-    for (name, variant) in [("small", "small-heuristic"), ("small-paper", "small")] {
+    // The shipped models: `medium` (the best reachable here), `small` (what quickstart
+    // plays) and `small-paper` (the paper's recipe at this scale, the ablation's
+    // baseline).
+    for (name, variant) in [
+        ("medium", "medium-heuristic"),
+        ("small", "small-heuristic"),
+        ("small-paper", "small"),
+    ] {
         let entry = listed(data.path(), name);
         assert_eq!(entry["shipped"], true);
         assert_eq!(entry["variant"], variant);

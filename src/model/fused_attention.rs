@@ -14,17 +14,17 @@
 //! `dQ = dS K/√d`, `dK = dSᵀ Q/√d`, written into the projection's gradient; the `T × T`
 //! `dP` never leaves its thread's scratch buffer.
 
-use super::kernels::{on_flex_f32, writable};
+use super::kernels::{f32_tensor, on_flex_f32, writable};
 use super::softmax::{backward_row, forward_row};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
+use burn::tensor::Tensor;
 use burn::tensor::module::attention;
 use burn::tensor::ops::AttentionModuleOptions;
-use burn::tensor::{Bytes, DType, Shape, Tensor};
 use rayon::prelude::*;
 
 /// Causal self-attention of `sequences` sequences of T tokens from their fused
@@ -159,14 +159,6 @@ impl Geometry {
     }
 }
 
-fn tensor(values: Vec<f32>, shape: impl Into<Shape>) -> FlexTensor {
-    FlexTensor::new(
-        Bytes::from_elems(values),
-        Layout::contiguous(shape.into()),
-        DType::F32,
-    )
-}
-
 impl FusedAttentionKernels for Flex {
     fn attention_forward(qkv: FlexTensor, sequences: usize, heads: usize) -> [FlexTensor; 2] {
         let qkv = writable(qkv);
@@ -210,7 +202,10 @@ impl FusedAttentionKernels for Flex {
             p.set_len(g.pairs() * t * t);
             o.set_len(bt * g.d);
         }
-        [tensor(o, [bt, g.d]), tensor(p, [sequences, heads, t, t])]
+        [
+            f32_tensor(o, [bt, g.d]),
+            f32_tensor(p, [sequences, heads, t, t]),
+        ]
     }
 
     fn attention_backward(
@@ -265,7 +260,7 @@ impl FusedAttentionKernels for Flex {
         // SAFETY: the pairs' blocks tile the gradient (each sequence's T rows, each
         // head's columns of q, k and v): every element was written above.
         unsafe { dx.set_len(bt * 3 * d) };
-        tensor(dx, [bt, 3 * d])
+        f32_tensor(dx, [bt, 3 * d])
     }
 }
 

@@ -7,14 +7,14 @@
 //! vectorised and split across threads, with an `erf` within 2·10⁻⁷ of libm's. The
 //! other backends use burn's own GELU.
 
-use super::kernels::{exp, on_flex_f32, simd, writable};
+use super::kernels::{exp, f32_tensor, on_flex_f32, simd, writable};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind, unary};
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
-use burn::tensor::{Bytes, DType, Tensor};
+use burn::tensor::Tensor;
 use rayon::prelude::*;
 
 /// GELU with the exact normal CDF, as `burn::tensor::activation::gelu`.
@@ -48,12 +48,7 @@ impl GeluOps for Flex {
                 || forward_block(x, y),
             )
         });
-        let shape = x.layout().shape().clone();
-        FlexTensor::new(
-            Bytes::from_elems(out),
-            Layout::contiguous(shape),
-            DType::F32,
-        )
+        f32_tensor(out, x.layout().shape().clone())
     }
 
     fn exact_gelu_backward(x: FlexTensor, grad: FlexTensor) -> FlexTensor {

@@ -2,8 +2,8 @@
 //! [`super::gelu`]): an `exp` without a libm call, reductions in vector lanes, and
 //! running a kernel compiled for AVX2 where the CPU has it.
 
-use burn::backend::flex::FlexTensor;
-use burn::tensor::{DType, Device, Tensor};
+use burn::backend::flex::{FlexTensor, Layout};
+use burn::tensor::{Bytes, DType, Device, Shape, Tensor};
 
 /// Whether dtzoo's own kernels take `t`: an f32 tensor on burn-flex (with or without
 /// autodiff). Elsewhere the operations use burn's.
@@ -20,6 +20,16 @@ pub fn writable(t: FlexTensor) -> FlexTensor {
     } else {
         t.to_contiguous()
     }
+}
+
+/// A contiguous f32 tensor of `shape` holding `values` (a kernel's output, taken over
+/// without a copy).
+pub fn f32_tensor(values: Vec<f32>, shape: impl Into<Shape>) -> FlexTensor {
+    FlexTensor::new(
+        Bytes::from_elems(values),
+        Layout::contiguous(shape.into()),
+        DType::F32,
+    )
 }
 
 /// A reduction of `x` in eight independent lanes (which compilers turn into vector

@@ -7,15 +7,15 @@
 //! across threads, and the backward is the closed form (`dx = σ⁻¹ (ĝ − mean ĝ − x̂
 //! mean(ĝ x̂))` with `ĝ = γ g`). The other backends use burn's `LayerNorm`.
 
-use super::kernels::{on_flex_f32, simd, writable};
+use super::kernels::{f32_tensor, on_flex_f32, simd, writable};
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::flex::{FlexTensor, Layout};
+use burn::backend::flex::FlexTensor;
 use burn::backend::{Autodiff, Backend, Dispatch, Flex, backend_extension, tensor::FloatTensor};
 use burn::nn::LayerNorm;
-use burn::tensor::{Bytes, DType, Shape, Tensor};
+use burn::tensor::Tensor;
 use rayon::prelude::*;
 
 /// The epsilon of every `LayerNorm` in the model (`LayerNormConfig`'s default; the
@@ -84,11 +84,7 @@ impl LayerNormOps for Flex {
                     },
                 )
             });
-        FlexTensor::new(
-            Bytes::from_elems(out),
-            Layout::contiguous(shape),
-            DType::F32,
-        )
+        f32_tensor(out, shape)
     }
 }
 
@@ -128,14 +124,7 @@ impl LayerNormBackward for Flex {
             dgamma.iter_mut().zip(pg).for_each(|(a, b)| *a += b);
             dbeta.iter_mut().zip(pb).for_each(|(a, b)| *a += b);
         }
-        let vector = |v: Vec<f32>| {
-            FlexTensor::new(
-                Bytes::from_elems(v),
-                Layout::contiguous(Shape::new([d])),
-                DType::F32,
-            )
-        };
-        [dx, vector(dgamma), vector(dbeta)]
+        [dx, f32_tensor(dgamma, [d]), f32_tensor(dbeta, [d])]
     }
 }
 

@@ -300,6 +300,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "replan",
                 "--yield-after",
                 "2",
+                "--back-off-after",
+                "3",
                 "--clock",
                 "cap:64",
                 "--json",
@@ -324,7 +326,10 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
     assert!(
         labels
             .iter()
-            .all(|l| l.contains("replan") && l.contains("yield 2") && l.contains("cap:64 clock")),
+            .all(|l| l.contains("replan")
+                && l.contains("yield 2")
+                && l.contains("back-off 3")
+                && l.contains("cap:64 clock")),
         "{labels:?}"
     );
     // The second time nothing is evaluated: the same runs.

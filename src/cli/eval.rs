@@ -58,10 +58,16 @@ pub struct ActingArgs {
     /// --unstick-temperature into a free cell, seeded by --seed).
     #[arg(long, value_name = "N")]
     yield_after: Option<u32>,
-    /// Softmax temperature of --unstick-after and --yield-after.
+    /// Acting option: an agent off its goal whose most likely move has led into a cell
+    /// where it sees an agent for N steps in a row backs off with probability 1/2 a
+    /// step (a move sampled at --unstick-temperature into a free cell, seeded by --seed).
+    #[arg(long, value_name = "N")]
+    back_off_after: Option<u32>,
+    /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
-    /// Seed of --sample, --unstick-after and --yield-after (episode i uses seed + i).
+    /// Seed of --sample, --unstick-after, --yield-after and --back-off-after (episode i
+    /// uses seed + i).
     #[arg(long, default_value_t = 0)]
     seed: u64,
     /// Episodes of one agent count played together as one batch.
@@ -144,6 +150,7 @@ impl ActingArgs {
                 temperature: self.sample.then_some(self.temperature),
                 unstick_after: self.unstick_after,
                 yield_after: self.yield_after,
+                back_off_after: self.back_off_after,
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
@@ -160,9 +167,9 @@ impl ActingArgs {
         let mut options = json!({
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.sample || self.unstick_after.is_some() || self.yield_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
+            "seed": if self.sample || self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
             "unstick_after": self.unstick_after,
-            "unstick_temperature": if self.unstick_after.is_some() || self.yield_after.is_some() { Some(self.unstick_temperature) } else { None },
+            "unstick_temperature": if self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some() { Some(self.unstick_temperature) } else { None },
             "llm": self.llm,
             "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
             "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
@@ -179,6 +186,9 @@ impl ActingArgs {
         }
         if let Some(n) = self.yield_after {
             options["yield_after"] = json!(n);
+        }
+        if let Some(n) = self.back_off_after {
+            options["back_off_after"] = json!(n);
         }
         options
     }
@@ -487,6 +497,10 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
                 .map(|v| v as u32);
             acting.yield_after = o
                 .get("yield_after")
+                .and_then(|v| v.as_u64())
+                .map(|v| v as u32);
+            acting.back_off_after = o
+                .get("back_off_after")
                 .and_then(|v| v.as_u64())
                 .map(|v| v as u32);
             acting.unstick_temperature = o

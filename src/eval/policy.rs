@@ -193,6 +193,12 @@ pub struct Choice {
     /// agent beside it that is off its own goal ([`is_crowded`]) steps aside: it
     /// samples a move (not a wait) into a free cell at `unstick_temperature`.
     pub yield_after: Option<u32>,
+    /// Acting option: an agent off its goal whose most likely move has been into a
+    /// cell where it sees an agent for this many steps in a row ([`Choice::is_blocked`])
+    /// backs off with probability ½ a step: a move into a free cell, as
+    /// [`Choice::pick_aside`] samples it (a head-on in a corridor ends when one of the
+    /// two gives way).
+    pub back_off_after: Option<u32>,
 }
 
 impl Choice {
@@ -210,6 +216,28 @@ impl Choice {
     /// Whether an agent that has been crowded for `crowded` steps steps aside.
     pub fn yields(&self, crowded: u32) -> bool {
         self.yield_after.is_some_and(|n| crowded >= n)
+    }
+
+    /// Whether an agent blocked for `blocked` steps backs off (before its coin).
+    pub fn backs_off(&self, blocked: u32) -> bool {
+        self.back_off_after.is_some_and(|n| blocked >= n)
+    }
+
+    /// Whether the agent is off its goal and its most likely move (walls masked as
+    /// `mask_walls` says) leads into a cell where it sees an agent.
+    pub fn is_blocked(&self, logits: &[f32], view: &Observation<'_>) -> bool {
+        let c = (view.size() - 1) / 2;
+        let wanted = self.greedy(logits, view);
+        !view.get(Plane::OwnGoal, c, c) && wanted != Action::Wait && is_taken(view, wanted)
+    }
+
+    /// The most likely action, walls masked as `mask_walls` says.
+    fn greedy(&self, logits: &[f32], view: &Observation<'_>) -> Action {
+        Action::ALL
+            .into_iter()
+            .filter(|&a| !self.mask_walls || is_free(view, a))
+            .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
+            .unwrap_or(Action::Wait)
     }
 
     /// The move of an agent stepping aside: sampled from the model's distribution at
@@ -230,11 +258,7 @@ impl Choice {
     pub fn pick(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
         let allowed = |a: Action| !self.mask_walls || is_free(view, a);
         match self.temperature {
-            None => Action::ALL
-                .into_iter()
-                .filter(|&a| allowed(a))
-                .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
-                .unwrap_or(Action::Wait),
+            None => self.greedy(logits, view),
             Some(_) => self.sample(logits, rng, allowed),
         }
     }
@@ -721,6 +745,36 @@ mod tests {
         // A neighbour standing on a goal may be resting there: not crowded.
         let (_, obs) = corridor(false, "[1, 1]");
         assert!(!is_crowded(&obs.agent(0)));
+    }
+
+    /// An agent off its goal whose most likely move leads into an agent it sees is
+    /// blocked; one on its goal, or whose move leads into a free cell, or that waits,
+    /// is not.
+    #[test]
+    fn an_agent_pushing_into_another_is_blocked() {
+        let c = Choice {
+            mask_walls: true,
+            back_off_after: Some(3),
+            ..Choice::default()
+        };
+        assert!(!c.backs_off(2) && c.backs_off(3) && !Choice::default().backs_off(100));
+        let (_, obs) = corridor(false, "[1, 4]");
+        // Wait, up, down, left, right: agent 1 (at (1, 1)) wants right, into agent 0.
+        let push_right = [0.0, 0.0, 0.0, 0.0, 4.0];
+        assert!(c.is_blocked(&push_right, &obs.agent(1)));
+        // Agent 0 rests on its goal: the yield rule's case, not this one.
+        let push_left = [0.0, 0.0, 0.0, 4.0, 0.0];
+        assert!(!c.is_blocked(&push_left, &obs.agent(0)));
+        assert!(!c.is_blocked(&push_left, &obs.agent(1)), "left of agent 1 is free");
+        assert!(!c.is_blocked(&[4.0, 0.0, 0.0, 0.0, 0.0], &obs.agent(1)), "a wait");
+        // Up is a wall: masked, agent 1's most likely move is then the push right.
+        let up_then_right = [0.0, 6.0, 0.0, 0.0, 4.0];
+        assert!(c.is_blocked(&up_then_right, &obs.agent(1)));
+        let unmasked = Choice {
+            mask_walls: false,
+            ..c
+        };
+        assert!(!unmasked.is_blocked(&up_then_right, &obs.agent(1)));
     }
 
     /// Stepping aside never waits, never walks into a wall or an agent it sees, and

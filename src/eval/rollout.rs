@@ -13,7 +13,7 @@ use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
 use burn::tensor::Device;
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::{Action, Instance, Pos};
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashMap;
@@ -117,6 +117,9 @@ struct Play<'a> {
     /// Per agent: the steps in a row it has been crowded on its goal (for
     /// `Choice::yield_after`).
     crowded: Vec<u32>,
+    /// Per agent: the steps in a row its most likely move has led into an agent (for
+    /// `Choice::back_off_after`).
+    blocked: Vec<u32>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
@@ -234,6 +237,7 @@ pub fn play_wave(
             best: vec![u32::MAX; n],
             stalled: vec![0; n],
             crowded: vec![0; n],
+            blocked: vec![0; n],
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
         });
@@ -279,8 +283,18 @@ pub fn play_wave(
                         0
                     };
                 }
+                if acting.choice.back_off_after.is_some() {
+                    p.blocked[i] = if acting.choice.is_blocked(l, &view) {
+                        p.blocked[i] + 1
+                    } else {
+                        0
+                    };
+                }
                 p.joint[i] = if acting.choice.yields(p.crowded[i]) {
                     p.crowded[i] = 0;
+                    acting.choice.pick_aside(l, &view, &mut p.rng)
+                } else if acting.choice.backs_off(p.blocked[i]) && p.rng.random::<bool>() {
+                    p.blocked[i] = 0;
                     acting.choice.pick_aside(l, &view, &mut p.rng)
                 } else {
                     acting
@@ -535,6 +549,7 @@ mod tests {
                     unstick_after: Some(3),
                     unstick_temperature: 2.0,
                     yield_after: Some(2),
+                    back_off_after: Some(2),
                     ..Choice::default()
                 },
                 clock: Clock::History,

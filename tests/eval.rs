@@ -324,12 +324,10 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         .collect();
     assert!(labels[0].starts_with("small (run") && labels[1].starts_with("small-paper (run"));
     assert!(
-        labels
-            .iter()
-            .all(|l| l.contains("replan")
-                && l.contains("yield 2")
-                && l.contains("back-off 3")
-                && l.contains("cap:64 clock")),
+        labels.iter().all(|l| l.contains("replan")
+            && l.contains("yield 2")
+            && l.contains("back-off 3")
+            && l.contains("cap:64 clock")),
         "{labels:?}"
     );
     // The second time nothing is evaluated: the same runs.

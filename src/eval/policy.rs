@@ -765,8 +765,14 @@ mod tests {
         // Agent 0 rests on its goal: the yield rule's case, not this one.
         let push_left = [0.0, 0.0, 0.0, 4.0, 0.0];
         assert!(!c.is_blocked(&push_left, &obs.agent(0)));
-        assert!(!c.is_blocked(&push_left, &obs.agent(1)), "left of agent 1 is free");
-        assert!(!c.is_blocked(&[4.0, 0.0, 0.0, 0.0, 0.0], &obs.agent(1)), "a wait");
+        assert!(
+            !c.is_blocked(&push_left, &obs.agent(1)),
+            "left of agent 1 is free"
+        );
+        assert!(
+            !c.is_blocked(&[4.0, 0.0, 0.0, 0.0, 0.0], &obs.agent(1)),
+            "a wait"
+        );
         // Up is a wall: masked, agent 1's most likely move is then the push right.
         let up_then_right = [0.0, 6.0, 0.0, 0.0, 4.0];
         assert!(c.is_blocked(&up_then_right, &obs.agent(1)));

@@ -455,6 +455,39 @@ mod tests {
         assert!(plan.specs[0].make(64).is_ok());
     }
 
+    /// The recipes under datasets/ that the book and the zoo's cards name: each reads,
+    /// plans every combination it lists, and makes its first instance.
+    #[test]
+    fn shipped_recipes_plan() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                let recipe = Recipe::read(&path).unwrap();
+                let plan = recipe.plan().unwrap();
+                assert!(!plan.specs.is_empty(), "{}", path.display());
+                assert!(
+                    plan.specs[0].make(recipe.max_steps).is_ok(),
+                    "{}",
+                    path.display()
+                );
+                names.push(recipe.name.clone());
+            }
+        }
+        names.sort();
+        assert_eq!(names, ["crowds", "mazes", "paper", "small", "tiny"]);
+        let mazes = Recipe::read(&dir.join("mazes.toml"))
+            .unwrap()
+            .plan()
+            .unwrap();
+        assert_eq!(mazes.specs.len(), 3 * 5 * 96);
+        assert!(mazes.skipped.is_empty());
+        let maze = mazes.specs[0].make(128).unwrap();
+        let share = maze.grid().density();
+        assert!((0.25..=0.32).contains(&share), "a maze's walls: {share}");
+    }
+
     #[test]
     fn rejects_unknown_keys_and_impossible_values() {
         let e = |extra: &str| parse(&format!("{TINY}{extra}")).unwrap_err();

@@ -162,14 +162,19 @@ impl ActingArgs {
         })
     }
 
+    /// Whether an acting option samples stuck agents at --unstick-temperature (seeded).
+    fn samples_when_stuck(&self) -> bool {
+        self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some()
+    }
+
     /// What the run store keeps as the run's options (runs with equal options compare).
     pub(crate) fn options(&self) -> serde_json::Value {
         let mut options = json!({
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.sample || self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some() { Some(self.seed) } else { None }, "limit": self.limit,
+            "seed": if self.sample || self.samples_when_stuck() { Some(self.seed) } else { None }, "limit": self.limit,
             "unstick_after": self.unstick_after,
-            "unstick_temperature": if self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some() { Some(self.unstick_temperature) } else { None },
+            "unstick_temperature": if self.samples_when_stuck() { Some(self.unstick_temperature) } else { None },
             "llm": self.llm,
             "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
             "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
@@ -491,18 +496,10 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.temperature =
                 o.get("temperature").and_then(|v| v.as_f64()).unwrap_or(1.0) as f32;
             acting.seed = o.get("seed").and_then(|v| v.as_u64()).unwrap_or(0);
-            acting.unstick_after = o
-                .get("unstick_after")
-                .and_then(|v| v.as_u64())
-                .map(|v| v as u32);
-            acting.yield_after = o
-                .get("yield_after")
-                .and_then(|v| v.as_u64())
-                .map(|v| v as u32);
-            acting.back_off_after = o
-                .get("back_off_after")
-                .and_then(|v| v.as_u64())
-                .map(|v| v as u32);
+            let steps = |k: &str| o.get(k).and_then(|v| v.as_u64()).map(|v| v as u32);
+            acting.unstick_after = steps("unstick_after");
+            acting.yield_after = steps("yield_after");
+            acting.back_off_after = steps("back_off_after");
             acting.unstick_temperature = o
                 .get("unstick_temperature")
                 .and_then(|v| v.as_f64())

@@ -227,8 +227,11 @@ impl Choice {
     /// `mask_walls` says) leads into a cell where it sees an agent.
     pub fn is_blocked(&self, logits: &[f32], view: &Observation<'_>) -> bool {
         let c = (view.size() - 1) / 2;
+        if view.get(Plane::OwnGoal, c, c) {
+            return false;
+        }
         let wanted = self.greedy(logits, view);
-        !view.get(Plane::OwnGoal, c, c) && wanted != Action::Wait && is_taken(view, wanted)
+        wanted != Action::Wait && is_taken(view, wanted)
     }
 
     /// The most likely action, walls masked as `mask_walls` says.

@@ -196,6 +196,22 @@ fn a_run_is_stored_reproducible_and_reported() {
             .code(2)
             .stderr(predicate::str::contains(bad));
     }
+    // A rule that fires after 0 steps would fire for every agent at every step.
+    for flag in ["--yield-after", "--back-off-after"] {
+        dtzoo(data.path())
+            .args([
+                "eval",
+                "--model",
+                "small",
+                "--suite",
+                "random-10",
+                flag,
+                "0",
+            ])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(flag));
+    }
 }
 
 /// A run killed part-way keeps the episodes of its finished waves; `--resume` plays

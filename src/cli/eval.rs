@@ -56,12 +56,12 @@ pub struct ActingArgs {
     /// Acting option: an agent that has rested on its goal for N steps with an agent
     /// beside it that stands on no goal it sees steps aside once (a move sampled at
     /// --unstick-temperature into a free cell, seeded by --seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     yield_after: Option<u32>,
     /// Acting option: an agent off its goal whose most likely move has led into a cell
     /// where it sees an agent for N steps in a row backs off with probability 1/2 a
     /// step (a move sampled at --unstick-temperature into a free cell, seeded by --seed).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     back_off_after: Option<u32>,
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]

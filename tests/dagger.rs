@@ -126,7 +126,10 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
     .unwrap();
     assert_eq!(card["mix"]["ratio"], 0.5);
     assert!(card["init"].as_str().unwrap().ends_with("final"), "{card}");
-    // Fine-tuning starts where tiny ended, not from scratch.
+    // Fine-tuning starts where tiny ended, not from scratch: the same batches (same
+    // store, mix and seed) score better under tiny's weights than under fresh ones.
+    // The relabelled states depend on how far the expert got in its time limit, so
+    // only a run with the same mix is a fair comparison.
     let scratch = run_json(
         d,
         &[
@@ -135,6 +138,10 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
             "tiny",
             "--name",
             "tiny-scratch",
+            "--mix",
+            relabel_s,
+            "--mix-ratio",
+            "0.5",
             "--steps",
             "10",
         ],

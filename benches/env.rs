@@ -1,9 +1,10 @@
 //! Simulator speed: 64 agents on a 20x20 random map with 20 % obstacles (the issue's
-//! reference point), step only and step plus all observations, and a sweep over agents.
+//! reference point), step only and step plus all observations, and a sweep over agents;
+//! the way round the agents each one sees (`eval --detour-after`), per agent.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dtzoo::env::bench::{BenchSpec, instance, record_actions};
-use dtzoo::env::{Observations, Observer, OnTarget, StepEvent, World};
+use dtzoo::env::{Detour, HEURISTIC_PLANES, Observations, Observer, OnTarget, StepEvent, World};
 use std::hint::black_box;
 
 fn simulator(c: &mut Criterion) {
@@ -42,6 +43,28 @@ fn simulator(c: &mut Criterion) {
                     observer.observe_all(&world, &mut obs);
                 }
                 black_box(obs.agent(0).plane(dtzoo::env::Plane::Agents)[0])
+            })
+        });
+        // Every agent's way round the agents in its window, from a state 100 steps in.
+        world.reset();
+        for joint in actions.chunks_exact(agents).take(100) {
+            if world.step(joint, &mut events).unwrap_or(true) {
+                world.reset();
+            }
+        }
+        let mut detour = Detour::new(inst.grid());
+        let mut planes = vec![0u64; HEURISTIC_PLANES * spec.obs_size];
+        group.throughput(Throughput::Elements(agents as u64));
+        group.bench_function(BenchmarkId::new("detour", agents), |b| {
+            b.iter(|| {
+                let mut total = 0u32;
+                for (&p, &g) in world.positions().iter().zip(world.goals()) {
+                    total += detour
+                        .plan(g, p, world.positions(), spec.obs_size)
+                        .unwrap_or(0);
+                    detour.write(p, spec.obs_size, &mut planes);
+                }
+                black_box((total, planes[0]))
             })
         });
     }

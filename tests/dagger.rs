@@ -39,7 +39,7 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
             "lacam-first",
         ],
     );
-    run_json(d, &["train", "--variant", "tiny", "--steps", "20"]);
+    run_json(d, &["train", "--variant", "tiny", "--steps", "60"]);
     let eval = run_json(
         d,
         &[

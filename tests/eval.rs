@@ -197,7 +197,7 @@ fn a_run_is_stored_reproducible_and_reported() {
             .stderr(predicate::str::contains(bad));
     }
     // A rule that fires after 0 steps would fire for every agent at every step.
-    for flag in ["--yield-after", "--back-off-after"] {
+    for flag in ["--yield-after", "--back-off-after", "--detour-after"] {
         dtzoo(data.path())
             .args([
                 "eval",
@@ -318,6 +318,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "2",
                 "--back-off-after",
                 "3",
+                "--detour-after",
+                "6",
                 "--clock",
                 "cap:64",
                 "--json",
@@ -343,6 +345,7 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         labels.iter().all(|l| l.contains("replan")
             && l.contains("yield 2")
             && l.contains("back-off 3")
+            && l.contains("detour 6")
             && l.contains("cap:64 clock")),
         "{labels:?}"
     );

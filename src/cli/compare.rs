@@ -172,6 +172,9 @@ fn option_summary(o: &serde_json::Value) -> String {
     if let Some(n) = o["back_off_after"].as_u64() {
         parts.push(format!("back-off {n}"));
     }
+    if let Some(n) = o["detour_after"].as_u64() {
+        parts.push(format!("detour {n}"));
+    }
     if let Some(t) = o["unstick_temperature"].as_f64().filter(|t| *t != 1.0) {
         parts.push(format!("T {t}"));
     }

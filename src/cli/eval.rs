@@ -63,6 +63,11 @@ pub struct ActingArgs {
     /// step (a move sampled at --unstick-temperature into a free cell, seeded by --seed).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     back_off_after: Option<u32>,
+    /// Acting option: an agent off its goal that has not come closer to it for N steps
+    /// reads its heuristic planes (and --target replan its return-to-go) from the
+    /// shortest way round the agents it sees.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    detour_after: Option<u32>,
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
@@ -151,6 +156,7 @@ impl ActingArgs {
                 unstick_after: self.unstick_after,
                 yield_after: self.yield_after,
                 back_off_after: self.back_off_after,
+                detour_after: self.detour_after,
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
@@ -194,6 +200,9 @@ impl ActingArgs {
         }
         if let Some(n) = self.back_off_after {
             options["back_off_after"] = json!(n);
+        }
+        if let Some(n) = self.detour_after {
+            options["detour_after"] = json!(n);
         }
         options
     }
@@ -500,6 +509,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.unstick_after = steps("unstick_after");
             acting.yield_after = steps("yield_after");
             acting.back_off_after = steps("back_off_after");
+            acting.detour_after = steps("detour_after");
             acting.unstick_temperature = o
                 .get("unstick_temperature")
                 .and_then(|v| v.as_f64())

@@ -61,16 +61,7 @@ impl Descent {
     pub fn from_field(grid: &Grid, field: &DistanceField) -> Descent {
         let mut masks = vec![0u8; grid.cells()];
         for p in grid.free_cells() {
-            let Some(d) = field.get(p).filter(|&d| d > 0) else {
-                continue;
-            };
-            let mut m = 0;
-            for (k, a) in Action::MOVES.into_iter().enumerate() {
-                if grid.step(p, a).and_then(|q| field.get(q)) == Some(d - 1) {
-                    m |= 1 << k;
-                }
-            }
-            masks[grid.index(p)] = m;
+            masks[grid.index(p)] = descending(grid, field, p);
         }
         Descent {
             width: grid.width(),
@@ -90,25 +81,54 @@ impl Descent {
     /// The four planes of the F×F window around `pos` into `out` (4 × F rows, bit j of
     /// a row is column j), the window placed as [`super::Observer`] places it.
     pub fn write(&self, pos: Pos, size: usize, out: &mut [u64]) {
-        assert_eq!(out.len(), HEURISTIC_PLANES * size, "4 × F rows");
-        out.fill(0);
-        let lo = -((size as i32 - 1) / 2);
-        let (h, w) = (i32::from(self.height), i32::from(self.width));
-        for r in 0..size {
-            let row = i32::from(pos.row) + lo + r as i32;
-            if !(0..h).contains(&row) {
+        write_window(pos, size, (self.height, self.width), out, |p| {
+            self.masks[usize::from(p.row) * usize::from(self.width) + usize::from(p.col)]
+        });
+    }
+}
+
+/// The moves from `p` (bit m: `Action::MOVES[m]`) that lead one step closer along
+/// `field`; none from the goal, from an obstacle or from a cell cut off from it.
+pub(super) fn descending(grid: &Grid, field: &DistanceField, p: Pos) -> u8 {
+    let Some(d) = field.get(p).filter(|&d| d > 0) else {
+        return 0;
+    };
+    let mut m = 0;
+    for (k, a) in Action::MOVES.into_iter().enumerate() {
+        if grid.step(p, a).and_then(|q| field.get(q)) == Some(d - 1) {
+            m |= 1 << k;
+        }
+    }
+    m
+}
+
+/// The four planes of the F×F window around `pos` into `out` (4 × F rows, bit j of a
+/// row is column j), placed as [`super::Observer`] places its window, from `mask`'s
+/// moves at each cell of a `(height, width)` map inside the window.
+pub(super) fn write_window(
+    pos: Pos,
+    size: usize,
+    (height, width): (u16, u16),
+    out: &mut [u64],
+    mask: impl Fn(Pos) -> u8,
+) {
+    assert_eq!(out.len(), HEURISTIC_PLANES * size, "4 × F rows");
+    out.fill(0);
+    let lo = -((size as i32 - 1) / 2);
+    let (h, w) = (i32::from(height), i32::from(width));
+    for r in 0..size {
+        let row = i32::from(pos.row) + lo + r as i32;
+        if !(0..h).contains(&row) {
+            continue;
+        }
+        for c in 0..size {
+            let col = i32::from(pos.col) + lo + c as i32;
+            if !(0..w).contains(&col) {
                 continue;
             }
-            let base = row as usize * self.width as usize;
-            for c in 0..size {
-                let col = i32::from(pos.col) + lo + c as i32;
-                if !(0..w).contains(&col) {
-                    continue;
-                }
-                let m = self.masks[base + col as usize];
-                for k in 0..HEURISTIC_PLANES {
-                    out[k * size + r] |= u64::from(m >> k & 1) << c;
-                }
+            let m = mask(Pos::new(row as u16, col as u16));
+            for k in 0..HEURISTIC_PLANES {
+                out[k * size + r] |= u64::from(m >> k & 1) << c;
             }
         }
     }

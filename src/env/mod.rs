@@ -22,6 +22,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+mod detour;
 mod events;
 mod heuristic;
 mod metrics;
@@ -31,6 +32,7 @@ mod reward;
 mod soft;
 mod world;
 
+pub use detour::Detour;
 pub use events::{Cancel, StepEvent};
 pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
 pub use metrics::EpisodeMetrics;

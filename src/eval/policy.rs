@@ -199,6 +199,11 @@ pub struct Choice {
     /// [`Choice::pick_aside`] samples it (a head-on in a corridor ends when one of the
     /// two gives way).
     pub back_off_after: Option<u32>,
+    /// Acting option: an agent off its goal that has not come closer to it for this
+    /// many steps reads its heuristic planes (where the model reads them), and
+    /// `Target::Replan` its return-to-go, from the way round the agents it sees
+    /// ([`crate::env::Detour`]).
+    pub detour_after: Option<u32>,
 }
 
 impl Choice {

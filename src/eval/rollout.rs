@@ -5,7 +5,7 @@ use super::policy::{
     Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_return,
 };
 use crate::env::{
-    Descent, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
+    Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
     RewardScheme, StepEvent, World,
 };
 use crate::llm::{Query, Steer, Takeover, Tally};
@@ -120,6 +120,10 @@ struct Play<'a> {
     /// Per agent: the steps in a row its most likely move has led into an agent (for
     /// `Choice::back_off_after`).
     blocked: Vec<u32>,
+    /// The way round for agents that have stalled (for `Choice::detour_after`), and
+    /// each agent's distance along it at this step.
+    detour: Option<Detour>,
+    detoured: Vec<Option<u32>>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
@@ -154,6 +158,31 @@ impl Play<'_> {
                 self.descents.insert(g, Descent::from_field(grid, field));
             }
             self.descents[&g].write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
+        }
+    }
+
+    /// For each agent off its goal that has not come closer to it for `after` steps:
+    /// its way round the agents it sees ([`Detour`]) into its heuristic planes (where
+    /// the model reads them) and `detoured` (where the agents close every way, nothing
+    /// changes).
+    fn write_detours(&mut self, size: usize, after: u32) {
+        let h = HEURISTIC_PLANES * size;
+        self.detoured.fill(None);
+        let Some(detour) = self.detour.as_mut() else {
+            return;
+        };
+        for i in 0..self.instance.agents() {
+            let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
+            if p == g || self.stalled[i] < after {
+                continue;
+            }
+            let Some(d) = detour.plan(g, p, self.world.positions(), size) else {
+                continue;
+            };
+            if !self.heuristic.is_empty() {
+                detour.write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
+            }
+            self.detoured[i] = Some(d);
         }
     }
 
@@ -238,6 +267,11 @@ pub fn play_wave(
             stalled: vec![0; n],
             crowded: vec![0; n],
             blocked: vec![0; n],
+            detour: acting
+                .choice
+                .detour_after
+                .map(|_| Detour::new(instance.grid())),
+            detoured: vec![None; n],
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
         });
@@ -256,11 +290,23 @@ pub fn play_wave(
                 }
             }
         }
+        let mut lane = 0;
         for p in &mut plays {
             p.observer.observe_all(&p.world, &mut p.obs);
             if !p.heuristic.is_empty() {
                 p.write_heuristic(obs_size);
             }
+            if let Some(after) = acting.choice.detour_after {
+                p.write_detours(obs_size, after);
+                if acting.target == Target::Replan {
+                    for (i, d) in p.detoured.iter().enumerate() {
+                        if let Some(d) = *d {
+                            policy.set_return(lane + i, shortest_path_return(Some(d)));
+                        }
+                    }
+                }
+            }
+            lane += p.instance.agents();
         }
         let views: Vec<Seen<'_>> = plays
             .iter()
@@ -338,7 +384,7 @@ pub fn play_wave(
                     new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
                 }
             }
-            if acting.choice.unstick_after.is_some() {
+            if acting.choice.unstick_after.is_some() || acting.choice.detour_after.is_some() {
                 p.track_progress();
             }
             // Dynamic mode: the steerer acts from each goal change.
@@ -550,6 +596,7 @@ mod tests {
                     unstick_temperature: 2.0,
                     yield_after: Some(2),
                     back_off_after: Some(2),
+                    detour_after: Some(2),
                     ..Choice::default()
                 },
                 clock: Clock::History,

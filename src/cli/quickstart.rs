@@ -22,6 +22,8 @@ const SHIPPED_ACTING: &[&str] = &[
     "2",
     "--clock",
     "cap:64",
+    "--detour-after",
+    "8",
 ];
 
 /// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).

@@ -1,6 +1,6 @@
 //! Simulator speed: 64 agents on a 20x20 random map with 20 % obstacles (the issue's
 //! reference point), step only and step plus all observations, and a sweep over agents;
-//! the way round the agents each one sees (`eval --detour-after`), per agent.
+//! the way round the agents each one sees (`eval --detour-after`, penalty 8), per agent.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dtzoo::env::bench::{BenchSpec, instance, record_actions};
@@ -52,7 +52,7 @@ fn simulator(c: &mut Criterion) {
                 world.reset();
             }
         }
-        let mut detour = Detour::new(inst.grid());
+        let mut detour = Detour::new(inst.grid(), 8);
         let mut planes = vec![0u64; HEURISTIC_PLANES * spec.obs_size];
         group.throughput(Throughput::Elements(agents as u64));
         group.bench_function(BenchmarkId::new("detour", agents), |b| {

@@ -320,6 +320,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "3",
                 "--detour-after",
                 "6",
+                "--detour-penalty",
+                "5",
                 "--clock",
                 "cap:64",
                 "--json",
@@ -345,7 +347,7 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         labels.iter().all(|l| l.contains("replan")
             && l.contains("yield 2")
             && l.contains("back-off 3")
-            && l.contains("detour 6")
+            && l.contains("detour 6 (+5)")
             && l.contains("cap:64 clock")),
         "{labels:?}"
     );

@@ -173,7 +173,11 @@ fn option_summary(o: &serde_json::Value) -> String {
         parts.push(format!("back-off {n}"));
     }
     if let Some(n) = o["detour_after"].as_u64() {
-        parts.push(format!("detour {n}"));
+        match o["detour_penalty"].as_u64() {
+            Some(p) => parts.push(format!("detour {n} (+{p})")),
+            // Runs before the penalty: the agents seen were walls.
+            None => parts.push(format!("detour {n} (walls)")),
+        }
     }
     if let Some(t) = o["unstick_temperature"].as_f64().filter(|t| *t != 1.0) {
         parts.push(format!("T {t}"));

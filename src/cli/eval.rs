@@ -64,10 +64,13 @@ pub struct ActingArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     back_off_after: Option<u32>,
     /// Acting option: an agent off its goal that has not come closer to it for N steps
-    /// reads its heuristic planes (and --target replan its return-to-go) from the
-    /// shortest way round the agents it sees.
+    /// reads its heuristic planes (and --target replan its return-to-go) from its
+    /// cheapest way to its goal when each agent it sees costs --detour-penalty moves more.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     detour_after: Option<u32>,
+    /// The moves more that an agent in the way costs a detouring agent.
+    #[arg(long, value_name = "P", default_value_t = 8)]
+    detour_penalty: u32,
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
@@ -157,6 +160,7 @@ impl ActingArgs {
                 yield_after: self.yield_after,
                 back_off_after: self.back_off_after,
                 detour_after: self.detour_after,
+                detour_penalty: self.detour_penalty,
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
@@ -203,6 +207,7 @@ impl ActingArgs {
         }
         if let Some(n) = self.detour_after {
             options["detour_after"] = json!(n);
+            options["detour_penalty"] = json!(self.detour_penalty);
         }
         options
     }
@@ -510,6 +515,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.yield_after = steps("yield_after");
             acting.back_off_after = steps("back_off_after");
             acting.detour_after = steps("detour_after");
+            acting.detour_penalty = steps("detour_penalty").unwrap_or(8);
             acting.unstick_temperature = o
                 .get("unstick_temperature")
                 .and_then(|v| v.as_f64())

@@ -1,50 +1,57 @@
-//! The way round: an agent's shortest way to its goal when the agents it sees are
-//! walls, as heuristic planes and a distance.
+//! The way round: an agent's cheapest way to its goal when each agent it sees costs
+//! extra steps, as heuristic planes and a cost.
 //!
 //! The heuristic planes point along the map's shortest path, which an agent stuck
 //! behind others (a head-on in a corridor, a jam at a gap) keeps pushing along. A
-//! [`Detour`] searches again with the cells of the agents in the agent's window closed
-//! (its goal stays open, also where someone stands on it), so the planes point round
-//! them where a way round exists. Only what the agent sees goes in: the map, which the
-//! heuristic planes already use, and the agents in its window. One scratch grid, field
-//! and queue serve every call: planning allocates nothing.
+//! [`Detour`] searches again (Dijkstra from the goal) with every cell where an agent in
+//! the agent's window stands costing `1 + penalty` moves instead of 1: the planes then
+//! point round the agents where the way round is at most `penalty` moves longer, and
+//! through them (where they may make way) where it is not or where none exists. Only
+//! what the agent sees goes in: the map, which the heuristic planes already use, and
+//! the agents in its window; its goal costs 1 also where someone stands on it. One
+//! scratch space serves every call: planning allocates nothing once warm.
 
-use super::heuristic::{descending, write_window};
-use dtzoo_mapf::{DistanceField, Grid, Pos};
-use std::collections::VecDeque;
+use super::heuristic::write_window;
+use dtzoo_mapf::{Action, Grid, Pos};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 
 /// Scratch space for the way round, for the agents of one map.
 #[derive(Debug, Clone)]
 pub struct Detour {
     grid: Grid,
-    /// The cells closed for the last plan (free on the map).
-    closed: Vec<Pos>,
-    field: DistanceField,
-    queue: VecDeque<Pos>,
+    penalty: u32,
+    /// Per cell: an agent the planning agent sees stands there.
+    crowded: Vec<bool>,
+    /// The cells marked in `crowded` by the last plan.
+    marked: Vec<usize>,
+    /// Per cell: the cost of its cheapest way to the goal (`u32::MAX`: none).
+    cost: Vec<u32>,
+    heap: BinaryHeap<Reverse<(u32, u32)>>,
 }
 
 impl Detour {
-    pub fn new(grid: &Grid) -> Detour {
-        let mut queue = VecDeque::with_capacity(grid.cells());
-        let mut field = DistanceField::new(grid, Pos::new(0, 0));
-        field.refill(grid, Pos::new(0, 0), &mut queue);
+    /// Scratch space for `grid`, where a seen agent's cell costs `1 + penalty` moves.
+    pub fn new(grid: &Grid, penalty: u32) -> Detour {
         Detour {
             grid: grid.clone(),
-            closed: Vec::new(),
-            field,
-            queue,
+            penalty,
+            crowded: vec![false; grid.cells()],
+            marked: Vec::new(),
+            cost: vec![u32::MAX; grid.cells()],
+            heap: BinaryHeap::with_capacity(4 * grid.cells()),
         }
     }
 
-    /// The distance from `from` to `goal` with the cells of `agents` inside the F×F
-    /// window around `from` (`size` = F, placed as the observer places it) closed,
-    /// `from` and `goal` excepted; `None` where they close every way. The planes of
-    /// [`Detour::write`] then follow this way.
+    /// The cost from `from` to `goal` with the cells of `agents` inside the F×F window
+    /// around `from` (`size` = F, placed as the observer places it) costing the
+    /// penalty more, `from` and `goal` excepted; `None` only where the map itself
+    /// cuts `from` off from `goal`. [`Detour::write`] then follows this way.
     pub fn plan(&mut self, goal: Pos, from: Pos, agents: &[Pos], size: usize) -> Option<u32> {
-        for &p in &self.closed {
-            self.grid.set_blocked(p, false);
+        for &i in &self.marked {
+            self.crowded[i] = false;
         }
-        self.closed.clear();
+        self.marked.clear();
         let lo = -((size as i32 - 1) / 2);
         let hi = lo + size as i32 - 1;
         for &q in agents {
@@ -52,21 +59,65 @@ impl Detour {
             let dc = i32::from(q.col) - i32::from(from.col);
             let seen = (lo..=hi).contains(&dr) && (lo..=hi).contains(&dc);
             if seen && q != from && q != goal && self.grid.is_free(q) {
-                self.grid.set_blocked(q, true);
-                self.closed.push(q);
+                let i = self.grid.index(q);
+                self.crowded[i] = true;
+                self.marked.push(i);
             }
         }
-        self.field.refill(&self.grid, goal, &mut self.queue);
-        self.field.get(from)
+        self.cost.fill(u32::MAX);
+        self.heap.clear();
+        if !self.grid.is_free(goal) {
+            return None;
+        }
+        let g = self.grid.index(goal);
+        self.cost[g] = 0;
+        self.heap.push(Reverse((0, g as u32)));
+        while let Some(Reverse((d, u))) = self.heap.pop() {
+            let u = u as usize;
+            if d > self.cost[u] {
+                continue;
+            }
+            // Stepping from a neighbour onto u costs u's entry cost.
+            let next = d + self.entry(u);
+            for p in self.grid.neighbours(self.grid.pos(u)) {
+                let i = self.grid.index(p);
+                if next < self.cost[i] {
+                    self.cost[i] = next;
+                    self.heap.push(Reverse((next, i as u32)));
+                }
+            }
+        }
+        Some(self.cost[self.grid.index(from)]).filter(|&c| c != u32::MAX)
+    }
+
+    /// The moves it costs to step onto cell `i`.
+    fn entry(&self, i: usize) -> u32 {
+        if self.crowded[i] { 1 + self.penalty } else { 1 }
+    }
+
+    /// The moves from `p` (bit m: `Action::MOVES[m]`) on a cheapest way of the last plan.
+    fn descending(&self, p: Pos) -> u8 {
+        let c = self.cost[self.grid.index(p)];
+        if c == 0 || c == u32::MAX || !self.grid.is_free(p) {
+            return 0;
+        }
+        let mut m = 0;
+        for (k, a) in Action::MOVES.into_iter().enumerate() {
+            if let Some(q) = self.grid.step(p, a) {
+                let j = self.grid.index(q);
+                if self.cost[j] != u32::MAX && self.cost[j] + self.entry(j) == c {
+                    m |= 1 << k;
+                }
+            }
+        }
+        m
     }
 
     /// The heuristic planes of the last plan for the window around `pos` (4 × F rows,
-    /// as [`super::Descent::write`] writes them): closed cells set no bit.
+    /// as [`super::Descent::write`] writes them).
     pub fn write(&self, pos: Pos, size: usize, out: &mut [u64]) {
         let dims = (self.grid.height(), self.grid.width());
-        write_window(pos, size, dims, out, |p| {
-            descending(&self.grid, &self.field, p)
-        });
+        write_window(pos, size, dims, out, |p| self.descending(p));
     }
 }
 
@@ -75,53 +126,67 @@ mod tests {
     use super::*;
     use crate::env::Descent;
 
-    /// A loop round a block of walls: the short way from (1, 0) to (1, 4) runs along
-    /// row 1, the long way over row 0 (or under row 2 it is closed).
+    /// A block of walls in the middle: from (2, 1) to (2, 4) the short way runs along
+    /// row 2 (3 moves), the way round over row 0 takes 9.
     fn ring() -> Grid {
-        Grid::from_rows(&[".....", ".....", "#####"]).unwrap()
+        Grid::from_rows(&[".....", ".###.", "....."]).unwrap()
+    }
+
+    fn bit(planes: &[u64], plane: usize, size: usize) -> u64 {
+        let c = (size - 1) / 2;
+        planes[plane * size + c] >> c & 1
     }
 
     #[test]
-    fn an_agent_in_the_way_sends_the_planes_round_it() {
-        let grid = Grid::from_rows(&[".....", ".###.", "....."]).unwrap();
-        let mut detour = Detour::new(&grid);
+    fn with_nobody_in_the_way_it_is_the_maps_shortest_path() {
+        let grid = ring();
+        let mut detour = Detour::new(&grid, 8);
         let (from, goal) = (Pos::new(2, 1), Pos::new(2, 4));
-        // Nobody in the way: the map's own distance, and Descent's planes.
         assert_eq!(detour.plan(goal, from, &[from], 5), Some(3));
         let (mut a, mut b) = (vec![0u64; 4 * 5], vec![0u64; 4 * 5]);
         detour.write(from, 5, &mut a);
         Descent::new(&grid, goal).write(from, 5, &mut b);
         assert_eq!(a, b);
-        // An agent at (2, 2), right of it: the way round goes up, over row 0.
-        assert_eq!(detour.plan(goal, from, &[from, Pos::new(2, 2)], 5), Some(9));
-        detour.write(from, 5, &mut a);
-        let centre = 2; // the window's centre row and column for F = 5
-        let (up, right) = (&a[0..5], &a[15..20]);
-        assert_eq!(right[centre] >> centre & 1, 0, "not into the agent");
-        assert_eq!(
-            (a[5 + centre] >> centre & 1, a[10 + centre] >> centre & 1),
-            (0, 1),
-            "left, towards the way up"
-        );
-        assert_eq!(up[centre] >> centre & 1, 0);
-        // Planned again without it, the cell opens again.
+    }
+
+    #[test]
+    fn an_agent_in_the_way_sends_the_planes_round_it_when_that_costs_less() {
+        let grid = ring();
+        let (from, goal, other) = (Pos::new(2, 1), Pos::new(2, 4), Pos::new(2, 2));
+        let (up, down, left, right) = (0, 1, 2, 3);
+        let mut planes = vec![0u64; 4 * 5];
+        // Penalty 8: through it costs 3 + 8 = 11, round it 9: left, towards the way up.
+        let mut detour = Detour::new(&grid, 8);
+        assert_eq!(detour.plan(goal, from, &[from, other], 5), Some(9));
+        detour.write(from, 5, &mut planes);
+        let moves = [up, down, left, right].map(|m| bit(&planes, m, 5));
+        assert_eq!(moves, [0, 0, 1, 0]);
+        // Penalty 4: through it costs 7, less than round: right, into it.
+        let mut detour = Detour::new(&grid, 4);
+        assert_eq!(detour.plan(goal, from, &[from, other], 5), Some(7));
+        detour.write(from, 5, &mut planes);
+        let moves = [up, down, left, right].map(|m| bit(&planes, m, 5));
+        assert_eq!(moves, [0, 0, 0, 1]);
+        // Planned again without it, the cell costs 1 again.
         assert_eq!(detour.plan(goal, from, &[from], 5), Some(3));
     }
 
     #[test]
-    fn only_agents_in_the_window_close_cells_and_the_goal_stays_open() {
-        let grid = ring();
-        let mut detour = Detour::new(&grid);
+    fn only_agents_in_the_window_count_and_the_goal_costs_one() {
+        let grid = Grid::from_rows(&[".....", ".....", "#####"]).unwrap();
+        let mut detour = Detour::new(&grid, 8);
         let (from, goal) = (Pos::new(1, 0), Pos::new(1, 4));
         // F = 3 sees columns -1..=1 of it: an agent at (1, 3) is out of sight.
         assert_eq!(detour.plan(goal, from, &[Pos::new(1, 3)], 3), Some(4));
-        // At (1, 1) it is seen: over row 0.
+        // At (1, 1) it is seen: over row 0, two moves longer.
         assert_eq!(detour.plan(goal, from, &[Pos::new(1, 1)], 3), Some(6));
-        // An agent standing on the goal does not close it.
+        // An agent standing on the goal does not make it dearer.
         assert_eq!(detour.plan(goal, from, &[goal], 10), Some(4));
-        // Agents at (0, 1) and (1, 1) close every way.
+        // Agents at (0, 1) and (1, 1) close both ways: through one of them, 4 + 8.
         let wall = [Pos::new(0, 1), Pos::new(1, 1)];
-        assert_eq!(detour.plan(goal, from, &wall, 3), None);
+        assert_eq!(detour.plan(goal, from, &wall, 3), Some(12));
+        // Cut off by the map itself: no way.
+        assert_eq!(detour.plan(Pos::new(2, 0), from, &[], 3), None);
         let mut out = vec![0u64; 4 * 3];
         detour.write(from, 3, &mut out);
         assert!(out.iter().all(|&r| r == 0), "no way, no planes");

@@ -89,7 +89,7 @@ impl Descent {
 
 /// The moves from `p` (bit m: `Action::MOVES[m]`) that lead one step closer along
 /// `field`; none from the goal, from an obstacle or from a cell cut off from it.
-pub(super) fn descending(grid: &Grid, field: &DistanceField, p: Pos) -> u8 {
+fn descending(grid: &Grid, field: &DistanceField, p: Pos) -> u8 {
     let Some(d) = field.get(p).filter(|&d| d > 0) else {
         return 0;
     };

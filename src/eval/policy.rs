@@ -201,9 +201,10 @@ pub struct Choice {
     pub back_off_after: Option<u32>,
     /// Acting option: an agent off its goal that has not come closer to it for this
     /// many steps reads its heuristic planes (where the model reads them), and
-    /// `Target::Replan` its return-to-go, from the way round the agents it sees
-    /// ([`crate::env::Detour`]).
+    /// `Target::Replan` its return-to-go, from its cheapest way to its goal when each
+    /// agent it sees costs `detour_penalty` moves more ([`crate::env::Detour`]).
     pub detour_after: Option<u32>,
+    pub detour_penalty: u32,
 }
 
 impl Choice {

@@ -162,9 +162,8 @@ impl Play<'_> {
     }
 
     /// For each agent off its goal that has not come closer to it for `after` steps:
-    /// its way round the agents it sees ([`Detour`]) into its heuristic planes (where
-    /// the model reads them) and `detoured` (where the agents close every way, nothing
-    /// changes).
+    /// its cheapest way with the agents it sees in the way ([`Detour`]) into its
+    /// heuristic planes (where the model reads them) and its cost into `detoured`.
     fn write_detours(&mut self, size: usize, after: u32) {
         let h = HEURISTIC_PLANES * size;
         self.detoured.fill(None);
@@ -270,7 +269,7 @@ pub fn play_wave(
             detour: acting
                 .choice
                 .detour_after
-                .map(|_| Detour::new(instance.grid())),
+                .map(|_| Detour::new(instance.grid(), acting.choice.detour_penalty)),
             detoured: vec![None; n],
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
@@ -597,6 +596,7 @@ mod tests {
                     yield_after: Some(2),
                     back_off_after: Some(2),
                     detour_after: Some(2),
+                    detour_penalty: 8,
                     ..Choice::default()
                 },
                 clock: Clock::History,

@@ -18,37 +18,26 @@ impl DistanceField {
 
     /// Distances to `target` by breadth-first search over the free cells.
     pub fn new(grid: &Grid, target: Pos) -> DistanceField {
-        let mut field = DistanceField {
-            target,
-            width: grid.width(),
-            dist: Vec::new(),
-        };
-        let mut queue = VecDeque::with_capacity(grid.cells().min(1 << 16));
-        field.refill(grid, target, &mut queue);
-        field
-    }
-
-    /// The same search again, in place, for another target or with other obstacles:
-    /// no allocation once `self` and `queue` have held a grid of this size.
-    pub fn refill(&mut self, grid: &Grid, target: Pos, queue: &mut VecDeque<Pos>) {
-        self.target = target;
-        self.width = grid.width();
-        self.dist.clear();
-        self.dist.resize(grid.cells(), Self::UNREACHABLE);
-        queue.clear();
+        let mut dist = vec![Self::UNREACHABLE; grid.cells()];
         if grid.is_free(target) {
-            self.dist[grid.index(target)] = 0;
+            let mut queue = VecDeque::with_capacity(grid.cells().min(1 << 16));
+            dist[grid.index(target)] = 0;
             queue.push_back(target);
             while let Some(p) = queue.pop_front() {
-                let d = self.dist[grid.index(p)] + 1;
+                let d = dist[grid.index(p)] + 1;
                 for q in grid.neighbours(p) {
-                    let slot = &mut self.dist[grid.index(q)];
+                    let slot = &mut dist[grid.index(q)];
                     if *slot == Self::UNREACHABLE {
                         *slot = d;
                         queue.push_back(q);
                     }
                 }
             }
+        }
+        DistanceField {
+            target,
+            width: grid.width(),
+            dist,
         }
     }
 

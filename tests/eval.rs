@@ -177,10 +177,15 @@ fn a_run_is_stored_reproducible_and_reported() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("pogema_export.py"));
-    for (flag, bad) in [
-        ("--clock", "cap:soon"),
-        ("--window", "all"),
-        ("--target", "far"),
+    // The message names the bad value, or for a rule that fires after 0 steps (for every
+    // agent at every step) the flag.
+    for (flag, bad, named) in [
+        ("--clock", "cap:soon", "cap:soon"),
+        ("--window", "all", "all"),
+        ("--target", "far", "far"),
+        ("--yield-after", "0", "--yield-after"),
+        ("--back-off-after", "0", "--back-off-after"),
+        ("--detour-after", "0", "--detour-after"),
     ] {
         dtzoo(data.path())
             .args([
@@ -194,23 +199,7 @@ fn a_run_is_stored_reproducible_and_reported() {
             ])
             .assert()
             .code(2)
-            .stderr(predicate::str::contains(bad));
-    }
-    // A rule that fires after 0 steps would fire for every agent at every step.
-    for flag in ["--yield-after", "--back-off-after", "--detour-after"] {
-        dtzoo(data.path())
-            .args([
-                "eval",
-                "--model",
-                "small",
-                "--suite",
-                "random-10",
-                flag,
-                "0",
-            ])
-            .assert()
-            .code(2)
-            .stderr(predicate::str::contains(flag));
+            .stderr(predicate::str::contains(named));
     }
 }
 

@@ -1,6 +1,7 @@
 //! `dtzoo eval`: a zoo model's agents on a suite, every episode into the run store.
 
 use super::{Failure, Output, input, output};
+use crate::env::DEFAULT_DETOUR_PENALTY;
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
 use crate::eval::{Acting, Choice, Clock, RunStore, Target, Window, evaluate, suite};
@@ -69,7 +70,7 @@ pub struct ActingArgs {
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     detour_after: Option<u32>,
     /// The moves more that an agent in the way costs a detouring agent.
-    #[arg(long, value_name = "P", default_value_t = 8)]
+    #[arg(long, value_name = "P", default_value_t = DEFAULT_DETOUR_PENALTY)]
     detour_penalty: u32,
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
@@ -515,7 +516,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.yield_after = steps("yield_after");
             acting.back_off_after = steps("back_off_after");
             acting.detour_after = steps("detour_after");
-            acting.detour_penalty = steps("detour_penalty").unwrap_or(8);
+            acting.detour_penalty = steps("detour_penalty").unwrap_or(DEFAULT_DETOUR_PENALTY);
             acting.unstick_temperature = o
                 .get("unstick_temperature")
                 .and_then(|v| v.as_f64())

@@ -16,6 +16,10 @@ use dtzoo_mapf::{Action, Grid, Pos};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
+/// The moves more a seen agent's cell costs unless told otherwise (`eval
+/// --detour-penalty`), chosen on the development maps (book/src/levers.md#detours).
+pub const DEFAULT_PENALTY: u32 = 8;
+
 /// Scratch space for the way round, for the agents of one map.
 #[derive(Debug, Clone)]
 pub struct Detour {
@@ -98,7 +102,8 @@ impl Detour {
     /// The moves from `p` (bit m: `Action::MOVES[m]`) on a cheapest way of the last plan.
     fn descending(&self, p: Pos) -> u8 {
         let c = self.cost[self.grid.index(p)];
-        if c == 0 || c == u32::MAX || !self.grid.is_free(p) {
+        // Obstacles are never reached: their cost stays u32::MAX.
+        if c == 0 || c == u32::MAX {
             return 0;
         }
         let mut m = 0;

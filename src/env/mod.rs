@@ -32,7 +32,7 @@ mod reward;
 mod soft;
 mod world;
 
-pub use detour::Detour;
+pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, Detour};
 pub use events::{Cancel, StepEvent};
 pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
 pub use metrics::EpisodeMetrics;

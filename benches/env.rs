@@ -52,7 +52,7 @@ fn simulator(c: &mut Criterion) {
                 world.reset();
             }
         }
-        let mut detour = Detour::new(inst.grid(), 8);
+        let mut detour = Detour::new(inst.grid(), 8, Some(2));
         let mut planes = vec![0u64; HEURISTIC_PLANES * spec.obs_size];
         group.throughput(Throughput::Elements(agents as u64));
         group.bench_function(BenchmarkId::new("detour", agents), |b| {
@@ -60,7 +60,7 @@ fn simulator(c: &mut Criterion) {
                 let mut total = 0u32;
                 for (&p, &g) in world.positions().iter().zip(world.goals()) {
                     total += detour
-                        .plan(g, p, world.positions(), spec.obs_size)
+                        .plan(g, p, world.positions(), &[], spec.obs_size)
                         .unwrap_or(0);
                     detour.write(p, spec.obs_size, &mut planes);
                 }

@@ -186,6 +186,9 @@ fn a_run_is_stored_reproducible_and_reported() {
         ("--yield-after", "0", "--yield-after"),
         ("--back-off-after", "0", "--back-off-after"),
         ("--detour-after", "0", "--detour-after"),
+        ("--detour-narrow", "0", "--detour-narrow"),
+        // Refinements of detours need detours.
+        ("--detour-memory", "3", "--detour-after"),
     ] {
         dtzoo(data.path())
             .args([
@@ -311,6 +314,10 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "6",
                 "--detour-penalty",
                 "5",
+                "--detour-narrow",
+                "2",
+                "--detour-memory",
+                "3",
                 "--clock",
                 "cap:64",
                 "--json",
@@ -336,7 +343,7 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         labels.iter().all(|l| l.contains("replan")
             && l.contains("yield 2")
             && l.contains("back-off 3")
-            && l.contains("detour 6 (+5)")
+            && l.contains("detour 6 (+5), narrow ×2, memory 3")
             && l.contains("cap:64 clock")),
         "{labels:?}"
     );

@@ -178,6 +178,12 @@ fn option_summary(o: &serde_json::Value) -> String {
             // Runs before the penalty: the agents seen were walls.
             None => parts.push(format!("detour {n} (walls)")),
         }
+        if let Some(m) = o["detour_narrow"].as_u64() {
+            parts.push(format!("narrow ×{m}"));
+        }
+        if let Some(k) = o["detour_memory"].as_u64() {
+            parts.push(format!("memory {k}"));
+        }
     }
     if let Some(t) = o["unstick_temperature"].as_f64().filter(|t| *t != 1.0) {
         parts.push(format!("T {t}"));

@@ -72,6 +72,15 @@ pub struct ActingArgs {
     /// The moves more that an agent in the way costs a detouring agent.
     #[arg(long, value_name = "P", default_value_t = DEFAULT_DETOUR_PENALTY)]
     detour_penalty: u32,
+    /// With --detour-after: an agent seen on a cell with at most two free neighbours (a
+    /// corridor, a dead end: it cannot step aside) costs M times --detour-penalty.
+    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u32).range(1..), requires = "detour_after")]
+    detour_narrow: Option<u32>,
+    /// With --detour-after: a detouring agent remembers the cells where it saw an agent
+    /// stand still for K steps, and goes round them out of sight too, until it sees
+    /// such a cell empty or comes closer to its goal.
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..), requires = "detour_after")]
+    detour_memory: Option<u32>,
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
@@ -162,6 +171,8 @@ impl ActingArgs {
                 back_off_after: self.back_off_after,
                 detour_after: self.detour_after,
                 detour_penalty: self.detour_penalty,
+                detour_narrow: self.detour_narrow,
+                detour_memory: self.detour_memory,
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,
@@ -209,6 +220,12 @@ impl ActingArgs {
         if let Some(n) = self.detour_after {
             options["detour_after"] = json!(n);
             options["detour_penalty"] = json!(self.detour_penalty);
+            if let Some(m) = self.detour_narrow {
+                options["detour_narrow"] = json!(m);
+            }
+            if let Some(k) = self.detour_memory {
+                options["detour_memory"] = json!(k);
+            }
         }
         options
     }
@@ -517,6 +534,8 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             acting.back_off_after = steps("back_off_after");
             acting.detour_after = steps("detour_after");
             acting.detour_penalty = steps("detour_penalty").unwrap_or(DEFAULT_DETOUR_PENALTY);
+            acting.detour_narrow = steps("detour_narrow");
+            acting.detour_memory = steps("detour_memory");
             acting.unstick_temperature = o
                 .get("unstick_temperature")
                 .and_then(|v| v.as_f64())

@@ -24,6 +24,10 @@ const SHIPPED_ACTING: &[&str] = &[
     "cap:64",
     "--detour-after",
     "8",
+    "--detour-narrow",
+    "2",
+    "--detour-memory",
+    "3",
 ];
 
 /// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).

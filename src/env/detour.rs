@@ -8,10 +8,15 @@
 //! point round the agents where the way round is at most `penalty` moves longer, and
 //! through them (where they may make way) where it is not or where none exists. Only
 //! what the agent sees goes in: the map, which the heuristic planes already use, and
-//! the agents in its window; its goal costs 1 also where someone stands on it. One
-//! scratch space serves every call: planning allocates nothing once warm.
+//! the agents in its window; its goal costs 1 also where someone stands on it. Two
+//! refinements (both off unless asked): an agent on a *narrow* cell, one the map
+//! leaves at most two ways out of (a corridor, a dead end), costs `narrow` times the
+//! penalty, as it cannot step aside to let anyone by; and the planning agent may pass
+//! cells it remembers agents resting on ([`super::Resting`]), seen or not. One scratch
+//! space serves every call: planning allocates nothing once warm.
 
 use super::heuristic::write_window;
+use super::observation::in_window;
 use dtzoo_mapf::{Action, Grid, Pos};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -24,10 +29,13 @@ pub const DEFAULT_PENALTY: u32 = 8;
 #[derive(Debug, Clone)]
 pub struct Detour {
     grid: Grid,
-    penalty: u32,
-    /// Per cell: an agent the planning agent sees stands there.
-    crowded: Vec<bool>,
-    /// The cells marked in `crowded` by the last plan.
+    /// Per cell: the moves more it costs where an agent stands there (`penalty`, or
+    /// `narrow × penalty` on a cell with at most two free neighbours).
+    penalty: Vec<u32>,
+    /// Per cell: the moves more it costs in this plan (an agent the planning agent
+    /// sees or remembers stands there), else 0.
+    extra: Vec<u32>,
+    /// The cells marked in `extra` by the last plan.
     marked: Vec<usize>,
     /// Per cell: the cost of its cheapest way to the goal (`u32::MAX`: none).
     cost: Vec<u32>,
@@ -35,12 +43,18 @@ pub struct Detour {
 }
 
 impl Detour {
-    /// Scratch space for `grid`, where a seen agent's cell costs `1 + penalty` moves.
-    pub fn new(grid: &Grid, penalty: u32) -> Detour {
+    /// Scratch space for `grid`, where a seen agent's cell costs `1 + penalty` moves,
+    /// `1 + narrow × penalty` on a narrow cell (`None`: as any other).
+    pub fn new(grid: &Grid, penalty: u32, narrow: Option<u32>) -> Detour {
         Detour {
             grid: grid.clone(),
-            penalty,
-            crowded: vec![false; grid.cells()],
+            penalty: (0..grid.cells())
+                .map(|i| match grid.neighbours(grid.pos(i)).count() {
+                    0..=2 => penalty.saturating_mul(narrow.unwrap_or(1)),
+                    _ => penalty,
+                })
+                .collect(),
+            extra: vec![0; grid.cells()],
             marked: Vec::new(),
             cost: vec![u32::MAX; grid.cells()],
             heap: BinaryHeap::with_capacity(4 * grid.cells()),
@@ -48,23 +62,27 @@ impl Detour {
     }
 
     /// The cost from `from` to `goal` with the cells of `agents` inside the F×F window
-    /// around `from` (`size` = F, placed as the observer places it) costing the
-    /// penalty more, `from` and `goal` excepted; `None` only where the map itself
-    /// cuts `from` off from `goal`. [`Detour::write`] then follows this way.
-    pub fn plan(&mut self, goal: Pos, from: Pos, agents: &[Pos], size: usize) -> Option<u32> {
+    /// around `from` (`size` = F, placed as the observer places it) and the
+    /// `remembered` cells (anywhere) costing the penalty more, `from` and `goal`
+    /// excepted; `None` only where the map itself cuts `from` off from `goal`.
+    /// [`Detour::write`] then follows this way.
+    pub fn plan(
+        &mut self,
+        goal: Pos,
+        from: Pos,
+        agents: &[Pos],
+        remembered: &[Pos],
+        size: usize,
+    ) -> Option<u32> {
         for &i in &self.marked {
-            self.crowded[i] = false;
+            self.extra[i] = 0;
         }
         self.marked.clear();
-        let lo = -((size as i32 - 1) / 2);
-        let hi = lo + size as i32 - 1;
-        for &q in agents {
-            let dr = i32::from(q.row) - i32::from(from.row);
-            let dc = i32::from(q.col) - i32::from(from.col);
-            let seen = (lo..=hi).contains(&dr) && (lo..=hi).contains(&dc);
-            if seen && q != from && q != goal && self.grid.is_free(q) {
+        let seen = agents.iter().filter(|&&q| in_window(from, q, size));
+        for &q in seen.chain(remembered) {
+            if q != from && q != goal && self.grid.is_free(q) {
                 let i = self.grid.index(q);
-                self.crowded[i] = true;
+                self.extra[i] = self.penalty[i];
                 self.marked.push(i);
             }
         }
@@ -96,7 +114,7 @@ impl Detour {
 
     /// The moves it costs to step onto cell `i`.
     fn entry(&self, i: usize) -> u32 {
-        if self.crowded[i] { 1 + self.penalty } else { 1 }
+        1 + self.extra[i]
     }
 
     /// The moves from `p` (bit m: `Action::MOVES[m]`) on a cheapest way of the last plan.
@@ -145,9 +163,9 @@ mod tests {
     #[test]
     fn with_nobody_in_the_way_it_is_the_maps_shortest_path() {
         let grid = ring();
-        let mut detour = Detour::new(&grid, 8);
+        let mut detour = Detour::new(&grid, 8, None);
         let (from, goal) = (Pos::new(2, 1), Pos::new(2, 4));
-        assert_eq!(detour.plan(goal, from, &[from], 5), Some(3));
+        assert_eq!(detour.plan(goal, from, &[from], &[], 5), Some(3));
         let (mut a, mut b) = (vec![0u64; 4 * 5], vec![0u64; 4 * 5]);
         detour.write(from, 5, &mut a);
         Descent::new(&grid, goal).write(from, 5, &mut b);
@@ -161,39 +179,66 @@ mod tests {
         let (up, down, left, right) = (0, 1, 2, 3);
         let mut planes = vec![0u64; 4 * 5];
         // Penalty 8: through it costs 3 + 8 = 11, round it 9: left, towards the way up.
-        let mut detour = Detour::new(&grid, 8);
-        assert_eq!(detour.plan(goal, from, &[from, other], 5), Some(9));
+        let mut detour = Detour::new(&grid, 8, None);
+        assert_eq!(detour.plan(goal, from, &[from, other], &[], 5), Some(9));
         detour.write(from, 5, &mut planes);
         let moves = [up, down, left, right].map(|m| bit(&planes, m, 5));
         assert_eq!(moves, [0, 0, 1, 0]);
         // Penalty 4: through it costs 7, less than round: right, into it.
-        let mut detour = Detour::new(&grid, 4);
-        assert_eq!(detour.plan(goal, from, &[from, other], 5), Some(7));
+        let mut detour = Detour::new(&grid, 4, None);
+        assert_eq!(detour.plan(goal, from, &[from, other], &[], 5), Some(7));
         detour.write(from, 5, &mut planes);
         let moves = [up, down, left, right].map(|m| bit(&planes, m, 5));
         assert_eq!(moves, [0, 0, 0, 1]);
         // Planned again without it, the cell costs 1 again.
-        assert_eq!(detour.plan(goal, from, &[from], 5), Some(3));
+        assert_eq!(detour.plan(goal, from, &[from], &[], 5), Some(3));
     }
 
     #[test]
     fn only_agents_in_the_window_count_and_the_goal_costs_one() {
         let grid = Grid::from_rows(&[".....", ".....", "#####"]).unwrap();
-        let mut detour = Detour::new(&grid, 8);
+        let mut detour = Detour::new(&grid, 8, None);
         let (from, goal) = (Pos::new(1, 0), Pos::new(1, 4));
         // F = 3 sees columns -1..=1 of it: an agent at (1, 3) is out of sight.
-        assert_eq!(detour.plan(goal, from, &[Pos::new(1, 3)], 3), Some(4));
+        assert_eq!(detour.plan(goal, from, &[Pos::new(1, 3)], &[], 3), Some(4));
         // At (1, 1) it is seen: over row 0, two moves longer.
-        assert_eq!(detour.plan(goal, from, &[Pos::new(1, 1)], 3), Some(6));
+        assert_eq!(detour.plan(goal, from, &[Pos::new(1, 1)], &[], 3), Some(6));
         // An agent standing on the goal does not make it dearer.
-        assert_eq!(detour.plan(goal, from, &[goal], 10), Some(4));
+        assert_eq!(detour.plan(goal, from, &[goal], &[], 10), Some(4));
         // Agents at (0, 1) and (1, 1) close both ways: through one of them, 4 + 8.
         let wall = [Pos::new(0, 1), Pos::new(1, 1)];
-        assert_eq!(detour.plan(goal, from, &wall, 3), Some(12));
+        assert_eq!(detour.plan(goal, from, &wall, &[], 3), Some(12));
         // Cut off by the map itself: no way.
-        assert_eq!(detour.plan(Pos::new(2, 0), from, &[], 3), None);
+        assert_eq!(detour.plan(Pos::new(2, 0), from, &[], &[], 3), None);
         let mut out = vec![0u64; 4 * 3];
         detour.write(from, 3, &mut out);
         assert!(out.iter().all(|&r| r == 0), "no way, no planes");
+    }
+
+    #[test]
+    fn an_agent_on_a_narrow_cell_costs_the_narrow_penalty() {
+        let grid = ring();
+        let (from, goal, other) = (Pos::new(2, 1), Pos::new(2, 4), Pos::new(2, 2));
+        // (2, 2) has two free neighbours: through it 3 + 3 × 4 = 15, round it 9.
+        let mut detour = Detour::new(&grid, 4, Some(3));
+        assert_eq!(detour.plan(goal, from, &[other], &[], 5), Some(9));
+        // Cells with three free neighbours keep the penalty: through one, 4 + 8.
+        let open = Grid::from_rows(&[".....", ".....", "#####"]).unwrap();
+        let mut detour = Detour::new(&open, 8, Some(3));
+        let wall = [Pos::new(0, 1), Pos::new(1, 1)];
+        assert_eq!(
+            detour.plan(Pos::new(1, 4), Pos::new(1, 0), &wall, &[], 3),
+            Some(12)
+        );
+    }
+
+    #[test]
+    fn remembered_cells_count_out_of_sight() {
+        let grid = Grid::from_rows(&[".....", ".....", "#####"]).unwrap();
+        let mut detour = Detour::new(&grid, 8, None);
+        let (from, goal) = (Pos::new(1, 0), Pos::new(1, 4));
+        // (1, 3) is out of a 3×3 window's sight, but remembered: over row 0.
+        assert_eq!(detour.plan(goal, from, &[], &[Pos::new(1, 3)], 3), Some(6));
+        assert_eq!(detour.plan(goal, from, &[], &[], 3), Some(4));
     }
 }

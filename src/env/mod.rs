@@ -28,6 +28,7 @@ mod heuristic;
 mod metrics;
 mod observation;
 pub mod replay;
+mod resting;
 mod reward;
 mod soft;
 mod world;
@@ -38,8 +39,9 @@ pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
-    unpack_f32,
+    in_window, unpack_f32,
 };
+pub use resting::Resting;
 pub use reward::{RewardScheme, returns_to_go};
 pub use world::{OnTarget, StepError, World};
 

@@ -205,6 +205,13 @@ pub struct Choice {
     /// agent it sees costs `detour_penalty` moves more ([`crate::env::Detour`]).
     pub detour_after: Option<u32>,
     pub detour_penalty: u32,
+    /// With `detour_after`: an agent seen on a cell with at most two free neighbours
+    /// (it cannot step aside) costs this many times `detour_penalty`.
+    pub detour_narrow: Option<u32>,
+    /// With `detour_after`: a stalled agent remembers the cells where it saw an agent
+    /// stand still for this many steps ([`crate::env::Resting`]) and detours round them
+    /// out of sight too.
+    pub detour_memory: Option<u32>,
 }
 
 impl Choice {

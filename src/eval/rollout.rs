@@ -6,7 +6,7 @@ use super::policy::{
 };
 use crate::env::{
     Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
-    RewardScheme, StepEvent, World,
+    Resting, RewardScheme, StepEvent, World,
 };
 use crate::llm::{Query, Steer, Takeover, Tally};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
@@ -124,6 +124,8 @@ struct Play<'a> {
     /// each agent's distance along it at this step.
     detour: Option<Detour>,
     detoured: Vec<Option<u32>>,
+    /// What stalled agents remember of agents at rest (for `Choice::detour_memory`).
+    resting: Option<Resting>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
@@ -138,6 +140,9 @@ impl Play<'_> {
             if self.new_goal[i] || d < self.best[i] || d == 0 {
                 self.best[i] = d;
                 self.stalled[i] = 0;
+                if let Some(r) = self.resting.as_mut() {
+                    r.forget(i);
+                }
             } else {
                 self.stalled[i] += 1;
             }
@@ -162,8 +167,9 @@ impl Play<'_> {
     }
 
     /// For each agent off its goal that has not come closer to it for `after` steps:
-    /// its cheapest way with the agents it sees in the way ([`Detour`]) into its
-    /// heuristic planes (where the model reads them) and its cost into `detoured`.
+    /// its cheapest way with the agents it sees (and remembers, [`Resting`]) in the way
+    /// ([`Detour`]) into its heuristic planes (where the model reads them) and its
+    /// cost into `detoured`.
     fn write_detours(&mut self, size: usize, after: u32) {
         let h = HEURISTIC_PLANES * size;
         self.detoured.fill(None);
@@ -175,7 +181,15 @@ impl Play<'_> {
             if p == g || self.stalled[i] < after {
                 continue;
             }
-            let Some(d) = detour.plan(g, p, self.world.positions(), size) else {
+            let positions = self.world.positions();
+            let remembered = match self.resting.as_mut() {
+                Some(r) => {
+                    r.look(i, positions, size);
+                    r.cells(i)
+                }
+                None => &[],
+            };
+            let Some(d) = detour.plan(g, p, positions, remembered, size) else {
                 continue;
             };
             if !self.heuristic.is_empty() {
@@ -266,11 +280,15 @@ pub fn play_wave(
             stalled: vec![0; n],
             crowded: vec![0; n],
             blocked: vec![0; n],
-            detour: acting
-                .choice
-                .detour_after
-                .map(|_| Detour::new(instance.grid(), acting.choice.detour_penalty)),
+            detour: acting.choice.detour_after.map(|_| {
+                let c = &acting.choice;
+                Detour::new(instance.grid(), c.detour_penalty, c.detour_narrow)
+            }),
             detoured: vec![None; n],
+            resting: match (acting.choice.detour_after, acting.choice.detour_memory) {
+                (Some(_), Some(k)) => Some(Resting::new(instance.starts(), k)),
+                _ => None,
+            },
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
         });
@@ -385,6 +403,9 @@ pub fn play_wave(
             }
             if acting.choice.unstick_after.is_some() || acting.choice.detour_after.is_some() {
                 p.track_progress();
+            }
+            if let Some(r) = p.resting.as_mut() {
+                r.track(p.world.positions());
             }
             // Dynamic mode: the steerer acts from each goal change.
             if changed && steer.is_some() {
@@ -597,6 +618,8 @@ mod tests {
                     back_off_after: Some(2),
                     detour_after: Some(2),
                     detour_penalty: 8,
+                    detour_narrow: Some(2),
+                    detour_memory: Some(2),
                     ..Choice::default()
                 },
                 clock: Clock::History,

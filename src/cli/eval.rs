@@ -4,7 +4,7 @@ use super::{Failure, Output, input, output};
 use crate::env::DEFAULT_DETOUR_PENALTY;
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{Acting, Choice, Clock, RunStore, Target, Window, evaluate, suite};
+use crate::eval::{Acting, Choice, Clock, DetourRule, RunStore, Target, Window, evaluate, suite};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
 use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Takeover, Tally};
@@ -169,10 +169,12 @@ impl ActingArgs {
                 unstick_after: self.unstick_after,
                 yield_after: self.yield_after,
                 back_off_after: self.back_off_after,
-                detour_after: self.detour_after,
-                detour_penalty: self.detour_penalty,
-                detour_narrow: self.detour_narrow,
-                detour_memory: self.detour_memory,
+                detour: self.detour_after.map(|after| DetourRule {
+                    after,
+                    penalty: self.detour_penalty,
+                    narrow: self.detour_narrow,
+                    memory: self.detour_memory,
+                }),
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
             seed: self.seed,

@@ -39,7 +39,7 @@ pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
-    in_window, unpack_f32,
+    unpack_f32,
 };
 pub use resting::Resting;
 pub use reward::{RewardScheme, returns_to_go};

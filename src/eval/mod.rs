@@ -10,7 +10,7 @@ mod rollout;
 pub mod runs;
 pub mod suite;
 
-pub use policy::{Choice, Clock, DtPolicy, Target, Window, shortest_path_return};
+pub use policy::{Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return};
 pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
 pub use suite::Suite;

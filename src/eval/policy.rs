@@ -199,19 +199,24 @@ pub struct Choice {
     /// [`Choice::pick_aside`] samples it (a head-on in a corridor ends when one of the
     /// two gives way).
     pub back_off_after: Option<u32>,
-    /// Acting option: an agent off its goal that has not come closer to it for this
-    /// many steps reads its heuristic planes (where the model reads them), and
-    /// `Target::Replan` its return-to-go, from its cheapest way to its goal when each
-    /// agent it sees costs `detour_penalty` moves more ([`crate::env::Detour`]).
-    pub detour_after: Option<u32>,
-    pub detour_penalty: u32,
-    /// With `detour_after`: an agent seen on a cell with at most two free neighbours
-    /// (it cannot step aside) costs this many times `detour_penalty`.
-    pub detour_narrow: Option<u32>,
-    /// With `detour_after`: a stalled agent remembers the cells where it saw an agent
-    /// stand still for this many steps ([`crate::env::Resting`]) and detours round them
-    /// out of sight too.
-    pub detour_memory: Option<u32>,
+    /// Acting option: the way round for agents that have stalled ([`DetourRule`]).
+    pub detour: Option<DetourRule>,
+}
+
+/// Acting option: an agent off its goal that has not come closer to it for `after`
+/// steps reads its heuristic planes (where the model reads them), and `Target::Replan`
+/// its return-to-go, from its cheapest way to its goal when each agent it sees costs
+/// `penalty` moves more ([`crate::env::Detour`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetourRule {
+    pub after: u32,
+    pub penalty: u32,
+    /// An agent seen on a cell with at most two free neighbours (it cannot step aside)
+    /// costs this many times `penalty`.
+    pub narrow: Option<u32>,
+    /// A stalled agent remembers the cells where it saw an agent stand still for this
+    /// many steps ([`crate::env::Resting`]) and detours round them out of sight too.
+    pub memory: Option<u32>,
 }
 
 impl Choice {

@@ -120,11 +120,11 @@ struct Play<'a> {
     /// Per agent: the steps in a row its most likely move has led into an agent (for
     /// `Choice::back_off_after`).
     blocked: Vec<u32>,
-    /// The way round for agents that have stalled (for `Choice::detour_after`), and
-    /// each agent's distance along it at this step.
+    /// The way round for agents that have stalled (for `Choice::detour`), and each
+    /// agent's distance along it at this step.
     detour: Option<Detour>,
     detoured: Vec<Option<u32>>,
-    /// What stalled agents remember of agents at rest (for `Choice::detour_memory`).
+    /// What stalled agents remember of agents at rest (for `DetourRule::memory`).
     resting: Option<Resting>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
@@ -176,12 +176,12 @@ impl Play<'_> {
         let Some(detour) = self.detour.as_mut() else {
             return;
         };
+        let positions = self.world.positions();
         for i in 0..self.instance.agents() {
-            let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
+            let (p, g) = (positions[i], self.world.goals()[i]);
             if p == g || self.stalled[i] < after {
                 continue;
             }
-            let positions = self.world.positions();
             let remembered = match self.resting.as_mut() {
                 Some(r) => {
                     r.look(i, positions, size);
@@ -280,15 +280,16 @@ pub fn play_wave(
             stalled: vec![0; n],
             crowded: vec![0; n],
             blocked: vec![0; n],
-            detour: acting.choice.detour_after.map(|_| {
-                let c = &acting.choice;
-                Detour::new(instance.grid(), c.detour_penalty, c.detour_narrow)
-            }),
+            detour: acting
+                .choice
+                .detour
+                .map(|d| Detour::new(instance.grid(), d.penalty, d.narrow)),
             detoured: vec![None; n],
-            resting: match (acting.choice.detour_after, acting.choice.detour_memory) {
-                (Some(_), Some(k)) => Some(Resting::new(instance.starts(), k)),
-                _ => None,
-            },
+            resting: acting
+                .choice
+                .detour
+                .and_then(|d| d.memory)
+                .map(|k| Resting::new(instance.starts(), k)),
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
         });
@@ -313,8 +314,8 @@ pub fn play_wave(
             if !p.heuristic.is_empty() {
                 p.write_heuristic(obs_size);
             }
-            if let Some(after) = acting.choice.detour_after {
-                p.write_detours(obs_size, after);
+            if let Some(rule) = acting.choice.detour {
+                p.write_detours(obs_size, rule.after);
                 if acting.target == Target::Replan {
                     for (i, d) in p.detoured.iter().enumerate() {
                         if let Some(d) = *d {
@@ -401,7 +402,7 @@ pub fn play_wave(
                     new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
                 }
             }
-            if acting.choice.unstick_after.is_some() || acting.choice.detour_after.is_some() {
+            if acting.choice.unstick_after.is_some() || acting.choice.detour.is_some() {
                 p.track_progress();
             }
             if let Some(r) = p.resting.as_mut() {
@@ -616,10 +617,12 @@ mod tests {
                     unstick_temperature: 2.0,
                     yield_after: Some(2),
                     back_off_after: Some(2),
-                    detour_after: Some(2),
-                    detour_penalty: 8,
-                    detour_narrow: Some(2),
-                    detour_memory: Some(2),
+                    detour: Some(crate::eval::DetourRule {
+                        after: 2,
+                        penalty: 8,
+                        narrow: Some(2),
+                        memory: Some(2),
+                    }),
                     ..Choice::default()
                 },
                 clock: Clock::History,

@@ -222,22 +222,38 @@ mod tests {
     use super::*;
     use burn::nn::LayerNormConfig;
     use burn::tensor::Device;
-    use burn::tensor::{Distribution, TensorData, Tolerance};
+    use burn::tensor::{TensorData, Tolerance};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `n` values spread evenly round `mean` with standard deviation `std`, from a
+    /// seeded generator: the same every run, whatever else draws from burn's RNG.
+    fn spread(rng: &mut ChaCha8Rng, n: usize, mean: f32, std: f32) -> Vec<f32> {
+        let half = std * 3f32.sqrt();
+        (0..n)
+            .map(|_| mean + rng.random_range(-half..half))
+            .collect()
+    }
 
     #[test]
     fn the_values_and_gradients_are_burns_layer_norm() {
         let device = Device::flex().autodiff();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut tensor = |shape: Vec<usize>, mean, std| {
+            let n = shape.iter().product();
+            TensorData::new(spread(&mut rng, n, mean, std), shape)
+        };
         let mut norm = LayerNormConfig::new(24).init(&device);
         // Parameters that are not the identity's, so that their gradients matter.
+        let (gamma, beta) = (tensor(vec![24], 1.0, 0.5), tensor(vec![24], 0.0, 0.5));
         norm.gamma = norm
             .gamma
-            .map(|_| Tensor::random([24], Distribution::Normal(1.0, 0.5), &device).require_grad());
-        norm.beta = norm.beta.map(|b| {
-            b.map(|_| Tensor::random([24], Distribution::Normal(0.0, 0.5), &device).require_grad())
-        });
-        let data = Tensor::<2>::random([203, 24], Distribution::Normal(0.5, 2.0), &Device::flex())
-            .into_data();
-        let weights = Tensor::<2>::random([203, 24], Distribution::Normal(0.0, 1.0), &device);
+            .map(|_| Tensor::from_data(gamma, &device).require_grad());
+        norm.beta = norm
+            .beta
+            .map(|b| b.map(|_| Tensor::from_data(beta, &device).require_grad()));
+        let data = tensor(vec![203, 24], 0.5, 2.0);
+        let weights = Tensor::<2>::from_data(tensor(vec![203, 24], 0.0, 1.0), &device);
         let run = |f: &dyn Fn(Tensor<2>) -> Tensor<2>| -> [TensorData; 4] {
             let x = Tensor::<2>::from_data(data.clone(), &device).require_grad();
             let y = f(x.clone());
@@ -252,8 +268,11 @@ mod tests {
         };
         let got = run(&|x| layer_norm(&norm, x));
         let want = run(&|x| norm.forward(x));
+        // γ's gradients sum 203 rows and reach 40 or more, where f32 rounding alone (in a
+        // different order from burn's) differs by more than 2e-5: 2e-5 or 8 ulp
+        // (1e-6 relative), whichever is more.
         for (got, want) in got.iter().zip(&want) {
-            got.assert_approx_eq::<f32>(want, Tolerance::absolute(2e-5));
+            got.assert_approx_eq::<f32>(want, Tolerance::rel_abs(1e-6, 2e-5));
         }
     }
 }

@@ -106,6 +106,55 @@ fn a_run_is_stored_reproducible_and_reported() {
         .clone();
     assert_eq!(json(&out).as_array().unwrap().len(), 5);
     let id = first["run"].to_string();
+    // Where the run's agent-steps went: every agent-step of every episode counted once,
+    // the episodes of each agent count split into failed and solved.
+    let out = dtzoo(data.path())
+        .args(["runs", "--steps", &id, "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let uses = json(&out);
+    let rows = uses["rows"].as_array().unwrap();
+    let count = |r: &Value, k: &str| r[k].as_u64().unwrap();
+    let keys = [
+        "resting",
+        "left_goal",
+        "closer",
+        "away",
+        "waited_free",
+        "waited_taken",
+        "swap",
+        "contested",
+        "cascade",
+        "blocked",
+    ];
+    for r in rows {
+        let sum: u64 = keys.iter().map(|k| count(r, k)).sum();
+        assert_eq!(sum, count(r, "agent_steps"), "{r}");
+        assert_eq!(count(r, "agent_steps") % count(r, "agents"), 0, "{r}");
+    }
+    assert_eq!(rows.iter().map(|r| count(r, "episodes")).sum::<u64>(), 20);
+    for b in first["by_agents"].as_array().unwrap() {
+        let solved: u64 = rows
+            .iter()
+            .filter(|r| r["agents"] == b["agents"] && r["solved"] == true)
+            .map(|r| count(r, "episodes"))
+            .sum();
+        let csr = b["CSR"].as_f64().unwrap() * b["episodes"].as_f64().unwrap();
+        assert_eq!(solved as f64, csr.round(), "{b}");
+    }
+    dtzoo(data.path())
+        .args(["runs", "--steps", &id, "--markdown"])
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("| waited, way free |"));
+    dtzoo(data.path())
+        .args(["runs", "--steps", "99"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no run 99"));
     let out = dtzoo(data.path())
         .args(["compare", &id, &s1["run"].to_string(), "--markdown"])
         .assert()

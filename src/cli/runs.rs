@@ -2,7 +2,7 @@
 
 use super::eval::run_store;
 use super::{Failure, Output, input, output};
-use crate::eval::render;
+use crate::eval::{RunStore, render, steps};
 use anyhow::anyhow;
 use clap::Args;
 use serde_json::json;
@@ -10,6 +10,13 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct RunsArgs {
+    /// Instead of the list: where this run's agent-steps went (resting, closer, away,
+    /// waited, cancelled moves), by agent count, failed and solved episodes apart.
+    #[arg(long, value_name = "RUN")]
+    steps: Option<i64>,
+    /// With --steps: a Markdown table.
+    #[arg(long, requires = "steps")]
+    markdown: bool,
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
@@ -17,6 +24,9 @@ pub struct RunsArgs {
 
 pub fn list(args: RunsArgs, data_dir: &Path) -> Result<Output, Failure> {
     let store = run_store(data_dir)?;
+    if let Some(run) = args.steps {
+        return step_uses(&store, run, args.markdown, args.json);
+    }
     let runs = store.runs().map_err(input)?;
     output(args.json, &runs, || {
         if runs.is_empty() {
@@ -42,6 +52,27 @@ pub fn list(args: RunsArgs, data_dir: &Path) -> Result<Output, Failure> {
             ],
             &body,
             false,
+        )
+    })
+}
+
+/// `dtzoo runs --steps RUN`: every episode of the run replayed from its action log.
+fn step_uses(store: &RunStore, run: i64, markdown: bool, json: bool) -> Result<Output, Failure> {
+    let info = store.run(run).map_err(input)?;
+    let mut rows = Vec::new();
+    for e in store.episodes(run).map_err(input)? {
+        let (instance, actions) = store.replay(run, e.episode).map_err(input)?;
+        let tally = steps::tally_episode(&instance, &actions)
+            .map_err(|why| Failure::Work(anyhow!("run {run} episode {}: {why}", e.episode)))?;
+        steps::add_to_rows(&mut rows, e.agents, e.metrics.csr >= 1.0, &tally);
+    }
+    let value = json!({ "run": run, "model": info.model, "suite": info.suite, "rows": rows });
+    output(json, &value, || {
+        format!(
+            "run {run}: {} on {} (per cent of agent-steps)\n{}",
+            info.model,
+            info.suite,
+            steps::table(&rows, markdown)
         )
     })
 }

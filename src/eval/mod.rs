@@ -8,6 +8,7 @@ pub mod render;
 pub mod report;
 mod rollout;
 pub mod runs;
+pub mod steps;
 pub mod suite;
 
 pub use policy::{Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return};

@@ -58,6 +58,15 @@ fn a_run_is_stored_reproducible_and_reported() {
     assert_eq!(first["by_agents"][0]["agents"], 4);
     assert_eq!(first["by_agents"][0]["episodes"], 16);
     assert_eq!(first["by_agents"][1]["episodes"], 4);
+    // Every CSR comes with its 95 % interval, which holds it.
+    for row in std::iter::once(&first).chain(first["by_agents"].as_array().unwrap()) {
+        let (csr, ci) = (row["CSR"].as_f64().unwrap(), &row["CSR_95"]);
+        let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+        assert!(
+            0.0 <= lo && lo <= csr && csr <= hi && hi <= 1.0 && lo < hi,
+            "{row}"
+        );
+    }
     // The same run again: the same figures, another run id.
     let again = eval(data.path(), &["--suite", "random-12", "--limit", "20"]);
     assert_ne!(first["run"], again["run"]);

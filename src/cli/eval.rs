@@ -300,6 +300,8 @@ pub struct EvalReport {
     pub episodes: usize,
     #[serde(rename = "CSR")]
     pub csr: f64,
+    #[serde(rename = "CSR_95")]
+    pub csr_95: Option<[f64; 2]>,
     #[serde(rename = "ISR")]
     pub isr: Option<f64>,
     #[serde(rename = "SoC")]
@@ -352,6 +354,7 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
         suite: info.suite.clone(),
         episodes: all.episodes,
         csr: all.csr,
+        csr_95: all.csr_95,
         isr: all.isr,
         soc: all.soc,
         makespan: all.makespan,
@@ -477,6 +480,7 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
                 row.agents.to_string(),
                 row.episodes.to_string(),
                 format!("{:.3}", row.csr),
+                report::interval(row.csr_95),
                 row.isr.map_or("-".into(), |v| format!("{v:.3}")),
                 format!("{:.1}", row.soc),
                 format!("{:.1}", row.makespan),
@@ -489,7 +493,9 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
         r.run, r.model, r.suite, r.episodes, r.seconds
     );
     t += &report::table(
-        &["agents", "episodes", "CSR", "ISR", "SoC", "makespan", "CR"],
+        &[
+            "agents", "episodes", "CSR", "CSR 95 %", "ISR", "SoC", "makespan", "CR",
+        ],
         &body,
         false,
     );

@@ -127,6 +127,7 @@ mod tests {
             agents,
             episodes: 4,
             csr,
+            csr_95: None,
             isr: None,
             soc,
             makespan: 0.0,

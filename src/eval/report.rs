@@ -15,6 +15,10 @@ pub struct Row {
     pub episodes: usize,
     #[serde(rename = "CSR")]
     pub csr: f64,
+    /// The 95 % Wilson score interval of the CSR over these episodes (none for a
+    /// published row, whose episodes are not here).
+    #[serde(rename = "CSR_95")]
+    pub csr_95: Option<[f64; 2]>,
     #[serde(rename = "ISR")]
     pub isr: Option<f64>,
     #[serde(rename = "SoC")]
@@ -23,6 +27,25 @@ pub struct Row {
     /// Mean collision rate over the successful episodes (none: no success).
     #[serde(rename = "CR")]
     pub cr: Option<f64>,
+}
+
+/// The 95 % Wilson score interval of a success rate `p` observed over `n` trials
+/// (`[0, 1]` when there are none): what the rate could be, given that many episodes.
+pub fn wilson(p: f64, n: usize) -> [f64; 2] {
+    if n == 0 {
+        return [0.0, 1.0];
+    }
+    let (z, n) = (1.96_f64, n as f64);
+    let z2 = z * z;
+    let denom = 1.0 + z2 / n;
+    let centre = (p + z2 / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / denom;
+    [(centre - half).max(0.0), (centre + half).min(1.0)]
+}
+
+/// An interval as the tables print it.
+pub fn interval(ci: Option<[f64; 2]>) -> String {
+    ci.map_or("-".into(), |[lo, hi]| format!("{lo:.3}–{hi:.3}"))
 }
 
 impl Row {
@@ -34,10 +57,12 @@ impl Row {
             .iter()
             .filter_map(|e| e.metrics.collision_rate)
             .collect();
+        let csr = mean(&|e| e.metrics.csr);
         Row {
             agents,
             episodes: episodes.len(),
-            csr: mean(&|e| e.metrics.csr),
+            csr,
+            csr_95: Some(wilson(csr, episodes.len())),
             isr: Some(mean(&|e| e.metrics.isr)),
             soc: mean(&|e| e.metrics.soc as f64),
             makespan: mean(&|e| e.metrics.makespan as f64),
@@ -280,6 +305,7 @@ pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
                     c.label.clone(),
                     r.episodes.to_string(),
                     format!("{:.3}", r.csr),
+                    interval(r.csr_95),
                     r.isr.map_or("-".into(), |v| format!("{v:.3}")),
                     format!("{:.1}", r.soc),
                     format!("{:.1}", r.makespan),
@@ -290,7 +316,7 @@ pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
     }
     table_left(
         &[
-            "agents", "model", "episodes", "CSR", "ISR", "SoC", "makespan", "CR",
+            "agents", "model", "episodes", "CSR", "CSR 95 %", "ISR", "SoC", "makespan", "CR",
         ],
         &body,
         markdown,
@@ -306,6 +332,7 @@ pub fn baseline_columns(baselines: &[Baseline], suite: &str) -> Vec<Column> {
             agents: b.agents,
             episodes: b.maps,
             csr: b.csr,
+            csr_95: None,
             isr: None,
             soc: b.soc,
             makespan: b.makespan,
@@ -324,6 +351,32 @@ pub fn baseline_columns(baselines: &[Baseline], suite: &str) -> Vec<Column> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wilson_intervals_are_the_textbook_ones() {
+        let close =
+            |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-4 && (a[1] - b[1]).abs() < 1e-4;
+        // Half of 128 episodes: ±0.085, not the ±0.044 of one standard error.
+        assert!(
+            close(wilson(0.5, 128), [0.4147, 0.5853]),
+            "{:?}",
+            wilson(0.5, 128)
+        );
+        // None of 10: up to 0.278; all of 10: from 0.722.
+        assert!(
+            close(wilson(0.0, 10), [0.0, 0.2775]),
+            "{:?}",
+            wilson(0.0, 10)
+        );
+        assert!(
+            close(wilson(1.0, 10), [0.7225, 1.0]),
+            "{:?}",
+            wilson(1.0, 10)
+        );
+        assert_eq!(wilson(0.3, 0), [0.0, 1.0]);
+        assert_eq!(interval(Some([0.25, 0.5])), "0.250–0.500");
+        assert_eq!(interval(None), "-");
+    }
     use crate::env::EpisodeMetrics;
 
     fn episode(agents: usize, changed: usize, success: bool, makespan: u64) -> EpisodeRow {

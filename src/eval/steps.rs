@@ -141,6 +141,7 @@ pub fn tally_episode(instance: &Instance, actions: &[Vec<u8>]) -> Result<StepTal
     let mut fields: HashMap<Pos, DistanceField> = HashMap::new();
     let mut joint = Vec::with_capacity(n);
     let mut before: Vec<Pos> = Vec::with_capacity(n);
+    let mut goals: Vec<Pos> = Vec::with_capacity(n);
     let mut tally = StepTally::default();
     for (t, step) in actions.iter().enumerate() {
         if world.is_done() {
@@ -152,7 +153,8 @@ pub fn tally_episode(instance: &Instance, actions: &[Vec<u8>]) -> Result<StepTal
         }
         before.clear();
         before.extend_from_slice(world.positions());
-        let goals = world.goals().to_vec();
+        goals.clear();
+        goals.extend_from_slice(world.goals());
         world
             .step(&joint, &mut events)
             .map_err(|e| format!("step {t}: {e}"))?;

@@ -40,7 +40,18 @@ pub fn wilson(p: f64, n: usize) -> [f64; 2] {
     let denom = 1.0 + z2 / n;
     let centre = (p + z2 / (2.0 * n)) / denom;
     let half = z * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt() / denom;
-    [(centre - half).max(0.0), (centre + half).min(1.0)]
+    // At 0 or 1 the bound on that side is exact (rounding would leave it a hair inside).
+    let lo = if p <= 0.0 {
+        0.0
+    } else {
+        (centre - half).max(0.0)
+    };
+    let hi = if p >= 1.0 {
+        1.0
+    } else {
+        (centre + half).min(1.0)
+    };
+    [lo, hi]
 }
 
 /// An interval as the tables print it.
@@ -373,6 +384,9 @@ mod tests {
             "{:?}",
             wilson(1.0, 10)
         );
+        // A perfect or a null rate keeps its own end exactly: 1.0 is inside 128 of 128.
+        assert_eq!(wilson(1.0, 128)[1], 1.0);
+        assert_eq!(wilson(0.0, 128)[0], 0.0);
         assert_eq!(wilson(0.3, 0), [0.0, 1.0]);
         assert_eq!(interval(Some([0.25, 0.5])), "0.250–0.500");
         assert_eq!(interval(None), "-");

@@ -247,6 +247,7 @@ fn a_run_is_stored_reproducible_and_reported() {
         ("--detour-narrow", "0", "--detour-narrow"),
         // Refinements of detours need detours.
         ("--detour-memory", "3", "--detour-after"),
+        ("--target-offset", "nan", "--target-offset"),
     ] {
         dtzoo(data.path())
             .args([
@@ -262,6 +263,36 @@ fn a_run_is_stored_reproducible_and_reported() {
             .code(2)
             .stderr(predicate::str::contains(named));
     }
+}
+
+/// An offset raises shortest-path targets, so it has none to raise with a fixed one.
+#[test]
+fn a_target_offset_needs_a_shortest_path_target() {
+    let data = tempfile::tempdir().unwrap();
+    dtzoo(data.path())
+        .args(["eval", "--model", "small", "--suite", "random-10"])
+        .args(["--target", "12", "--target-offset", "5"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("not a fixed --target"));
+    // Negative offsets are numbers, not flags; the run keeps its offset.
+    let out = dtzoo(data.path())
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-10",
+            "--limit",
+            "2",
+        ])
+        .args(["--target", "replan", "--target-offset", "-2.5", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&out)["options"]["target_offset"], -2.5);
 }
 
 /// A run killed part-way keeps the episodes of its finished waves; `--resume` plays
@@ -341,7 +372,7 @@ fn the_quickstart_runs_the_pipeline_and_compares() {
     assert!(labels[1].starts_with("small (run 2, auto)"));
     // The shipped model again, acting as its card's figures were measured.
     assert!(
-        labels[2].starts_with("small (run 3, replan, cap:64 clock, mask-walls"),
+        labels[2].starts_with("small (run 3, replan +5, cap:64 clock, mask-walls"),
         "{labels:?}"
     );
     assert!(data.path().join("runs.db").is_file());
@@ -364,6 +395,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "4",
                 "--target",
                 "replan",
+                "--target-offset",
+                "5",
                 "--yield-after",
                 "2",
                 "--back-off-after",
@@ -398,7 +431,7 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         .collect();
     assert!(labels[0].starts_with("small (run") && labels[1].starts_with("small-paper (run"));
     assert!(
-        labels.iter().all(|l| l.contains("replan")
+        labels.iter().all(|l| l.contains("replan +5")
             && l.contains("yield 2")
             && l.contains("back-off 3")
             && l.contains("detour 6 (+5), narrow ×2, memory 3")

@@ -146,7 +146,10 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
 fn option_summary(o: &serde_json::Value) -> String {
     let mut parts = Vec::new();
     if let Some(t) = o["target"].as_str() {
-        parts.push(t.to_string());
+        match o["target_offset"].as_f64() {
+            Some(r) => parts.push(format!("{t} {r:+}")),
+            None => parts.push(t.to_string()),
+        }
     }
     if let Some(w) = o["window"].as_str().filter(|w| *w != "chunked") {
         parts.push(format!("{w} window"));

@@ -28,6 +28,16 @@ pub struct ActingArgs {
     /// from where it stands, at every step).
     #[arg(long, default_value = "auto")]
     target: String,
+    /// Acting option: added to every `auto` or `replan` return-to-go target of an agent
+    /// off its goal (its start, every replanned step, a detour's way, a new goal's):
+    /// ask for more than the shortest path earns.
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    target_offset: f32,
     /// What a full history of K steps keeps: `chunked` (nothing: histories restart
     /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
     /// `sliding` (the last K-1: the whole context recomputed every step).
@@ -154,6 +164,14 @@ impl ActingArgs {
                     .map_err(|_| input(anyhow!("--target `{v}`: a number, `auto` or `replan`")))?,
             ),
         };
+        if !self.target_offset.is_finite() {
+            return Err(input(anyhow!("--target-offset must be a number")));
+        }
+        if self.target_offset != 0.0 && matches!(target, Target::Fixed(_)) {
+            return Err(input(anyhow!(
+                "--target-offset raises `auto` or `replan` targets, not a fixed --target"
+            )));
+        }
         let window: Window = self.window.parse().map_err(|e: String| input(anyhow!(e)))?;
         let clock: Clock = self.clock.parse().map_err(|e: String| input(anyhow!(e)))?;
         if self.sample && (self.temperature.is_nan() || self.temperature <= 0.0) {
@@ -161,6 +179,7 @@ impl ActingArgs {
         }
         Ok(Acting {
             target,
+            target_offset: self.target_offset,
             window,
             clock,
             choice: Choice {
@@ -212,6 +231,9 @@ impl ActingArgs {
             .map_or_else(|_| self.clock.clone(), |c| c.to_string());
         if clock != "episode" {
             options["clock"] = json!(clock);
+        }
+        if self.target_offset != 0.0 {
+            options["target_offset"] = json!(self.target_offset);
         }
         if let Some(n) = self.yield_after {
             options["yield_after"] = json!(n);
@@ -526,6 +548,10 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             let text =
                 |k: &str, d: &str| o.get(k).and_then(|v| v.as_str()).unwrap_or(d).to_string();
             acting.target = text("target", "auto");
+            acting.target_offset = o
+                .get("target_offset")
+                .and_then(|v| v.as_f64())
+                .unwrap_or(0.0) as f32;
             acting.window = text("window", "chunked");
             acting.clock = text("clock", "episode");
             acting.mask_walls = o

@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 const SHIPPED_ACTING: &[&str] = &[
     "--target",
     "replan",
+    "--target-offset",
+    "5",
     "--mask-walls",
     "--unstick-after",
     "4",

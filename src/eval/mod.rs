@@ -11,7 +11,9 @@ pub mod runs;
 pub mod steps;
 pub mod suite;
 
-pub use policy::{Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return};
+pub use policy::{
+    Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return, shortest_path_target,
+};
 pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
 pub use suite::Suite;

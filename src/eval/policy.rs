@@ -125,8 +125,19 @@ pub fn shortest_path_return(d: Option<u32>) -> f32 {
     }
 }
 
+/// A shortest-path target for an agent `d` steps from its goal: what the path earns,
+/// plus `offset` for an agent off its goal (`--target-offset`); 0 on its goal.
+pub fn shortest_path_target(d: Option<u32>, offset: f32) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        d => shortest_path_return(d) + offset,
+    }
+}
+
 impl Target {
-    pub fn for_instance(self, instance: &dtzoo_mapf::Instance) -> Vec<f32> {
+    /// Each agent's starting return-to-go; `offset` is added to the shortest-path
+    /// targets (see [`shortest_path_target`]), not to a fixed one.
+    pub fn for_instance(self, instance: &dtzoo_mapf::Instance, offset: f32) -> Vec<f32> {
         (0..instance.agents())
             .map(|i| match self {
                 Target::Fixed(v) => v,
@@ -135,7 +146,7 @@ impl Target {
                         instance.grid(),
                         instance.goals()[i],
                     );
-                    shortest_path_return(field.get(instance.starts()[i]))
+                    shortest_path_target(field.get(instance.starts()[i]), offset)
                 }
             })
             .collect()

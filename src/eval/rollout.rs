@@ -2,7 +2,7 @@
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
 use super::policy::{
-    Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_return,
+    Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_target,
 };
 use crate::env::{
     Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
@@ -22,6 +22,9 @@ use std::collections::HashMap;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Acting {
     pub target: Target,
+    /// Added to every shortest-path return-to-go target of an agent off its goal
+    /// (`auto`'s start, `replan`'s every step, a detour's way, a new goal's).
+    pub target_offset: f32,
     pub window: Window,
     pub clock: Clock,
     pub choice: Choice,
@@ -37,6 +40,7 @@ impl Default for Acting {
     fn default() -> Self {
         Acting {
             target: Target::ShortestPath,
+            target_offset: 0.0,
             window: Window::default(),
             clock: Clock::default(),
             choice: Choice::default(),
@@ -254,7 +258,7 @@ pub fn play_wave(
     for &(index, instance) in wave {
         let n = instance.agents();
         let observer = Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?;
-        targets.extend(acting.target.for_instance(instance));
+        targets.extend(acting.target.for_instance(instance, acting.target_offset));
         plays.push(Play {
             index,
             instance,
@@ -303,7 +307,10 @@ pub fn play_wave(
             for p in &mut plays {
                 for i in 0..p.instance.agents() {
                     let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
-                    policy.set_return(lane, shortest_path_return(p.distance(goal, pos)));
+                    policy.set_return(
+                        lane,
+                        shortest_path_target(p.distance(goal, pos), acting.target_offset),
+                    );
                     lane += 1;
                 }
             }
@@ -319,7 +326,10 @@ pub fn play_wave(
                 if acting.target == Target::Replan {
                     for (i, d) in p.detoured.iter().enumerate() {
                         if let Some(d) = *d {
-                            policy.set_return(lane + i, shortest_path_return(Some(d)));
+                            policy.set_return(
+                                lane + i,
+                                shortest_path_target(Some(d), acting.target_offset),
+                            );
                         }
                     }
                 }
@@ -399,7 +409,10 @@ pub fn play_wave(
                 if p.new_goal[i] {
                     p.last_goals[i] = goal;
                     changed = true;
-                    new_goals.push((lane + i, shortest_path_return(p.distance(goal, pos))));
+                    new_goals.push((
+                        lane + i,
+                        shortest_path_target(p.distance(goal, pos), acting.target_offset),
+                    ));
                 }
             }
             if acting.choice.unstick_after.is_some() || acting.choice.detour.is_some() {
@@ -573,10 +586,15 @@ mod tests {
         let text = r#"{"name": "c", "grid": [".....", ".###."], "starts": [[0, 0], [1, 4]], "goals": [[0, 4], [1, 4]], "max_steps": 16}"#;
         let inst = parse_instance(text, "c").unwrap();
         // 4 moves: three at -0.3, then the arrival's +20; on its goal already: 0.
-        let t = Target::ShortestPath.for_instance(&inst);
+        let t = Target::ShortestPath.for_instance(&inst, 0.0);
         assert!((t[0] - 19.1).abs() < 1e-5 && t[1] == 0.0, "{t:?}");
-        assert_eq!(Target::Replan.for_instance(&inst), t);
-        assert_eq!(Target::Fixed(7.0).for_instance(&inst), vec![7.0, 7.0]);
+        assert_eq!(Target::Replan.for_instance(&inst, 0.0), t);
+        assert_eq!(Target::Fixed(7.0).for_instance(&inst, 0.0), vec![7.0, 7.0]);
+        // An offset raises the targets of agents off their goals only, not a fixed one.
+        let up = Target::Replan.for_instance(&inst, 5.0);
+        assert!((up[0] - 24.1).abs() < 1e-5 && up[1] == 0.0, "{up:?}");
+        assert_eq!(Target::Fixed(7.0).for_instance(&inst, 5.0), vec![7.0, 7.0]);
+        assert_eq!(shortest_path_target(None, 5.0), 0.0);
     }
 
     /// A wave plays each episode as it would be played alone, and a whole suite gives

@@ -79,8 +79,9 @@ impl StepUse {
         }
     }
 
+    /// Its place in [`StepUse::ALL`], which lists the uses in declaration order.
     fn index(self) -> usize {
-        StepUse::ALL.iter().position(|&u| u == self).unwrap_or(0)
+        self as usize
     }
 }
 
@@ -336,6 +337,13 @@ mod tests {
             .collect();
         assert_eq!(keys, [(2, false, 1), (8, false, 1), (8, true, 2)]);
         assert_eq!(rows[2].tally.total(), 2 * t.total());
+    }
+
+    #[test]
+    fn all_lists_the_uses_in_declaration_order() {
+        for (i, u) in StepUse::ALL.into_iter().enumerate() {
+            assert_eq!(u.index(), i, "{}", u.name());
+        }
     }
 
     #[test]

@@ -67,5 +67,41 @@ fn acting(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, acting);
+/// The collision shield alone: 64 agents on a 20×20 random map ranking their actions
+/// by distance, 128 steps through `pibt+swap+away`, in agent-steps per second.
+fn shield(c: &mut Criterion) {
+    use dtzoo::eval::shield::{Pibt, distance_ranking};
+    use dtzoo_mapf::{Action, DistanceField, Pos};
+    let instance = suite(64, 1, 128).remove(0);
+    let grid = instance.grid();
+    let goals = instance.goals().to_vec();
+    let fields: Vec<DistanceField> = goals.iter().map(|&g| DistanceField::new(grid, g)).collect();
+    let dist = |i: usize, p: Pos| fields[i].get(p).unwrap_or(u32::MAX / 2);
+    let mut group = c.benchmark_group("shield");
+    group
+        .sample_size(20)
+        .measurement_time(Duration::from_secs(10));
+    group.throughput(Throughput::Elements(64 * 128));
+    group.bench_function("pibt+swap+away/64x128", |b| {
+        let mut pibt = Pibt::new(grid, 64, true, true);
+        let mut rankings = vec![Action::ALL; 64];
+        let mut joint = vec![Action::Wait; 64];
+        b.iter(|| {
+            let mut at = instance.starts().to_vec();
+            for _ in 0..128 {
+                for (i, r) in rankings.iter_mut().enumerate() {
+                    *r = distance_ranking(grid, at[i], |p| dist(i, p), [0.0; 5]);
+                }
+                pibt.resolve(grid, &at, &goals, &rankings, &dist, &mut joint);
+                for (p, a) in at.iter_mut().zip(&joint) {
+                    *p = grid.step(*p, *a).unwrap_or(*p);
+                }
+            }
+            at
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, acting, shield);
 criterion_main!(benches);

@@ -295,6 +295,89 @@ fn a_target_offset_needs_a_shortest_path_target() {
     assert_eq!(json(&out)["options"]["target_offset"], -2.5);
 }
 
+/// Cancelled moves in a run, from `runs --steps`.
+fn cancelled(data: &Path, run: &Value) -> u64 {
+    let out = dtzoo(data)
+        .args(["runs", "--steps", &run.to_string(), "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    json(&out)["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            ["swap", "contested", "cascade", "blocked"]
+                .iter()
+                .map(|k| r[k].as_u64().unwrap())
+                .sum::<u64>()
+        })
+        .sum()
+}
+
+/// The shield's joint actions have no conflict, so the simulator cancels no move where
+/// the same agents unshielded collide; a run keeps its shield in canonical spelling, and
+/// compare labels it.
+#[test]
+fn a_shielded_run_cancels_no_move_and_keeps_its_shield() {
+    let data = tempfile::tempdir().unwrap();
+    let suite = [
+        "--suite",
+        "random-12",
+        "--limit",
+        "24",
+        "--target",
+        "replan",
+    ];
+    let bare = eval(data.path(), &suite);
+    assert!(
+        cancelled(data.path(), &bare["run"]) > 0,
+        "the suite has collisions"
+    );
+    for (ranking, stored) in [
+        ("policy", None),
+        ("blend:1.0", Some("blend:1")),
+        ("distance", Some("distance")),
+    ] {
+        let mut args = suite.to_vec();
+        args.extend(["--shield", "pibt+away+swap", "--shield-ranking", ranking]);
+        let run = eval(data.path(), &args);
+        assert_eq!(cancelled(data.path(), &run["run"]), 0, "{ranking}");
+        assert_eq!(run["options"]["shield"], "pibt+swap+away");
+        assert_eq!(run["options"]["shield_ranking"].as_str(), stored);
+        // A ranking at random draws from the seed, so the run keeps it.
+        assert_eq!(run["options"]["seed"].is_null(), ranking != "distance");
+    }
+    let out = dtzoo(data.path())
+        .args(["compare", "1", "3", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let compared = json(&out);
+    let label = compared["columns"][1]["label"].as_str().unwrap();
+    assert!(
+        label.contains("pibt+swap+away shield by blend:1"),
+        "{label}"
+    );
+    // Unknown shields and rankings, and a ranking without a shield, are refused.
+    for args in [
+        vec!["--shield", "cbs"],
+        vec!["--shield", "pibt+swap", "--shield-ranking", "blend:-1"],
+        vec!["--shield-ranking", "distance"],
+    ] {
+        dtzoo(data.path())
+            .args(["eval", "--model", "small", "--suite", "random-10"])
+            .args(&args)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("--shield"));
+    }
+}
+
 /// A run killed part-way keeps the episodes of its finished waves; `--resume` plays
 /// the rest, and the whole equals an uninterrupted run.
 #[cfg(unix)]

@@ -157,6 +157,12 @@ fn option_summary(o: &serde_json::Value) -> String {
     if let Some(c) = o["clock"].as_str().filter(|c| *c != "episode") {
         parts.push(format!("{c} clock"));
     }
+    if let Some(s) = o["shield"].as_str() {
+        match o["shield_ranking"].as_str() {
+            Some(r) => parts.push(format!("{s} shield by {r}")),
+            None => parts.push(format!("{s} shield")),
+        }
+    }
     if let Some(l) = o["llm"].as_str().filter(|l| *l != "none") {
         parts.push(l.to_string());
     }

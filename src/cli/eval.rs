@@ -4,7 +4,9 @@ use super::{Failure, Output, input, output};
 use crate::env::DEFAULT_DETOUR_PENALTY;
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{Acting, Choice, Clock, DetourRule, RunStore, Target, Window, evaluate, suite};
+use crate::eval::{
+    Acting, Choice, Clock, DetourRule, Ranked, RunStore, Shield, Target, Window, evaluate, suite,
+};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
 use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Takeover, Tally};
@@ -94,6 +96,20 @@ pub struct ActingArgs {
     /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
+    /// What the agents' chosen actions pass through before they are played: `none`
+    /// (the paper's decentralised agents) or `pibt` (CS-PIBT: each agent ranks its
+    /// actions, its choice first, then its logits; agents decide by priority, the
+    /// longest off their goals first, and one that wants a neighbour's cell makes the
+    /// neighbour move first: neighbours communicate; no move is cancelled).
+    #[arg(long, default_value = "none")]
+    shield: String,
+    /// With --shield: where an agent's ranking of its actions comes from: `policy` (its
+    /// choice, then its logits), `distance` (the distance each action leaves it from
+    /// its goal, ties at random, seeded by --seed: the shield without the DT, an
+    /// ablation) or `blend:W` (each action's logit less W times the steps it adds to
+    /// the distance from its goal).
+    #[arg(long, default_value = "policy")]
+    shield_ranking: String,
     /// Seed of --sample, --unstick-after, --yield-after and --back-off-after (episode i
     /// uses seed + i).
     #[arg(long, default_value_t = 0)]
@@ -174,6 +190,14 @@ impl ActingArgs {
         }
         let window: Window = self.window.parse().map_err(|e: String| input(anyhow!(e)))?;
         let clock: Clock = self.clock.parse().map_err(|e: String| input(anyhow!(e)))?;
+        let shield: Shield = self.shield.parse().map_err(|e: String| input(anyhow!(e)))?;
+        let shield_ranking: Ranked = self
+            .shield_ranking
+            .parse()
+            .map_err(|e: String| input(anyhow!(e)))?;
+        if shield == Shield::None && shield_ranking != Ranked::Policy {
+            return Err(input(anyhow!("--shield-ranking ranks for a --shield")));
+        }
         if self.sample && (self.temperature.is_nan() || self.temperature <= 0.0) {
             return Err(input(anyhow!("--temperature must be above 0")));
         }
@@ -196,6 +220,8 @@ impl ActingArgs {
                 }),
                 unstick_temperature: self.unstick_temperature.max(1e-3),
             },
+            shield,
+            shield_ranking,
             seed: self.seed,
             wave: self.wave.max(1),
             takeover: Takeover {
@@ -210,12 +236,17 @@ impl ActingArgs {
         self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some()
     }
 
+    /// Whether the run draws from --seed.
+    fn is_seeded(&self) -> bool {
+        self.sample || self.samples_when_stuck() || self.shield_ranking == "distance"
+    }
+
     /// What the run store keeps as the run's options (runs with equal options compare).
     pub(crate) fn options(&self) -> serde_json::Value {
         let mut options = json!({
             "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
             "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.sample || self.samples_when_stuck() { Some(self.seed) } else { None }, "limit": self.limit,
+            "seed": if self.is_seeded() { Some(self.seed) } else { None }, "limit": self.limit,
             "unstick_after": self.unstick_after,
             "unstick_temperature": if self.samples_when_stuck() { Some(self.unstick_temperature) } else { None },
             "llm": self.llm,
@@ -234,6 +265,21 @@ impl ActingArgs {
         }
         if self.target_offset != 0.0 {
             options["target_offset"] = json!(self.target_offset);
+        }
+        // The shield in its canonical spelling (an unknown one is refused before).
+        let shield = self
+            .shield
+            .parse::<Shield>()
+            .map_or_else(|_| self.shield.clone(), |s| s.to_string());
+        if shield != "none" {
+            options["shield"] = json!(shield);
+        }
+        let ranking = self
+            .shield_ranking
+            .parse::<Ranked>()
+            .map_or_else(|_| self.shield_ranking.clone(), |r| r.to_string());
+        if ranking != "policy" {
+            options["shield_ranking"] = json!(ranking);
         }
         if let Some(n) = self.yield_after {
             options["yield_after"] = json!(n);
@@ -554,6 +600,8 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
                 .unwrap_or(0.0) as f32;
             acting.window = text("window", "chunked");
             acting.clock = text("clock", "episode");
+            acting.shield = text("shield", "none");
+            acting.shield_ranking = text("shield_ranking", "policy");
             acting.mask_walls = o
                 .get("mask_walls")
                 .and_then(|v| v.as_bool())

@@ -8,6 +8,7 @@ pub mod render;
 pub mod report;
 mod rollout;
 pub mod runs;
+pub mod shield;
 pub mod steps;
 pub mod suite;
 
@@ -16,4 +17,5 @@ pub use policy::{
 };
 pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
+pub use shield::{Ranked, Shield};
 pub use suite::Suite;

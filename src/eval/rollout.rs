@@ -4,6 +4,7 @@
 use super::policy::{
     Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_target,
 };
+use super::shield::{Pibt, Ranked, Ranking, Shield, blended_ranking, distance_ranking, ranking};
 use crate::env::{
     Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
     Resting, RewardScheme, StepEvent, World,
@@ -28,6 +29,10 @@ pub struct Acting {
     pub window: Window,
     pub clock: Clock,
     pub choice: Choice,
+    /// What the chosen joint action passes through before it is played.
+    pub shield: Shield,
+    /// Where a shielded agent's ranking of its actions comes from.
+    pub shield_ranking: Ranked,
     /// Seeds the sampling (with `choice.temperature`); episode i uses seed + i.
     pub seed: u64,
     /// Episodes played together as one batch (of the same agent count).
@@ -44,6 +49,8 @@ impl Default for Acting {
             window: Window::default(),
             clock: Clock::default(),
             choice: Choice::default(),
+            shield: Shield::None,
+            shield_ranking: Ranked::Policy,
             seed: 0,
             wave: 8,
             takeover: Takeover {
@@ -133,6 +140,9 @@ struct Play<'a> {
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
+    /// With [`Shield::Pibt`]: the shield, and each agent's ranking of its actions.
+    pibt: Option<Pibt>,
+    rankings: Vec<Ranking>,
 }
 
 impl Play<'_> {
@@ -200,6 +210,24 @@ impl Play<'_> {
                 detour.write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
             }
             self.detoured[i] = Some(d);
+        }
+    }
+
+    /// Agent i's ranking of its actions for the shield, from its logits `l` and the
+    /// action it chose as `ranked` says.
+    fn rank(&mut self, i: usize, l: &[f32], ranked: Ranked) -> Ranking {
+        let (at, goal) = (self.world.positions()[i], self.world.goals()[i]);
+        self.distance(goal, at);
+        let field = &self.fields[&goal];
+        let dist = |c: Pos| field.get(c).unwrap_or(u32::MAX / 2);
+        let grid = self.instance.grid();
+        match ranked {
+            Ranked::Policy => ranking(self.joint[i], l),
+            Ranked::Distance => {
+                let noise = std::array::from_fn(|_| self.rng.random::<f32>());
+                distance_ranking(grid, at, dist, noise)
+            }
+            Ranked::Blend(w) => blended_ranking(grid, at, dist, l, w),
         }
     }
 
@@ -296,6 +324,11 @@ pub fn play_wave(
                 .map(|k| Resting::new(instance.starts(), k)),
             last_goals: instance.goals().to_vec(),
             new_goal: vec![false; n],
+            pibt: match acting.shield {
+                Shield::None => None,
+                Shield::Pibt { swap, away } => Some(Pibt::new(instance.grid(), n, swap, away)),
+            },
+            rankings: vec![Action::ALL; n],
         });
     }
     policy.reset(&targets);
@@ -376,11 +409,37 @@ pub fn play_wave(
                         .for_stalled(p.stalled[i])
                         .pick(l, &view, &mut p.rng)
                 };
+                if p.pibt.is_some() {
+                    p.rankings[i] = p.rank(i, l, acting.shield_ranking);
+                }
                 lane += 1;
             }
         }
         if let Some(steer) = steer {
             take_over(&mut plays, steer, &acting.takeover)?;
+        }
+        for p in &mut plays {
+            // The steerer's steps are played as it chose them.
+            let steered = p.steered.last() == Some(&p.world.steps());
+            if p.pibt.is_none() || steered {
+                continue;
+            }
+            for i in 0..p.instance.agents() {
+                let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
+                p.distance(goal, pos); // every goal's field, for the shield
+            }
+            let (fields, goals) = (&p.fields, p.world.goals());
+            let dist = |i: usize, c: Pos| fields[&goals[i]].get(c).unwrap_or(u32::MAX / 2);
+            if let Some(pibt) = p.pibt.as_mut() {
+                pibt.resolve(
+                    p.instance.grid(),
+                    p.world.positions(),
+                    goals,
+                    &p.rankings,
+                    &dist,
+                    &mut p.joint,
+                );
+            }
         }
         for p in &plays {
             joint.extend_from_slice(&p.joint);
@@ -626,9 +685,11 @@ mod tests {
                 dtzoo_mapf::generate::instance(&spec, format!("w{seed}")).unwrap()
             })
             .collect();
-        let run = |wave| {
+        let run = |wave, shield, shield_ranking| {
             let acting = Acting {
                 wave,
+                shield,
+                shield_ranking,
                 choice: Choice {
                     temperature: Some(1.0),
                     unstick_after: Some(3),
@@ -661,13 +722,28 @@ mod tests {
             )
             .unwrap()
         };
-        let (one, all) = (run(1), run(8));
-        assert_eq!(one.len(), 5);
-        for (a, b) in one.iter().zip(&all) {
-            assert_eq!(
-                (a.index, &a.actions, a.metrics),
-                (b.index, &b.actions, b.metrics)
-            );
+        let full = Shield::Pibt {
+            swap: true,
+            away: true,
+        };
+        for (shield, ranking) in [
+            (Shield::None, Ranked::Policy),
+            (full, Ranked::Policy),
+            (full, Ranked::Blend(1.0)),
+            (full, Ranked::Distance),
+        ] {
+            let (one, all) = (run(1, shield, ranking), run(8, shield, ranking));
+            assert_eq!(one.len(), 5);
+            for (a, b) in one.iter().zip(&all) {
+                assert_eq!(
+                    (a.index, &a.actions, a.metrics),
+                    (b.index, &b.actions, b.metrics),
+                    "{shield} by {ranking}"
+                );
+                if shield != Shield::None {
+                    assert_eq!(b.metrics.collisions, 0, "{shield} by {ranking}");
+                }
+            }
         }
     }
 }

@@ -255,29 +255,20 @@ impl ActingArgs {
             "llm_after": if self.llm == "none" { None } else { self.llm_after },
             "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
         });
-        // Only where it differs from the paper's, so that earlier runs compare equal.
-        let clock = self
-            .clock
-            .parse::<Clock>()
-            .map_or_else(|_| self.clock.clone(), |c| c.to_string());
+        // Only where they differ from the paper's, so that earlier runs compare equal;
+        // in their canonical spelling (values that do not parse are refused before).
+        let clock = canonical::<Clock>(&self.clock);
         if clock != "episode" {
             options["clock"] = json!(clock);
         }
         if self.target_offset != 0.0 {
             options["target_offset"] = json!(self.target_offset);
         }
-        // The shield in its canonical spelling (an unknown one is refused before).
-        let shield = self
-            .shield
-            .parse::<Shield>()
-            .map_or_else(|_| self.shield.clone(), |s| s.to_string());
+        let shield = canonical::<Shield>(&self.shield);
         if shield != "none" {
             options["shield"] = json!(shield);
         }
-        let ranking = self
-            .shield_ranking
-            .parse::<Ranked>()
-            .map_or_else(|_| self.shield_ranking.clone(), |r| r.to_string());
+        let ranking = canonical::<Ranked>(&self.shield_ranking);
         if ranking != "policy" {
             options["shield_ranking"] = json!(ranking);
         }
@@ -337,6 +328,13 @@ impl ActingArgs {
             other => Err(input(anyhow!("--llm `{other}`: none, openai or oracle"))),
         }
     }
+}
+
+/// `value` as its type prints it, or as given where it does not parse.
+fn canonical<T: std::str::FromStr + std::fmt::Display>(value: &str) -> String {
+    value
+        .parse::<T>()
+        .map_or_else(|_| value.to_string(), |v| v.to_string())
 }
 
 #[derive(Debug, Args)]

@@ -132,10 +132,7 @@ impl<'a> Pibt<'a> {
                 continue; // would swap with j
             }
             self.reserve(i, u);
-            if j == NONE || u == here {
-                return true;
-            }
-            if self.next[j as usize] == NONE && !self.plan(j, from, rng) {
+            if j != NONE && u != here && self.next[j as usize] == NONE && !self.plan(j, from, rng) {
                 continue;
             }
             // With the swap operation, pull the partner into the cell being left.
@@ -230,5 +227,40 @@ impl<'a> Pibt<'a> {
             }
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dtzoo_mapf::rand::SeedableRng;
+    use dtzoo_mapf::rand_chacha::ChaCha8Rng;
+    use dtzoo_mapf::{Grid, Instance, Pos, Problem};
+
+    #[test]
+    fn the_swap_pulls_the_partner_also_when_backing_off_into_a_free_cell() {
+        // Agent 0 rests on its goal in the mouth of a dead end; agent 1, below it, has
+        // its goal at the end. Pushing 0 deeper never lets 1 through, so 1 backs off
+        // (every cell it can back into is free) and pulls 0 out into its cell.
+        let grid = Grid::from_rows(&["#.#", "#.#", "...", "..."]).unwrap();
+        let inst = Instance::new(
+            "dead end",
+            grid,
+            vec![Pos::new(1, 1), Pos::new(2, 1)],
+            vec![Pos::new(1, 1), Pos::new(0, 1)],
+            16,
+        )
+        .unwrap();
+        let p = Problem::new(&inst);
+        let mut pibt = Pibt::new(&p.graph, &p.dist, &p.goals, true);
+        let mut next = Vec::new();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert!(pibt.step(&p.starts, &[], &[1, 0], &mut rng, &mut next));
+        assert_eq!(
+            next[0], p.starts[1],
+            "agent 0 is pulled into agent 1's cell"
+        );
+        assert_ne!(next[1], p.starts[0]);
+        assert_ne!(next[1], p.starts[1], "agent 1 backs off");
     }
 }

@@ -450,12 +450,17 @@ fn the_quickstart_runs_the_pipeline_and_compares() {
     let v = json(&out);
     let cols = v["columns"].as_array().unwrap();
     let labels: Vec<&str> = cols.iter().map(|c| c["label"].as_str().unwrap()).collect();
-    assert_eq!(labels.len(), 3, "{labels:?}");
+    assert_eq!(labels.len(), 4, "{labels:?}");
     assert!(labels[0].starts_with("quickstart-tiny (run 1, auto)"));
     assert!(labels[1].starts_with("small (run 2, auto)"));
     // The shipped model again, acting as its card's figures were measured.
     assert!(
         labels[2].starts_with("small (run 3, replan +5, cap:64 clock, mask-walls"),
+        "{labels:?}"
+    );
+    // And shielded, as the card's "Shielded" figures were.
+    assert!(
+        labels[3].starts_with("small (run 4, replan +5, pibt+swap+away shield by blend:1"),
         "{labels:?}"
     );
     assert!(data.path().join("runs.db").is_file());

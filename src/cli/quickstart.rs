@@ -1,7 +1,7 @@
 //! `dtzoo quickstart`: the whole pipeline on the CI-sized defaults, in minutes. It runs
 //! the same commands a user would: collect `datasets/tiny.toml` with LaCAM, train the
-//! `tiny` variant, evaluate it and the shipped model (as the paper's agents act, and with
-//! the acting options its card gives) on a built-in suite, compare.
+//! `tiny` variant, evaluate it and the shipped model (as the paper's agents act, with
+//! the acting options its card gives, and shielded) on a built-in suite, compare.
 
 use super::{Cli, Failure, Output, input, run as run_command};
 use anyhow::anyhow;
@@ -30,6 +30,19 @@ const SHIPPED_ACTING: &[&str] = &[
     "2",
     "--detour-memory",
     "3",
+];
+
+/// The shipped model's shielded acting (its card's "Shielded" figures): agents that
+/// communicate through PIBT (book/src/levers.md#collision-shield).
+const SHIELDED_ACTING: &[&str] = &[
+    "--target",
+    "replan",
+    "--target-offset",
+    "5",
+    "--shield",
+    "pibt+swap+away",
+    "--shield-ranking",
+    "blend:1",
 ];
 
 /// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).
@@ -112,6 +125,7 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
         ("quickstart-tiny", &[][..]),
         ("small", &[][..]),
         ("small", SHIPPED_ACTING),
+        ("small", SHIELDED_ACTING),
     ] {
         let mut eval = vec![
             "eval",

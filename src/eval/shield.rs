@@ -2,8 +2,9 @@
 //! PIBT (priority inheritance with backtracking, Okumura et al., 2022) before it is
 //! played, as CS-PIBT (Veerapaneni et al., ICAPS 2024) does for learnt policies.
 //!
-//! Each agent ranks its five actions: the one it chose first, then the others by its
-//! logits. Agents decide in priority order, the longest off their goals first (an agent
+//! Each agent ranks its five actions ([`Ranked`]): the one it chose first, then the
+//! others by its logits (CS-PIBT's); or by its logits bent towards its shortest path;
+//! or by that path alone, without the model (the ablation). Agents decide in priority order, the longest off their goals first (an agent
 //! on its goal has the lowest). An agent that wants a cell where another stands lends
 //! it its priority: the other must move first, to a cell of its own ranking, and may
 //! neither stay nor swap into the cell being left. If it cannot, the first agent tries

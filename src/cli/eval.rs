@@ -97,10 +97,12 @@ pub struct ActingArgs {
     #[arg(long, default_value_t = 1.0)]
     unstick_temperature: f32,
     /// What the agents' chosen actions pass through before they are played: `none`
-    /// (the paper's decentralised agents) or `pibt` (CS-PIBT: each agent ranks its
-    /// actions, its choice first, then its logits; agents decide by priority, the
-    /// longest off their goals first, and one that wants a neighbour's cell makes the
-    /// neighbour move first: neighbours communicate; no move is cancelled).
+    /// (the paper's decentralised agents) or `pibt` (CS-PIBT over each agent's ranking
+    /// of its actions, see --shield-ranking; agents decide by priority, the longest off
+    /// their goals first, and one that wants a neighbour's cell makes the neighbour
+    /// move first: neighbours communicate; no move is cancelled), with `+swap`
+    /// (LaCAM3's swap operation in corridors) and/or `+away` (a pushed agent steps out
+    /// of its pusher's way first), e.g. `pibt+swap+away`.
     #[arg(long, default_value = "none")]
     shield: String,
     /// With --shield: where an agent's ranking of its actions comes from: `policy` (its

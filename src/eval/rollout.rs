@@ -424,10 +424,7 @@ pub fn play_wave(
             if p.pibt.is_none() || steered {
                 continue;
             }
-            for i in 0..p.instance.agents() {
-                let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
-                p.distance(goal, pos); // every goal's field, for the shield
-            }
+            // `Play::rank` made every agent's goal field this step.
             let (fields, goals) = (&p.fields, p.world.goals());
             let dist = |i: usize, c: Pos| fields[&goals[i]].get(c).unwrap_or(u32::MAX / 2);
             if let Some(pibt) = p.pibt.as_mut() {

@@ -156,11 +156,7 @@ pub fn distance_ranking(
     noise: [f32; 5],
 ) -> Ranking {
     let key = |a: Action| {
-        let to = if a == Action::Wait {
-            Some(at)
-        } else {
-            grid.step(at, a)
-        };
+        let to = grid.step(at, a); // a wait stays: agents stand on free cells
         (to.map_or(u32::MAX, &dist), noise[a.index() as usize])
     };
     let mut r = Action::ALL;
@@ -183,12 +179,7 @@ pub fn blended_ranking(
 ) -> Ranking {
     let here = dist(at) as f32;
     let score = |a: Action| {
-        let to = if a == Action::Wait {
-            Some(at)
-        } else {
-            grid.step(at, a)
-        };
-        to.map_or(f32::NEG_INFINITY, |c| {
+        grid.step(at, a).map_or(f32::NEG_INFINITY, |c| {
             logits[a.index() as usize] - w * (dist(c) as f32 - here)
         })
     };
@@ -306,11 +297,7 @@ impl Pibt {
         let mut cells = [here_pos; 5];
         let mut k = 0;
         for a in v.rankings[i as usize] {
-            if let Some(to) = if a == Action::Wait {
-                Some(here_pos)
-            } else {
-                v.grid.step(here_pos, a)
-            } {
+            if let Some(to) = v.grid.step(here_pos, a) {
                 cells[k] = to;
                 k += 1;
             }
@@ -488,14 +475,7 @@ mod tests {
             .zip(fields)
             .map(|(&p, f)| {
                 let mut r = Action::ALL;
-                r.sort_by_key(|&a| {
-                    let to = if a == Action::Wait {
-                        Some(p)
-                    } else {
-                        g.step(p, a)
-                    };
-                    to.and_then(|q| f.get(q)).unwrap_or(u32::MAX)
-                });
+                r.sort_by_key(|&a| g.step(p, a).and_then(|q| f.get(q)).unwrap_or(u32::MAX));
                 r
             })
             .collect()
@@ -507,13 +487,7 @@ mod tests {
         let next: Vec<Pos> = positions
             .iter()
             .zip(joint)
-            .map(|(&p, &a)| {
-                if a == Action::Wait {
-                    p
-                } else {
-                    g.step(p, a).unwrap()
-                }
-            })
+            .map(|(&p, &a)| g.step(p, a).expect("no move into an obstacle"))
             .collect();
         for i in 0..next.len() {
             for j in i + 1..next.len() {

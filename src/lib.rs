@@ -10,6 +10,8 @@ pub mod cli;
 pub mod env;
 pub mod eval;
 pub mod experts;
+pub mod fault;
+pub mod interrupt;
 pub mod llm;
 pub mod mine;
 pub mod model;

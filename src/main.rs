@@ -4,6 +4,7 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     dtzoo::allocator::tune_for_tensors();
+    dtzoo::interrupt::install();
     match run(Cli::parse()) {
         Ok(out) => {
             println!("{out}");
@@ -13,7 +14,7 @@ fn main() -> ExitCode {
             if let Some(out) = failure.output() {
                 println!("{out}");
             }
-            eprintln!("error: {:#}", failure.error());
+            eprintln!("{}", failure.message());
             ExitCode::from(failure.exit_code() as u8)
         }
     }

@@ -437,6 +437,115 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     assert_eq!(figures(whole), figures(resumed));
 }
 
+/// Ctrl-C: the waves in flight are stored, the command says how to resume and exits
+/// 130, and the printed command finishes the run as if it had not stopped.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
+    let data = tempfile::tempdir().unwrap();
+    let args = ["--suite", "random-16", "--wave", "1"];
+    let whole = eval(data.path(), &args);
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let child = std::process::Command::new(&bin)
+        .arg("--data-dir")
+        .arg(data.path())
+        .args(["eval", "--model", "small", "--json"])
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let db = data.path().join("runs.db");
+    let count = || -> i64 {
+        rusqlite::Connection::open(&db)
+            .and_then(|c| {
+                c.query_row("SELECT count(*) FROM episodes WHERE run = 2", [], |r| {
+                    r.get(0)
+                })
+            })
+            .unwrap_or(0)
+    };
+    let started = Instant::now();
+    while count() < 2 && started.elapsed() < Duration::from_secs(120) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    let stored = count();
+    assert!(
+        stored < whole["episodes"].as_i64().unwrap(),
+        "{stored} stored: stopped early"
+    );
+    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
+    assert_eq!(command[0], "dtzoo");
+    assert!(command.ends_with(&["eval", "--resume", "2"]), "{command:?}");
+    let resumed = std::process::Command::new(&bin)
+        .args(&command[1..])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(figures(whole), figures(json(&resumed.stdout)));
+}
+
+/// Two evaluations writing one run store at once: each run whole, none mixed up.
+#[test]
+fn two_evals_at_once_share_the_run_store() {
+    let data = tempfile::tempdir().unwrap();
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let spawn = |suite: &str| {
+        std::process::Command::new(&bin)
+            .arg("--data-dir")
+            .arg(data.path())
+            .args([
+                "eval", "--model", "small", "--json", "--wave", "1", "--suite", suite,
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn("random-12"), spawn("random-16"));
+    let mut runs = Vec::new();
+    for child in [a, b] {
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        runs.push(json(&out.stdout));
+    }
+    let ids: std::collections::BTreeSet<i64> =
+        runs.iter().map(|r| r["run"].as_i64().unwrap()).collect();
+    assert_eq!(ids.len(), 2, "two runs");
+    for r in &runs {
+        let suite = r["suite"].as_str().unwrap().to_string();
+        let alone = eval(data.path(), &["--suite", &suite, "--wave", "1"]);
+        assert_eq!(figures(r.clone()), figures(alone), "{suite}");
+        let stored: i64 = rusqlite::Connection::open(data.path().join("runs.db"))
+            .unwrap()
+            .query_row(
+                "SELECT count(*) FROM episodes WHERE run = ?1",
+                [r["run"].as_i64().unwrap()],
+                |row| row.get(0),
+            )
+            .unwrap();
+        assert_eq!(
+            stored,
+            r["episodes"].as_i64().unwrap(),
+            "{suite}: each episode once"
+        );
+    }
+}
+
 #[test]
 fn the_quickstart_runs_the_pipeline_and_compares() {
     let data = tempfile::tempdir().unwrap();

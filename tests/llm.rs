@@ -10,8 +10,9 @@ use serde_json::Value;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
 use std::path::Path;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 fn dtzoo(data: &Path) -> Command {
     let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
@@ -28,17 +29,33 @@ fn json(out: &[u8]) -> Value {
 
 type Reply = fn(usize, &str) -> (u16, &'static str, String);
 
+/// A request as the server saw it.
+#[derive(Debug, Clone)]
+struct Seen {
+    headers: Vec<String>,
+    body: String,
+    at: Instant,
+}
+
 /// A server on 127.0.0.1 answering request i with `reply(i, body)`; returns its base
 /// URL and the count of requests it has seen.
 fn serve(reply: Reply) -> (String, Arc<AtomicUsize>) {
+    let (url, count, _) = serve_recording(reply);
+    (url, count)
+}
+
+/// [`serve`], also keeping every request.
+fn serve_recording(reply: Reply) -> (String, Arc<AtomicUsize>, Arc<Mutex<Vec<Seen>>>) {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let url = format!("http://{}/v1", listener.local_addr().unwrap());
     let count = Arc::new(AtomicUsize::new(0));
-    let seen = count.clone();
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let (seen, kept) = (count.clone(), log.clone());
     std::thread::spawn(move || {
         for stream in listener.incoming().flatten() {
             let mut reader = BufReader::new(stream);
             let mut length = 0;
+            let mut headers = Vec::new();
             loop {
                 let mut line = String::new();
                 if reader.read_line(&mut line).unwrap_or(0) == 0 || line == "\r\n" {
@@ -47,13 +64,20 @@ fn serve(reply: Reply) -> (String, Arc<AtomicUsize>) {
                 if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
                     length = v.trim().parse().unwrap_or(0);
                 }
+                headers.push(line.trim_end().to_string());
             }
             let mut body = vec![0; length];
             if reader.read_exact(&mut body).is_err() {
                 continue;
             }
+            let body = String::from_utf8_lossy(&body).into_owned();
+            kept.lock().unwrap().push(Seen {
+                headers,
+                body: body.clone(),
+                at: Instant::now(),
+            });
             let i = seen.fetch_add(1, Ordering::SeqCst);
-            let (status, extra, text) = reply(i, &String::from_utf8_lossy(&body));
+            let (status, extra, text) = reply(i, &body);
             let mut stream = reader.into_inner();
             let _ = write!(
                 stream,
@@ -62,7 +86,7 @@ fn serve(reply: Reply) -> (String, Arc<AtomicUsize>) {
             );
         }
     });
-    (url, count)
+    (url, count, log)
 }
 
 /// A chat completion whose message is `content`.
@@ -290,4 +314,174 @@ fn the_oracle_helps_and_failures_are_mined_into_the_prompt() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("no run 99"));
+}
+
+/// Every robot waits, in a reply of JSON only (as in JSON mode).
+fn all_wait(body: &str) -> String {
+    let v: Value = serde_json::from_str(body).unwrap();
+    let user = v["messages"][1]["content"].as_str().unwrap_or("");
+    let robots = user
+        .rsplit("Current state")
+        .next()
+        .unwrap_or("")
+        .matches("- robot ")
+        .count();
+    let actions: Vec<String> = (0..robots).map(|r| format!("\"{r}\": \"wait\"")).collect();
+    completion(&format!("{{\"actions\": {{{}}}}}", actions.join(", ")))
+}
+
+/// Every file under `dir`, read whole.
+fn files(dir: &Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(dir).unwrap().flatten() {
+        let path = entry.path();
+        if path.is_dir() {
+            out.extend(files(&path));
+        } else {
+            out.push((path.clone(), std::fs::read(&path).unwrap()));
+        }
+    }
+    out
+}
+
+#[test]
+fn the_key_reaches_the_server_and_nothing_that_is_written() {
+    let data = tempfile::tempdir().unwrap();
+    let key = "sk-dtzoo-test-5f1e0c9a7b3d";
+    let (url, _, seen) = serve_recording(|_, body| (200, "", all_wait(body)));
+    let out = dtzoo(data.path())
+        .env("OPENAI_API_KEY", key)
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-12",
+            "--limit",
+            "4",
+            "--llm",
+            "openai",
+            "--llm-after",
+            "3",
+            "--llm-base-url",
+            &url,
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let requests = seen.lock().unwrap().clone();
+    assert!(!requests.is_empty());
+    for r in &requests {
+        assert!(
+            r.headers
+                .iter()
+                .any(|h| h.eq_ignore_ascii_case(&format!("authorization: Bearer {key}"))),
+            "the key is sent: {:?}",
+            r.headers
+        );
+    }
+    let written = files(data.path());
+    assert!(
+        written.iter().any(|(p, _)| p.ends_with("llm-cache.db")),
+        "{written:?}"
+    );
+    assert!(written.iter().any(|(p, _)| p.ends_with("runs.db")));
+    for (path, bytes) in written.iter().chain(
+        [
+            (Path::new("stdout").to_path_buf(), out.stdout.clone()),
+            (Path::new("stderr").to_path_buf(), out.stderr.clone()),
+        ]
+        .iter(),
+    ) {
+        assert!(
+            !bytes.windows(key.len()).any(|w| w == key.as_bytes()),
+            "{} holds the key",
+            path.display()
+        );
+    }
+}
+
+/// `time` as an HTTP date (IMF-fixdate).
+fn http_date(time: SystemTime) -> String {
+    let secs = time.duration_since(UNIX_EPOCH).unwrap().as_secs() as i64;
+    let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil from days (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    let weekday = ["Thu", "Fri", "Sat", "Sun", "Mon", "Tue", "Wed"][days.rem_euclid(7) as usize];
+    let months = [
+        "Jan", "Feb", "Mar", "Apr", "May", "Jun", "Jul", "Aug", "Sep", "Oct", "Nov", "Dec",
+    ];
+    format!(
+        "{weekday}, {day:02} {} {year} {:02}:{:02}:{:02} GMT",
+        months[month as usize - 1],
+        rest / 3600,
+        rest / 60 % 60,
+        rest % 60
+    )
+}
+
+#[test]
+fn retry_after_as_a_date_is_waited_for_and_json_mode_falls_back_once_refused() {
+    assert_eq!(
+        http_date(UNIX_EPOCH + Duration::from_secs(784_111_777)),
+        "Sun, 06 Nov 1994 08:49:37 GMT"
+    );
+    let data = tempfile::tempdir().unwrap();
+    // A server without JSON mode that is busy once, asking to come back in 2-3 s.
+    let (url, _, seen) = serve_recording(|i, body| {
+        if body.contains("response_format") {
+            return (
+                400,
+                "",
+                "{\"error\": {\"message\": \"Unrecognized request argument supplied: response_format\"}}".into(),
+            );
+        }
+        if i == 1 {
+            let at = http_date(SystemTime::now() + Duration::from_secs(3));
+            let header: &'static str = Box::leak(format!("Retry-After: {at}\r\n").into_boxed_str());
+            return (429, header, "{\"error\": \"busy\"}".into());
+        }
+        (200, "", all_wait(body))
+    });
+    let one_at_a_time = ["--llm-concurrency", "1"];
+    let out = eval_llm(data.path(), &url, &one_at_a_time)
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    assert_eq!(v["llm_errors"], 0, "{v}");
+    let requests = seen.lock().unwrap().clone();
+    assert!(
+        requests[0].body.contains("\"json_object\""),
+        "JSON mode asked for first"
+    );
+    assert!(
+        requests[1..]
+            .iter()
+            .all(|r| !r.body.contains("response_format")),
+        "and never again once refused"
+    );
+    let gap = requests[2].at - requests[1].at;
+    assert!(gap >= Duration::from_secs(2), "waited {gap:?} for the date");
+    assert!(gap < Duration::from_secs(10), "{gap:?}");
+    // A server with JSON mode keeps getting it.
+    let (url, _, seen) = serve_recording(|_, body| (200, "", all_wait(body)));
+    eval_llm(tempfile::tempdir().unwrap().path(), &url, &one_at_a_time).success();
+    let requests = seen.lock().unwrap().clone();
+    assert!(!requests.is_empty());
+    assert!(requests.iter().all(|r| r.body.contains("\"json_object\"")));
 }

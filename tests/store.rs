@@ -413,3 +413,425 @@ fn chunks_read_back_with_rewards_computed_on_the_fly() {
     }
     assert!(n > 100, "{n} chunks in 0.2 s");
 }
+
+/// `store check --json` on `db`: its exit code, report and standard error.
+fn check(db: &Path) -> (i32, serde_json::Value, String) {
+    let out = dtzoo()
+        .args(["store", "check", "--json", "--db"])
+        .arg(db)
+        .output()
+        .unwrap();
+    let report = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+    (
+        out.status.code().unwrap_or(-1),
+        report,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// A copy of a store, made by SQLite (so its WAL is folded in).
+fn copy_store(db: &Path, to: &Path) -> Connection {
+    let _ = fs::remove_file(to);
+    Connection::open(db)
+        .unwrap()
+        .execute("VACUUM INTO ?1", [to.to_str().unwrap()])
+        .unwrap();
+    Connection::open(to).unwrap()
+}
+
+#[test]
+fn check_passes_a_collected_store_and_names_each_broken_row() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let db = dir.path().join("t.db");
+    let out = collect(&recipe, &db, "lacam-first", &[]).success();
+    let collected: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let (code, r, _) = check(&db);
+    assert_eq!(code, 0, "{r}");
+    assert_eq!(r["problem_count"], 0);
+    assert_eq!(r["replayed"], collected["solved"]);
+    assert_eq!(r["trajectories"], collected["trajectories"]);
+    assert_eq!(r["fingerprint"].as_str().unwrap().len(), 64);
+
+    // The first trajectory of the first solved instance, and its instance's key.
+    let (tid, key): (i64, String) = Connection::open(&db)
+        .unwrap()
+        .query_row(
+            "SELECT t.id, i.key FROM trajectories t JOIN instances i ON i.id = t.instance_id
+             WHERE t.length > 2 ORDER BY t.id LIMIT 1",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    let broken = dir.path().join("broken.db");
+    let flip_action = |c: &Connection| {
+        let mut a: Vec<u8> = c
+            .query_row(
+                "SELECT actions FROM trajectories WHERE id = ?1",
+                [tid],
+                |r| r.get(0),
+            )
+            .unwrap();
+        a[0] = (a[0] + 1) % 5;
+        c.execute(
+            "UPDATE trajectories SET actions = ?1 WHERE id = ?2",
+            rusqlite::params![a, tid],
+        )
+        .unwrap();
+    };
+    type Damage<'a> = Box<dyn Fn(&Connection) + 'a>;
+    let cases: Vec<(&str, Damage, Vec<&str>)> = vec![
+        (
+            "an action changed",
+            Box::new(flip_action),
+            vec![
+                "its digest is not that of its contents",
+                "not what the simulator",
+            ],
+        ),
+        (
+            "a digest changed",
+            Box::new(|c: &Connection| {
+                c.execute(
+                    "UPDATE trajectories SET digest = zeroblob(32) WHERE id = ?1",
+                    [tid],
+                )
+                .unwrap();
+            }),
+            vec!["its digest is not that of its contents"],
+        ),
+        (
+            "a length that disagrees with the blobs",
+            Box::new(|c: &Connection| {
+                c.execute(
+                    "UPDATE trajectories SET length = length + 1 WHERE id = ?1",
+                    [tid],
+                )
+                .unwrap();
+            }),
+            vec!["length"],
+        ),
+        (
+            "an episode length that does not replay",
+            Box::new(|c: &Connection| {
+                c.execute(
+                    "UPDATE instances SET steps = steps + 3 WHERE id = (SELECT instance_id FROM trajectories WHERE id = ?1)",
+                    [tid],
+                )
+                .unwrap();
+            }),
+            vec!["the episode ends after"],
+        ),
+        (
+            "a trajectory without its instance",
+            Box::new(|c: &Connection| {
+                c.execute_batch("PRAGMA foreign_keys = OFF").unwrap();
+                c.execute(
+                    "DELETE FROM instances WHERE id = (SELECT instance_id FROM trajectories WHERE id = ?1)",
+                    [tid],
+                )
+                .unwrap();
+            }),
+            vec!["no instances row it refers to"],
+        ),
+    ];
+    for (what, damage, expected) in cases {
+        damage(&copy_store(&db, &broken));
+        let (code, r, stderr) = check(&broken);
+        assert_eq!(code, 1, "{what}: {r}");
+        assert!(r["problem_count"].as_u64().unwrap() >= 1, "{what}");
+        for phrase in expected {
+            assert!(
+                stderr.contains(phrase),
+                "{what}: {phrase:?} not in {stderr}"
+            );
+        }
+        if what != "a trajectory without its instance" {
+            assert!(
+                stderr.contains(&key),
+                "{what}: the instance is named in {stderr}"
+            );
+        }
+    }
+    // Not a store at all: exit 2, as for every command.
+    let junk = write(dir.path(), "junk.db", "not sqlite");
+    assert_eq!(check(&junk).0, 2);
+}
+
+#[test]
+fn fingerprints_hash_the_trajectories_however_they_were_collected() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let whole = dir.path().join("whole.db");
+    collect(&recipe, &whole, "lacam-first", &[]).success();
+    let parts: Vec<PathBuf> = (1..=2)
+        .map(|k| dir.path().join(format!("part{k}.db")))
+        .collect();
+    for (k, part) in parts.iter().enumerate() {
+        collect(
+            &recipe,
+            part,
+            "lacam-first",
+            &["--shard", &format!("{}/2", k + 1)],
+        )
+        .success();
+    }
+    let merged = dir.path().join("merged.db");
+    dtzoo()
+        .args(["store", "merge", "--out"])
+        .arg(&merged)
+        .args(parts.iter().rev())
+        .assert()
+        .success();
+    let fingerprint = |db: &Path| check(db).1["fingerprint"].as_str().unwrap().to_string();
+    assert_eq!(
+        fingerprint(&merged),
+        fingerprint(&whole),
+        "same trajectories, same fingerprint"
+    );
+    assert_ne!(fingerprint(&parts[0]), fingerprint(&whole));
+    // The same counts, one observation bit different (digest and all): another store.
+    let changed = dir.path().join("changed.db");
+    let c = copy_store(&whole, &changed);
+    let (id, key, agent, first): (i64, String, u32, Vec<u8>) = c
+        .query_row(
+            "SELECT t.id, i.key, t.agent, t.observations FROM trajectories t JOIN instances i ON i.id = t.instance_id LIMIT 1",
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+        )
+        .unwrap();
+    let mut obs = first;
+    obs[0] ^= 1;
+    let (actions, events): (Vec<u8>, Vec<u8>) = c
+        .query_row(
+            "SELECT actions, events FROM trajectories WHERE id = ?1",
+            [id],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    // The digest as dtzoo writes it (see src/store/digest.rs), recomputed here.
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for field in [key.as_bytes(), &actions, &events, &obs] {
+        h.update((field.len() as u64).to_le_bytes());
+        h.update(field);
+    }
+    h.update(0u32.to_le_bytes());
+    h.update(agent.to_le_bytes());
+    let digest: [u8; 32] = h.finalize().into();
+    c.execute(
+        "UPDATE trajectories SET observations = ?1, digest = ?2 WHERE id = ?3",
+        rusqlite::params![obs, &digest[..], id],
+    )
+    .unwrap();
+    drop(c);
+    let (code, r, stderr) = check(&changed);
+    assert_eq!(
+        code, 1,
+        "the replay still sees the changed observation: {r}"
+    );
+    assert!(stderr.contains("observation"), "{stderr}");
+    assert!(
+        !stderr.contains("digest"),
+        "the digest fits the new contents: {stderr}"
+    );
+    assert_ne!(r["fingerprint"].as_str().unwrap(), fingerprint(&whole));
+}
+
+/// The store schema of version 1 (dtzoo before digests), as it wrote stores.
+const SCHEMA_V1: &str = "
+CREATE TABLE schema_version (version INTEGER NOT NULL);
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE instances (
+    id INTEGER PRIMARY KEY, key TEXT NOT NULL UNIQUE, name TEXT NOT NULL, width INTEGER NOT NULL,
+    height INTEGER NOT NULL, agents INTEGER NOT NULL, obstacles INTEGER NOT NULL,
+    status TEXT NOT NULL CHECK (status IN ('solved', 'failed')), reason TEXT, expert TEXT NOT NULL,
+    soc INTEGER, makespan INTEGER, runtime_ms REAL, steps INTEGER NOT NULL DEFAULT 0,
+    success INTEGER NOT NULL DEFAULT 0, instance TEXT NOT NULL
+);
+CREATE TABLE trajectories (
+    id INTEGER PRIMARY KEY, instance_id INTEGER NOT NULL REFERENCES instances(id),
+    agent INTEGER NOT NULL, length INTEGER NOT NULL, actions BLOB NOT NULL, events BLOB NOT NULL,
+    observations BLOB NOT NULL, UNIQUE (instance_id, agent)
+);
+";
+
+#[test]
+fn a_store_of_schema_version_1_is_migrated_when_opened() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let db = dir.path().join("t.db");
+    collect(&recipe, &db, "lacam-first", &[]).success();
+    let old = dir.path().join("old.db");
+    let c = Connection::open(&old).unwrap();
+    c.execute_batch(SCHEMA_V1).unwrap();
+    c.execute("ATTACH DATABASE ?1 AS new", [db.to_str().unwrap()])
+        .unwrap();
+    c.execute_batch(
+        "INSERT INTO schema_version VALUES (1);
+         INSERT INTO meta SELECT * FROM new.meta;
+         INSERT INTO instances SELECT * FROM new.instances;
+         INSERT INTO trajectories SELECT id, instance_id, agent, length, actions, events, observations
+             FROM new.trajectories;
+         DETACH DATABASE new;",
+    )
+    .unwrap();
+    drop(c);
+    let before = content(&old);
+    let (code, r, stderr) = check(&old);
+    assert_eq!(code, 0, "{stderr}");
+    assert_eq!(r["schema_version"], 2);
+    let version: i64 = Connection::open(&old)
+        .unwrap()
+        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(version, 2, "migrated on disk");
+    assert_eq!(content(&old), before, "nothing else changed");
+    assert_eq!(r["fingerprint"], check(&db).1["fingerprint"]);
+    // A second collect into the migrated store finds it complete.
+    let again = collect(&recipe, &old, "lacam-first", &[]).success();
+    let v: serde_json::Value = serde_json::from_slice(&again.get_output().stdout).unwrap();
+    assert_eq!(v["solved"], 0);
+}
+
+#[test]
+fn two_collects_on_one_store_lose_and_double_nothing() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let expert = slow_expert(dir.path());
+    let whole = dir.path().join("whole.db");
+    collect(&recipe, &whole, &expert, &[]).success();
+    let shared = dir.path().join("shared.db");
+    let spawn = || {
+        std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"))
+            .args([
+                "collect", "--json", "--jobs", "1", "--expert", &expert, "--recipe",
+            ])
+            .arg(&recipe)
+            .arg("--db")
+            .arg(&shared)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (a, b) = (spawn(), spawn());
+    let mut written = 0;
+    for child in [a, b] {
+        let out = child.wait_with_output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        written += v["solved"].as_u64().unwrap() + v["failed"].as_u64().unwrap();
+    }
+    assert_eq!(written, 48, "each instance written by one of the two");
+    assert_eq!(content(&shared), content(&whole));
+    assert_eq!(check(&shared).0, 0);
+}
+
+#[test]
+fn a_merge_killed_before_its_rename_leaves_the_old_store() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let parts: Vec<PathBuf> = (1..=2)
+        .map(|k| dir.path().join(format!("part{k}.db")))
+        .collect();
+    for (k, part) in parts.iter().enumerate() {
+        collect(
+            &recipe,
+            part,
+            "lacam-first",
+            &["--shard", &format!("{}/2", k + 1)],
+        )
+        .success();
+    }
+    let out = dir.path().join("merged.db");
+    dtzoo()
+        .args(["store", "merge", "--out"])
+        .arg(&out)
+        .arg(&parts[0])
+        .assert()
+        .success();
+    let before = content(&out);
+    let killed = dtzoo()
+        .env("DTZOO_FAULT", "merge:partial")
+        .args(["store", "merge", "--force", "--out"])
+        .arg(&out)
+        .args(&parts)
+        .output()
+        .unwrap();
+    assert!(!killed.status.success(), "killed");
+    assert_eq!(content(&out), before, "the old merge, whole");
+    dtzoo()
+        .args(["store", "merge", "--force", "--out"])
+        .arg(&out)
+        .args(&parts)
+        .assert()
+        .success();
+    assert_eq!(
+        content(&out).len(),
+        content(&parts[0]).len() + content(&parts[1]).len()
+    );
+    assert!(!dir.path().join("merged.db.partial").exists());
+}
+
+#[test]
+fn ctrl_c_ends_the_transaction_in_flight_and_prints_the_resume_command() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(
+        dir.path(),
+        "t.toml",
+        &RECIPE.replace("maps_per_combo = 6", "maps_per_combo = 12"),
+    );
+    let expert = slow_expert(dir.path());
+    let whole = dir.path().join("whole.db");
+    collect(&recipe, &whole, &expert, &[]).success();
+    let db = dir.path().join("stopped.db");
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let child = std::process::Command::new(&bin)
+        .args([
+            "collect", "--jobs", "2", "--force", "--expert", &expert, "--recipe",
+        ])
+        .arg(&recipe)
+        .arg("--db")
+        .arg(&db)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stored = || -> i64 {
+        Connection::open(&db)
+            .and_then(|c| c.query_row("SELECT count(*) FROM instances", [], |r| r.get(0)))
+            .unwrap_or(0)
+    };
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while stored() < 3 && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stored() < 96, "stopped before the end");
+    assert_eq!(integrity(&db), "ok");
+    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
+    assert_eq!(command[0], "dtzoo");
+    assert!(
+        !command.contains(&"--force"),
+        "resuming must not start again: {command:?}"
+    );
+    let resumed = std::process::Command::new(&bin)
+        .args(&command[1..])
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    assert_eq!(content(&db), content(&whole));
+}

@@ -234,98 +234,244 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         .stderr(predicate::str::contains("no model `tiny`"));
 }
 
-#[test]
-fn a_killed_training_resumes_to_the_same_model() {
-    let data = tiny_data();
+/// The tiny variant, shortened: 80 steps, a checkpoint every 20.
+fn resumable_variant(data: &Path) -> PathBuf {
     let text = fs::read_to_string("zoo/variants/tiny.toml")
         .unwrap()
         .replace("checkpoint_every = 50", "checkpoint_every = 20")
+        .replace("eval_every = 50", "eval_every = 30")
         .replace("steps = 150", "steps = 80");
-    let variant = data.path().join("resumable.toml");
+    let variant = data.join("resumable.toml");
+    fs::write(&variant, text).unwrap();
+    variant
+}
+
+/// The final model's validation figures on the whole tiny store: equal to the last bit
+/// exactly when the weights are (the files differ in their parameter ids, drawn per
+/// process).
+fn figures(data: &Path, variant: &Path, name: &str) -> (f64, f64) {
+    let device = Device::flex();
+    let v = Variant::read(variant).unwrap();
+    let read = ReadOptions {
+        context: Some(v.model.context),
+        scheme: v.reward,
+        split: Split::All,
+        observation: v.model.observation,
+    };
+    let store = TrajectoryStore::open(&data.join("stores/tiny.db"), read).unwrap();
+    let (model, _) = checkpoint::load(
+        &data.join(format!("runs/train/{name}/final")),
+        Some(&v),
+        &device,
+    )
+    .unwrap();
+    evaluate(&model, &store, 16, usize::MAX, &device).unwrap()
+}
+
+/// The log's lines without their timings.
+fn losses(data: &Path, name: &str) -> Vec<String> {
+    fs::read_to_string(data.join(format!("runs/train/{name}/log.jsonl")))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Value = serde_json::from_str(l).unwrap();
+            format!(
+                "{} {} {} {}",
+                v["kind"], v["step"], v["loss"], v["accuracy"]
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_training_killed_anywhere_resumes_to_the_same_model() {
+    let data = tiny_data();
+    let variant = resumable_variant(data.path());
+    let v = variant.to_str().unwrap();
+    dtzoo(data.path())
+        .args(["train", "--variant", v, "--name", "whole", "--json"])
+        .assert()
+        .success();
+    let whole = (
+        figures(data.path(), &variant, "whole"),
+        losses(data.path(), "whole"),
+    );
+    let train = |name: &str, fault: Option<&str>, resume: bool| {
+        let mut c = dtzoo(data.path());
+        c.args(["train", "--variant", v, "--name", name, "--json"]);
+        if resume {
+            c.arg("--resume");
+        }
+        if let Some(f) = fault {
+            c.env("DTZOO_FAULT", f);
+        }
+        c.output().unwrap()
+    };
+    // Inside each part of a checkpoint write (the 2nd: step 40, over step 20's), while
+    // the older generation is being removed, after it, and between checkpoints. Each
+    // killed run is resumed once more with the next point armed, then to its end.
+    let points = [
+        "checkpoint:weights@2",
+        "checkpoint:optimizer@2",
+        "checkpoint:written@2",
+        "checkpoint:renamed@2",
+        "checkpoint:pruning@1",
+        "checkpoint:pruned@1",
+        "train:step@33",
+    ];
+    for (k, point) in points.iter().enumerate() {
+        let name = format!("cut{k}");
+        let out = train(&name, Some(point), false);
+        assert_eq!(out.status.code(), None, "{point}: killed by a signal");
+        let next = points[(k + 1) % points.len()];
+        let again = train(&name, Some(next), true);
+        assert!(
+            again.status.code().is_none() || again.status.success(),
+            "{point} then {next}: {}",
+            String::from_utf8_lossy(&again.stderr)
+        );
+        let last = train(&name, None, true);
+        assert!(
+            last.status.success(),
+            "{point}: {}",
+            String::from_utf8_lossy(&last.stderr)
+        );
+        let s = json(&last.stdout);
+        assert_eq!(s["steps"], 80, "{point}");
+        assert_eq!(
+            (
+                figures(data.path(), &variant, &name),
+                losses(data.path(), &name)
+            ),
+            whole,
+            "{point} then {next}: the resumed run differs from the uninterrupted one"
+        );
+    }
+
+    // Killed before its first checkpoint was whole: --resume says so and starts nothing.
+    for point in ["train:step@5", "checkpoint:written@1"] {
+        let out = train("early", Some(point), false);
+        assert_eq!(out.status.code(), None, "{point}: killed");
+        dtzoo(data.path())
+            .args(["train", "--variant", v, "--name", "early", "--resume"])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("no checkpoint to resume from"));
+        assert!(
+            data.path().join("runs/train/early/log.jsonl").exists(),
+            "{point}: the refused resume removed nothing"
+        );
+        fs::remove_dir_all(data.path().join("runs/train/early")).unwrap();
+    }
+
+    // A SIGKILL from outside, at some moment of the run, then resumed.
+    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
+    let mut child = std::process::Command::new(&bin)
+        .arg("--data-dir")
+        .arg(data.path())
+        .args(["train", "--variant", v, "--name", "outside", "--json"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let ckpt = data.path().join("runs/train/outside/checkpoint");
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let generation = || {
+        fs::read_dir(&ckpt).ok().and_then(|d| {
+            d.flatten()
+                .map(|e| e.file_name().into_string().unwrap())
+                .find(|n| n.starts_with("step-") && !n.ends_with(".tmp"))
+        })
+    };
+    while generation().is_none() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let out = train("outside", None, true);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = json(&out.stdout);
+    assert!(
+        s["steps_run"].as_u64().unwrap() < 80,
+        "resumed, not started again"
+    );
+    assert_eq!(
+        (
+            figures(data.path(), &variant, "outside"),
+            losses(data.path(), "outside")
+        ),
+        whole
+    );
+}
+
+#[test]
+fn ctrl_c_checkpoints_prints_the_resume_command_and_exits_130() {
+    let data = tiny_data();
+    let variant = resumable_variant(data.path());
+    let text = fs::read_to_string(&variant)
+        .unwrap()
+        .replace("steps = 80", "steps = 300");
     fs::write(&variant, text).unwrap();
     let v = variant.to_str().unwrap();
     dtzoo(data.path())
         .args(["train", "--variant", v, "--name", "whole", "--json"])
         .assert()
         .success();
-
-    // The same run, killed once its first checkpoint is on disk, then resumed.
     let bin = assert_cmd::cargo::cargo_bin("dtzoo");
-    let mut child = std::process::Command::new(&bin)
+    let child = std::process::Command::new(&bin)
         .arg("--data-dir")
         .arg(data.path())
-        .args(["train", "--variant", v, "--name", "cut", "--json"])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .args(["train", "--variant", v, "--name", "ctrl-c", "--force"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let state = data.path().join("runs/train/cut/checkpoint/state.json");
+    let log = data.path().join("runs/train/ctrl-c/log.jsonl");
     let deadline = Instant::now() + Duration::from_secs(120);
-    while !state.exists() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(20));
+    while fs::metadata(&log).map_or(true, |m| m.len() == 0) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(5));
     }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    let saved: Value = serde_json::from_str(&fs::read_to_string(&state).unwrap()).unwrap();
-    let at = saved["step"].as_u64().unwrap();
-    assert!(at < 80, "killed before the end (at step {at})");
-    let out = dtzoo(data.path())
-        .args([
-            "train",
-            "--variant",
-            v,
-            "--name",
-            "cut",
-            "--resume",
-            "--json",
-        ])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let s = json(&out);
-    assert_eq!(s["steps_run"].as_u64().unwrap(), 80 - at);
-
-    // Same weights: the same validation loss to the last bit (the files differ in
-    // their parameter ids, which are drawn per process).
-    let device = Device::flex();
-    let resumable = Variant::read(&variant).unwrap();
-    let read = ReadOptions {
-        context: Some(resumable.model.context),
-        scheme: resumable.reward,
-        split: Split::All,
-        observation: resumable.model.observation,
-    };
-    let store = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
-    let figures = |name: &str| {
-        let (model, _) = checkpoint::load(
-            &data.path().join(format!("runs/train/{name}/final")),
-            Some(&resumable),
-            &device,
-        )
-        .unwrap();
-        evaluate(&model, &store, 16, usize::MAX, &device).unwrap()
-    };
-    assert_eq!(
-        figures("whole"),
-        figures("cut"),
-        "resumed weights differ from an uninterrupted run's"
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("resume with"), "{stderr}");
+    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
+    assert_eq!(command[0], "dtzoo");
+    assert!(command.contains(&"--resume"), "{command:?}");
+    assert!(
+        !command.contains(&"--force"),
+        "resuming must not start again: {command:?}"
     );
-    let losses = |name: &str| -> Vec<String> {
-        fs::read_to_string(data.path().join(format!("runs/train/{name}/log.jsonl")))
-            .unwrap()
-            .lines()
-            .map(|l| {
-                let v: Value = serde_json::from_str(l).unwrap();
-                format!("{} {} {}", v["kind"], v["step"], v["loss"])
-            })
-            .collect()
-    };
+    // The command it printed goes on from the step it stopped at (between two
+    // checkpoints), to the model an uninterrupted run makes.
+    let resumed = std::process::Command::new(&bin)
+        .args(&command[1..])
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    let s = json(&resumed.stdout);
+    let run = s["steps_run"].as_u64().unwrap();
+    assert!(0 < run && run < 300, "resumed after {run} steps");
     assert_eq!(
-        losses("whole"),
-        losses("cut"),
-        "the log holds each step once, as uninterrupted"
+        (
+            figures(data.path(), &variant, "ctrl-c"),
+            losses(data.path(), "ctrl-c")
+        ),
+        (
+            figures(data.path(), &variant, "whole"),
+            losses(data.path(), "whole")
+        )
     );
 }
 
@@ -370,7 +516,9 @@ fn bad_variants_stores_backends_and_checkpoints_exit_2() {
         .args(["train", "--variant", "tiny", "--steps", "20", "--json"])
         .assert()
         .success();
-    let weights = data.path().join("runs/train/tiny/checkpoint/model.bpk");
+    let weights = data
+        .path()
+        .join("runs/train/tiny/checkpoint/step-000000020/model.bpk");
     let bytes = fs::read(&weights).unwrap();
     fs::write(&weights, &bytes[..bytes.len() / 3]).unwrap();
     dtzoo(data.path())

@@ -310,7 +310,8 @@ impl ActingArgs {
                     model: self.llm_model.clone(),
                     key: std::env::var("OPENAI_API_KEY")
                         .ok()
-                        .filter(|k| !k.is_empty()),
+                        .filter(|k| !k.is_empty())
+                        .map(crate::llm::ApiKey::new),
                     timeout: Duration::from_secs_f64(self.llm_timeout.max(0.1)),
                     retries: self.llm_retries,
                     backoff: Duration::from_secs_f64(self.llm_backoff.max(0.0)),
@@ -532,6 +533,19 @@ pub(crate) fn evaluate_model(
         ))
     })?;
     bar.finish_and_clear();
+    if crate::interrupt::requested() {
+        let data = if data_dir == Path::new("data") {
+            String::new()
+        } else {
+            format!(
+                " --data-dir {}",
+                crate::interrupt::quote(&data_dir.display().to_string())
+            )
+        };
+        return Err(Failure::Interrupted {
+            resume: format!("dtzoo{data} eval --resume {run}"),
+        });
+    }
     store
         .finish(run, started.elapsed().as_secs_f64())
         .map_err(|e| Failure::Work(e.into()))?;

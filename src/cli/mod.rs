@@ -104,6 +104,9 @@ pub enum Failure {
     Work(anyhow::Error),
     /// The work failed (exit 1) and its report still goes to stdout (`--json`).
     Reported(Output, anyhow::Error),
+    /// Stopped by Ctrl-C (exit 130) after the write in flight; `resume` is the command
+    /// that goes on from there.
+    Interrupted { resume: String },
 }
 
 impl Failure {
@@ -111,12 +114,19 @@ impl Failure {
         match self {
             Failure::Input(_) => 2,
             Failure::Work(_) | Failure::Reported(..) => 1,
+            Failure::Interrupted { .. } => i32::from(crate::interrupt::EXIT_CODE),
         }
     }
 
-    pub fn error(&self) -> &anyhow::Error {
+    /// What goes to stderr.
+    pub fn message(&self) -> String {
         match self {
-            Failure::Input(e) | Failure::Work(e) | Failure::Reported(_, e) => e,
+            Failure::Input(e) | Failure::Work(e) | Failure::Reported(_, e) => {
+                format!("error: {e:#}")
+            }
+            Failure::Interrupted { resume } => {
+                format!("interrupted: what was done is saved; resume with\n  {resume}")
+            }
         }
     }
 

@@ -38,9 +38,9 @@ pub struct CollectArgs {
     /// Store file [default: DATA_DIR/stores/RECIPE.db].
     #[arg(long)]
     db: Option<PathBuf>,
-    /// Instances solved at once.
-    #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
-    jobs: usize,
+    /// Instances solved at once [default: the cores this process may use].
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
     /// Seconds per instance [default: the recipe's time_limit, else 1].
     #[arg(long)]
     time_limit: Option<f64>,
@@ -69,6 +69,18 @@ pub enum StoreCommand {
     Stats(StatsArgs),
     /// Join stores of one recipe (e.g. the parts of a --shard job array).
     Merge(MergeArgs),
+    /// Check a store: SQLite's integrity, then every trajectory against its instance,
+    /// its digest and a replay through the simulator (exit 1 naming what is wrong).
+    Check(CheckArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    #[arg(long)]
+    db: PathBuf,
+    /// Print one JSON document: counts, fingerprint and the problems found.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -102,6 +114,10 @@ fn store_failure(e: StoreError) -> Failure {
     match e {
         StoreError::Bad { .. } => Failure::Input(e.into()),
         StoreError::Sqlite { .. } => Failure::Work(e.into()),
+        // The same command, less a --force that would start the store again, resumes.
+        StoreError::Interrupted { .. } => Failure::Interrupted {
+            resume: crate::interrupt::command_line(|args| args.retain(|a| a != "--force")),
+        },
     }
 }
 
@@ -115,6 +131,13 @@ fn parse_shard(text: &str) -> Result<(usize, usize), Failure> {
             "--shard {text:?}: give K/N with 1 <= K <= N"
         ))),
     }
+}
+
+/// `--jobs`, or the cores this process may use (a CPU set included).
+fn jobs(given: Option<usize>) -> usize {
+    given
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .max(1)
 }
 
 /// The expert `--expert` names (`own` is no expert: it is for `--from-run` only).
@@ -151,7 +174,7 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
     let opts = CollectOptions {
         db,
         expert: a.expert,
-        jobs: a.jobs.max(1),
+        jobs: jobs(a.jobs),
         time_limit: a.time_limit,
         shard,
         force: a.force,
@@ -215,7 +238,7 @@ fn relabel(a: CollectArgs, run: i64, data_dir: &Path) -> Result<Output, Failure>
         every,
         limit: a.limit,
         successes: a.successes,
-        jobs: a.jobs.max(1),
+        jobs: jobs(a.jobs),
         time_limit: a.time_limit.unwrap_or(1.0),
         obs_size,
         context,
@@ -266,6 +289,30 @@ pub fn run(cmd: StoreCommand) -> Result<Output, Failure> {
                 }
                 t
             })
+        }
+        StoreCommand::Check(a) => {
+            let r = store::check(&a.db).map_err(store_failure)?;
+            let out = output(a.json, &r, || {
+                format!(
+                    "{}: {} instances, {} trajectories, {} replayed; fingerprint {}",
+                    r.db.display(),
+                    r.instances,
+                    r.trajectories,
+                    r.replayed,
+                    r.fingerprint.as_deref().unwrap_or("none")
+                )
+            })?;
+            if r.ok() {
+                return Ok(out);
+            }
+            let mut why = format!("{}: {} problems", r.db.display(), r.problem_count);
+            for p in &r.problems {
+                why += &format!("\n  {p}");
+            }
+            if r.problem_count > r.problems.len() {
+                why += &format!("\n  ... and {} more", r.problem_count - r.problems.len());
+            }
+            Err(Failure::Reported(out, anyhow!(why)))
         }
         StoreCommand::Merge(a) => {
             let r = store::merge(&a.out, &a.inputs, a.force).map_err(store_failure)?;

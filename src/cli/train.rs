@@ -51,6 +51,14 @@ pub struct TrainArgs {
 
 fn train_failure(e: TrainError) -> Failure {
     match e {
+        TrainError::Interrupted { .. } => Failure::Interrupted {
+            resume: crate::interrupt::command_line(|args| {
+                args.retain(|a| a != "--force");
+                if !args.iter().any(|a| a == "--resume") {
+                    args.push("--resume".into());
+                }
+            }),
+        },
         TrainError::Io { .. } => Failure::Work(e.into()),
         TrainError::Store(crate::store::StoreError::Sqlite { .. }) => Failure::Work(e.into()),
         _ => Failure::Input(e.into()),

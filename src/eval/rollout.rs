@@ -603,7 +603,8 @@ pub fn evaluate(
                 let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
                     .with_window(acting.window)
                     .with_clock(acting.clock);
-                loop {
+                // After Ctrl-C no new wave starts; the ones in flight end and are stored.
+                while !crate::interrupt::requested() {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(wave) = waves.get(i) else { break };
                     let r = play_wave(wave, &mut policy, acting, config.obs_size, steer)

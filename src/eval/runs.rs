@@ -155,18 +155,25 @@ impl RunStore {
             path: path.to_path_buf(),
             source,
         };
-        let conn = Connection::open(path).map_err(at)?;
+        let mut conn = Connection::open(path).map_err(at)?;
+        // Several `eval` processes may share the store: each waits for the other's
+        // transaction instead of failing on a lock.
+        conn.busy_timeout(std::time::Duration::from_secs(60))
+            .map_err(at)?;
         conn.pragma_update(None, "journal_mode", "WAL")
             .map_err(at)?;
         conn.pragma_update(None, "foreign_keys", "ON").map_err(at)?;
-        conn.execute_batch(SCHEMA).map_err(at)?;
-        let version: Option<i64> = conn
+        let tx = conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(at)?;
+        tx.execute_batch(SCHEMA).map_err(at)?;
+        let version: Option<i64> = tx
             .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
             .optional()
             .map_err(at)?;
         match version {
             None => {
-                conn.execute(
+                tx.execute(
                     "INSERT INTO schema_version VALUES (?1)",
                     [RUNS_SCHEMA_VERSION],
                 )
@@ -182,6 +189,7 @@ impl RunStore {
                 });
             }
         }
+        tx.commit().map_err(at)?;
         Ok(RunStore {
             conn,
             path: path.to_path_buf(),
@@ -225,7 +233,10 @@ impl RunStore {
             path: path.clone(),
             source,
         };
-        let tx = self.conn.transaction().map_err(at)?;
+        let tx = self
+            .conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(at)?;
         for e in episodes {
             let inst = &suite[e.index];
             let changed = {

@@ -1,26 +1,51 @@
 //! An async client for OpenAI chat completions (`POST {base_url}/chat/completions`):
-//! time-outs, retries with exponential back-off on 429 and 5xx (honouring
-//! Retry-After), a concurrency limit, token counts.
+//! time-outs, retries with jittered exponential back-off on 429 and 5xx (honouring
+//! Retry-After), a concurrency limit, token counts, JSON mode where the server has it.
 
 use super::cache::Cached;
 use super::prompt::Messages;
+use super::retry;
+use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
+use std::fmt;
 use std::sync::Arc;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, SystemTime};
 use thiserror::Error;
 use tokio::sync::Semaphore;
 
 pub const OPENAI: &str = "https://api.openai.com/v1";
 
+/// An API key: sent in the Authorization header and nowhere else; it prints as
+/// `[redacted]`, so no log, report or error can carry it.
+#[derive(Clone, PartialEq, Eq)]
+pub struct ApiKey(String);
+
+impl ApiKey {
+    pub fn new(key: String) -> ApiKey {
+        ApiKey(key)
+    }
+
+    fn expose(&self) -> &str {
+        &self.0
+    }
+}
+
+impl fmt::Debug for ApiKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("[redacted]")
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct ClientConfig {
     pub base_url: String,
     pub model: String,
-    pub key: Option<String>,
+    pub key: Option<ApiKey>,
     pub timeout: Duration,
     /// Retries after the first attempt (429, 5xx, time-outs, connection errors).
     pub retries: u32,
-    /// The first back-off; doubled at each retry (capped at 30 s).
+    /// The first back-off; doubled at each retry (capped at 30 s), jittered.
     pub backoff: Duration,
     pub concurrency: usize,
     pub temperature: f32,
@@ -90,6 +115,9 @@ pub struct ChatClient {
     http: reqwest::Client,
     config: ClientConfig,
     limit: Arc<Semaphore>,
+    /// Whether requests ask for `response_format: json_object`: until a server
+    /// refuses the field once.
+    json_mode: Arc<AtomicBool>,
 }
 
 impl ChatClient {
@@ -109,6 +137,7 @@ impl ChatClient {
         Ok(ChatClient {
             http,
             limit: Arc::new(Semaphore::new(config.concurrency.max(1))),
+            json_mode: Arc::new(AtomicBool::new(true)),
             config,
         })
     }
@@ -117,7 +146,13 @@ impl ChatClient {
         &self.config
     }
 
-    /// The request body for `messages` (what the cache keys on).
+    /// Whether requests still ask for JSON mode.
+    pub fn json_mode(&self) -> bool {
+        self.json_mode.load(Ordering::Relaxed)
+    }
+
+    /// The request body for `messages` (what the cache keys on: the JSON mode is added
+    /// when sending, so a reply cached with or without it serves both).
     pub fn body(&self, messages: &Messages) -> Value {
         json!({
             "model": self.config.model,
@@ -156,20 +191,27 @@ impl ChatClient {
             "{}/chat/completions",
             self.config.base_url.trim_end_matches('/')
         );
-        let mut wait = self.config.backoff;
         let attempts = self.config.retries + 1;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(clock_seed());
         let mut last_status = None;
         let mut last = String::new();
-        for attempt in 1..=attempts {
-            let mut req = self.http.post(&url).json(body);
+        let mut attempt = 0;
+        while attempt < attempts {
+            attempt += 1;
+            let json_mode = self.json_mode();
+            let mut sent = body.clone();
+            if json_mode {
+                sent["response_format"] = json!({"type": "json_object"});
+            }
+            let mut req = self.http.post(&url).json(&sent);
             if let Some(key) = &self.config.key {
-                req = req.bearer_auth(key);
+                req = req.bearer_auth(key.expose());
             }
             let mut retry_after = None;
             match req.send().await {
                 Err(e) => {
                     last_status = None;
-                    last = e.to_string();
+                    last = e.without_url().to_string();
                 }
                 Ok(resp) => {
                     let status = resp.status().as_u16();
@@ -177,9 +219,7 @@ impl ChatClient {
                         .headers()
                         .get(reqwest::header::RETRY_AFTER)
                         .and_then(|v| v.to_str().ok())
-                        .and_then(|v| v.trim().parse::<f64>().ok())
-                        .filter(|s| s.is_finite() && *s >= 0.0)
-                        .map(|s| Duration::from_secs_f64(s.min(120.0)));
+                        .and_then(|v| retry::retry_after(v, SystemTime::now()));
                     let text = resp.text().await.unwrap_or_default();
                     match status {
                         200..=299 => return parse_reply(&url, &text),
@@ -189,6 +229,13 @@ impl ChatClient {
                                 status,
                                 body: short(&text),
                             });
+                        }
+                        400 | 422 if json_mode && rejects_json_mode(&text) => {
+                            // Not the request's fault: the same again without the field,
+                            // and no later request asks for it.
+                            self.json_mode.store(false, Ordering::Relaxed);
+                            attempt -= 1;
+                            continue;
                         }
                         400 | 413
                             if text.contains("context_length")
@@ -215,8 +262,9 @@ impl ChatClient {
                 }
             }
             if attempt < attempts {
-                tokio::time::sleep(retry_after.unwrap_or(wait)).await;
-                wait = (wait * 2).min(Duration::from_secs(30));
+                let wait = retry_after
+                    .unwrap_or_else(|| retry::backoff(self.config.backoff, attempt, rng.random()));
+                tokio::time::sleep(wait).await;
             }
         }
         Err(match last_status {
@@ -233,6 +281,19 @@ impl ChatClient {
             },
         })
     }
+}
+
+/// Whether a 400 or 422 answer says that the server has no `response_format`.
+fn rejects_json_mode(text: &str) -> bool {
+    text.contains("response_format") || text.contains("json_object")
+}
+
+/// A seed for the jitter that differs between processes and calls.
+fn clock_seed() -> u64 {
+    SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+        ^ u64::from(std::process::id()).rotate_left(32)
 }
 
 fn short(text: &str) -> String {

@@ -7,7 +7,8 @@ pub mod cache;
 pub mod client;
 pub mod parse;
 pub mod prompt;
+mod retry;
 pub mod steer;
 
-pub use client::{ChatClient, ClientConfig, LlmError};
+pub use client::{ApiKey, ChatClient, ClientConfig, LlmError};
 pub use steer::{Answer, LlmSteer, OracleSteer, Query, Steer, SteerError, Takeover, Tally};

@@ -102,6 +102,12 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
     })
 }
 
+/// The store's fingerprint: a content hash of its trajectories ([`super::digest`]).
+pub fn fingerprint(path: &Path) -> Result<String, StoreError> {
+    let conn = schema::open(path, true)?;
+    super::digest::fingerprint(&conn, path)
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct MergeReport {
     pub out: PathBuf,
@@ -172,12 +178,10 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
             experts.push(e);
         }
     }
-    for suffix in ["", "-wal", "-shm"] {
-        let p = PathBuf::from(format!("{}{suffix}", out.display()));
-        if p.exists() {
-            std::fs::remove_file(&p).map_err(|e| StoreError::bad(&p, e.to_string()))?;
-        }
-    }
+    // Into a file beside `out`, renamed over it once whole: a failed or killed merge
+    // leaves `out` as it was.
+    let partial = PathBuf::from(format!("{}.partial", out.display()));
+    remove_store_files(&partial)?;
     meta.push(("expert", experts.join(",")));
     meta.push((
         "merged_from",
@@ -187,7 +191,30 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
             .collect::<Vec<_>>()
             .join("\n"),
     ));
-    let mut conn = schema::create(out, &meta)?;
+    let (instances, duplicates) = merge_into(&partial, &meta, inputs)?;
+    crate::fault::point("merge:partial");
+    remove_store_files(out)?;
+    std::fs::rename(&partial, out).map_err(|e| StoreError::bad(out, e.to_string()))?;
+    Ok(MergeReport {
+        out: out.to_path_buf(),
+        inputs: inputs.len(),
+        instances,
+        duplicates,
+    })
+}
+
+fn remove_store_files(path: &Path) -> Result<(), StoreError> {
+    schema::remove_files(path).map_err(|e| StoreError::bad(path, e.to_string()))
+}
+
+/// Writes the merged store to `out` and closes it (its WAL folded in); returns its
+/// instances and the duplicates left out.
+fn merge_into(
+    out: &Path,
+    meta: &[(&str, String)],
+    inputs: &[PathBuf],
+) -> Result<(u64, u64), StoreError> {
+    let mut conn = schema::create(out, meta)?;
     let mut duplicates = 0;
     for input in inputs {
         conn.execute(
@@ -205,8 +232,8 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
                                          runtime_ms, steps, success, instance)
                  SELECT key, name, width, height, agents, obstacles, status, reason, expert, soc, makespan, runtime_ms, steps,
                         success, instance FROM part.instances WHERE key IN (SELECT key FROM fresh) ORDER BY id;
-             INSERT INTO main.trajectories (instance_id, agent, length, actions, events, observations)
-                 SELECT m.id, t.agent, t.length, t.actions, t.events, t.observations
+             INSERT INTO main.trajectories (instance_id, agent, length, actions, events, observations, digest)
+                 SELECT m.id, t.agent, t.length, t.actions, t.events, t.observations, t.digest
                  FROM part.trajectories t JOIN part.instances s ON t.instance_id = s.id JOIN main.instances m ON m.key = s.key
                  WHERE s.key IN (SELECT key FROM fresh) ORDER BY t.id;",
         )
@@ -222,10 +249,10 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
     let instances: i64 = conn
         .query_row("SELECT COUNT(*) FROM instances", [], |r| r.get(0))
         .at(out)?;
-    Ok(MergeReport {
-        out: out.to_path_buf(),
-        inputs: inputs.len(),
-        instances: instances as u64,
-        duplicates,
-    })
+    conn.pragma_update(None, "journal_mode", "DELETE").at(out)?;
+    conn.close().map_err(|(_, e)| StoreError::Sqlite {
+        path: out.to_path_buf(),
+        source: e,
+    })?;
+    Ok((instances as u64, duplicates))
 }

@@ -2,6 +2,7 @@
 //! plans do in the simulator. One transaction per instance: a run killed at any moment
 //! loses at most the instances in flight, and rerunning the same command resumes.
 
+use super::digest;
 use super::recipe::{InstanceSpec, Recipe};
 use super::record::{Episode, record};
 use super::schema::{self, Context, StoreError};
@@ -40,7 +41,8 @@ pub struct CollectReport {
     pub expert: String,
     /// Instances of the recipe (of this shard).
     pub instances: usize,
-    /// Already in the store when the run began.
+    /// Already in the store: when the run began, or stored meanwhile by another
+    /// `collect` on the same store.
     pub resumed: usize,
     pub solved: usize,
     pub failed: usize,
@@ -73,63 +75,65 @@ fn prepare(
     skipped: &[String],
 ) -> Result<Connection, StoreError> {
     let path = opts.db.as_path();
-    if path.exists() {
-        if opts.force {
-            for suffix in ["", "-wal", "-shm"] {
-                let p = PathBuf::from(format!("{}{suffix}", path.display()));
-                if p.exists() {
-                    std::fs::remove_file(&p).map_err(|e| StoreError::bad(&p, e.to_string()))?;
-                }
-            }
-        } else {
-            let conn = schema::open(path, false)?;
-            let same = |key: &str, want: &str| -> Result<(), StoreError> {
-                match schema::meta(&conn, path, key)? {
-                    Some(v) if v == want => Ok(()),
-                    Some(v) => Err(StoreError::bad(
-                        path,
-                        format!(
-                            "holds {key} {:?}, not {want:?}; give --force to start it again",
-                            first_line(&v)
-                        ),
-                    )),
-                    None => Err(StoreError::bad(
-                        path,
-                        format!("has no `{key}` in its meta table"),
-                    )),
-                }
-            };
-            same("recipe_name", &recipe.name)?;
-            same("recipe", &recipe.text)?;
-            same("expert", &opts.expert)?;
-            return Ok(conn);
+    if opts.force {
+        schema::remove_files(path).map_err(|e| StoreError::bad(path, e.to_string()))?;
+    }
+    let conn = if path.exists() {
+        schema::open(path, false)?
+    } else {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| StoreError::bad(dir, e.to_string()))?;
         }
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| StoreError::bad(dir, e.to_string()))?;
-    }
+        schema::create(path, &new_meta(recipe, opts, skipped))?
+    };
+    // Also where this process made the store: another may have made it just before.
+    let same = |key: &str, want: &str| -> Result<(), StoreError> {
+        match schema::meta(&conn, path, key)? {
+            Some(v) if v == want => Ok(()),
+            Some(v) => Err(StoreError::bad(
+                path,
+                format!(
+                    "holds {key} {:?}, not {want:?}; give --force to start it again",
+                    first_line(&v)
+                ),
+            )),
+            None => Err(StoreError::bad(
+                path,
+                format!("has no `{key}` in its meta table"),
+            )),
+        }
+    };
+    same("recipe_name", &recipe.name)?;
+    same("recipe", &recipe.text)?;
+    same("expert", &opts.expert)?;
+    Ok(conn)
+}
+
+/// The meta table of a new store of `recipe`.
+fn new_meta(
+    recipe: &Recipe,
+    opts: &CollectOptions,
+    skipped: &[String],
+) -> Vec<(&'static str, String)> {
     let created = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0);
-    schema::create(
-        path,
-        &[
-            ("recipe_name", recipe.name.clone()),
-            ("recipe", recipe.text.clone()),
-            ("expert", opts.expert.clone()),
-            ("context", recipe.context.to_string()),
-            ("obs_size", recipe.obs_size.to_string()),
-            ("max_steps", recipe.max_steps.to_string()),
-            ("trim_after_arrival", recipe.trim_after_arrival.to_string()),
-            (
-                "skipped",
-                serde_json::to_string(skipped).unwrap_or_default(),
-            ),
-            ("created_unix", created.to_string()),
-            ("dtzoo_version", env!("CARGO_PKG_VERSION").to_string()),
-        ],
-    )
+    vec![
+        ("recipe_name", recipe.name.clone()),
+        ("recipe", recipe.text.clone()),
+        ("expert", opts.expert.clone()),
+        ("context", recipe.context.to_string()),
+        ("obs_size", recipe.obs_size.to_string()),
+        ("max_steps", recipe.max_steps.to_string()),
+        ("trim_after_arrival", recipe.trim_after_arrival.to_string()),
+        (
+            "skipped",
+            serde_json::to_string(skipped).unwrap_or_default(),
+        ),
+        ("created_unix", created.to_string()),
+        ("dtzoo_version", env!("CARGO_PKG_VERSION").to_string()),
+    ]
 }
 
 pub(super) fn first_line(s: &str) -> String {
@@ -174,14 +178,25 @@ fn run_one(spec: &InstanceSpec, recipe: &Recipe, expert: &dyn Expert, budget: &B
     }
 }
 
-/// Writes one instance and its trajectories in one transaction.
+/// What [`write`] did with an outcome.
+pub(super) enum Stored {
+    /// The instance and this many trajectories.
+    Written(usize),
+    /// Another process stored the same instance first: nothing was written.
+    AlreadyThere,
+}
+
+/// Writes one instance and its trajectories in one transaction; an instance another
+/// process (a second `collect` on the same store) wrote first is left as it is.
 pub(super) fn write(
     conn: &mut Connection,
     path: &Path,
     expert: &str,
     o: &Outcome,
-) -> Result<usize, StoreError> {
-    let tx = conn.transaction().at(path)?;
+) -> Result<Stored, StoreError> {
+    let tx = conn
+        .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+        .at(path)?;
     let (status, reason, soc, makespan, runtime, steps, success) = match &o.result {
         Ok((sol, ep)) => (
             "solved",
@@ -194,16 +209,21 @@ pub(super) fn write(
         ),
         Err(why) => ("failed", Some(why.as_str()), None, None, None, 0, false),
     };
-    tx.execute(
-        "INSERT INTO instances (key, name, width, height, agents, obstacles, status, reason, expert, soc, makespan,
+    let inserted = tx
+        .execute(
+            "INSERT INTO instances (key, name, width, height, agents, obstacles, status, reason, expert, soc, makespan,
                                 runtime_ms, steps, success, instance)
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)",
-        params![
-            o.key, o.name, o.width, o.height, o.agents as i64, o.obstacles as i64, status, reason, expert, soc, makespan,
-            runtime, steps, success, o.instance
-        ],
-    )
-    .at(path)?;
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15)
+         ON CONFLICT (key) DO NOTHING",
+            params![
+                o.key, o.name, o.width, o.height, o.agents as i64, o.obstacles as i64, status, reason, expert, soc,
+                makespan, runtime, steps, success, o.instance
+            ],
+        )
+        .at(path)?;
+    if inserted == 0 {
+        return Ok(Stored::AlreadyThere); // the transaction rolls back on drop
+    }
     let id = tx.last_insert_rowid();
     if o.first_step > 0 {
         tx.execute(
@@ -216,11 +236,19 @@ pub(super) fn write(
     if let Ok((_, ep)) = &o.result {
         let mut insert = tx
             .prepare_cached(
-                "INSERT INTO trajectories (instance_id, agent, length, actions, events, observations)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+                "INSERT INTO trajectories (instance_id, agent, length, actions, events, observations, digest)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
             )
             .at(path)?;
         for tr in ep.trajectories.iter().filter(|t| !t.is_empty()) {
+            let d = digest::trajectory(&digest::Parts {
+                key: &o.key,
+                first_step: o.first_step,
+                agent: tr.agent,
+                actions: &tr.actions,
+                events: &tr.events,
+                observations: &tr.observations,
+            });
             insert
                 .execute(params![
                     id,
@@ -228,14 +256,15 @@ pub(super) fn write(
                     tr.len() as i64,
                     tr.actions,
                     tr.events,
-                    tr.observations
+                    tr.observations,
+                    &d[..]
                 ])
                 .at(path)?;
             written += 1;
         }
     }
     tx.commit().at(path)?;
-    Ok(written)
+    Ok(Stored::Written(written))
 }
 
 /// Keys of the instances a store holds: what a rerun skips.
@@ -252,6 +281,8 @@ pub(super) struct Written {
     pub solved: usize,
     pub failed: usize,
     pub trajectories: usize,
+    /// Outcomes another process had stored first (kept as that process wrote them).
+    pub elsewhere: usize,
 }
 
 /// Solves `todo` on `jobs` threads with `solve` and writes each outcome as it arrives,
@@ -287,6 +318,7 @@ pub(super) fn solve_all<T: Sync>(
         solved: 0,
         failed: 0,
         trajectories: 0,
+        elsewhere: 0,
     };
     let mut write_error = None;
     let stop = AtomicBool::new(false);
@@ -303,7 +335,7 @@ pub(super) fn solve_all<T: Sync>(
         });
         for outcome in rx {
             match write(conn, path, expert, &outcome) {
-                Ok(n) => {
+                Ok(Stored::Written(n)) => {
                     w.trajectories += n;
                     if outcome.result.is_ok() {
                         w.solved += 1
@@ -311,16 +343,24 @@ pub(super) fn solve_all<T: Sync>(
                         w.failed += 1
                     }
                 }
+                Ok(Stored::AlreadyThere) => w.elsewhere += 1,
                 Err(e) => {
                     write_error = Some(e);
                     stop.store(true, Ordering::Relaxed);
                     break;
                 }
             }
-            let done = w.solved + w.failed;
+            let done = w.solved + w.failed + w.elsewhere;
             let rate = done as f64 / started.elapsed().as_secs_f64().max(1e-9);
             bar.set_message(format!("{} failed, {rate:.1}/s", w.failed));
             bar.inc(1);
+            if crate::interrupt::requested() {
+                write_error = Some(StoreError::Interrupted {
+                    path: path.to_path_buf(),
+                });
+                stop.store(true, Ordering::Relaxed);
+                break;
+            }
         }
     });
     bar.finish_and_clear();
@@ -363,6 +403,7 @@ pub fn collect(
         |spec| run_one(spec, recipe, expert, &budget),
     )?;
     let (solved, failed, trajectories) = (w.solved, w.failed, w.trajectories);
+    let resumed = resumed + w.elsewhere;
     let seconds = started.elapsed().as_secs_f64();
     Ok(CollectReport {
         db: opts.db.clone(),

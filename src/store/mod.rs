@@ -1,15 +1,18 @@
 //! The SQLite trajectory store: recipes, collection, and reading chunks for training.
 
 mod admin;
+mod check;
 mod chunk;
 mod collect;
 mod dataset;
+mod digest;
 pub mod recipe;
 mod record;
 mod relabel;
 mod schema;
 
-pub use admin::{MergeReport, StoreStats, merge, stats};
+pub use admin::{MergeReport, StoreStats, fingerprint, merge, stats};
+pub use check::{CheckReport, check};
 pub use chunk::{Chunk, ReadOptions, Split, TrajectoryStore};
 pub use collect::{CollectOptions, CollectReport, collect};
 pub use dataset::{ChunkDataset, DtBatch, DtBatcher};

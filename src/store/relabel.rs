@@ -301,7 +301,7 @@ pub fn relabel(
         episodes,
         failed_episodes,
         states: states.len(),
-        resumed,
+        resumed: resumed + w.elsewhere,
         solved: w.solved,
         failed: w.failed,
         trajectories: w.trajectories,

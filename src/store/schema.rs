@@ -4,13 +4,17 @@
 //! - `meta(key, value)`: recipe (name and text), expert, context K, observation size.
 //! - `instances`: one row per recipe instance, solved or failed (with its reason).
 //! - `trajectories`: one row per agent of a solved instance: its actions, step events
-//!   and packed observations as blobs, one entry per step.
+//!   and packed observations as blobs, one entry per step, and their SHA-256 (`digest`,
+//!   see [`super::digest`]).
+//!
+//! Version 1 had no `digest`; opening such a store adds the column and fills it, in
+//! one transaction, and marks the store version 2.
 
 use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-pub const SCHEMA_VERSION: i64 = 1;
+pub const SCHEMA_VERSION: i64 = 2;
 
 const SCHEMA: &str = "
 CREATE TABLE schema_version (version INTEGER NOT NULL);
@@ -41,6 +45,7 @@ CREATE TABLE trajectories (
     actions BLOB NOT NULL,
     events BLOB NOT NULL,
     observations BLOB NOT NULL,
+    digest BLOB NOT NULL,
     UNIQUE (instance_id, agent)
 );
 ";
@@ -75,6 +80,9 @@ pub enum StoreError {
         path: PathBuf,
         source: rusqlite::Error,
     },
+    /// Stopped by Ctrl-C; every transaction that began has ended.
+    #[error("{}: interrupted", path.display())]
+    Interrupted { path: PathBuf },
 }
 
 impl StoreError {
@@ -101,53 +109,87 @@ impl<T> Context<T> for rusqlite::Result<T> {
 }
 
 fn tune(conn: &Connection, path: &Path) -> Result<(), StoreError> {
+    // Another process may hold the store (two `collect`s on one file): wait for it.
+    conn.busy_timeout(std::time::Duration::from_secs(30))
+        .at(path)?;
     // WAL: a reader never waits for the writer, and a transaction is all or nothing
     // even if the process is killed (NORMAL sync is durable against that).
     conn.pragma_update(None, "journal_mode", "WAL").at(path)?;
     conn.pragma_update(None, "synchronous", "NORMAL").at(path)?;
-    conn.busy_timeout(std::time::Duration::from_secs(30))
-        .at(path)?;
+    conn.pragma_update(None, "foreign_keys", "ON").at(path)?;
     Ok(())
 }
 
-/// A new, empty store at `path` (which must not exist).
+/// A new store at `path` with `meta`. It is made whole under a temporary name and
+/// linked into place, so no process ever opens a store half made; where another
+/// process linked its store first (two `collect`s started at once), that store is
+/// opened instead and its meta is left as it is, for the caller to compare.
 pub fn create(path: &Path, meta: &[(&str, String)]) -> Result<Connection, StoreError> {
-    let conn = Connection::open(path).at(path)?;
+    let tmp = PathBuf::from(format!("{}.new-{}", path.display(), std::process::id()));
+    let fail = |e: std::io::Error| StoreError::bad(path, e.to_string());
+    remove_files(&tmp).map_err(fail)?;
+    let made = fill_new(&tmp, meta).and_then(|()| match std::fs::hard_link(&tmp, path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+        // A file system without hard links: a rename, which only this race could clobber.
+        Err(_) if !path.exists() => std::fs::rename(&tmp, path).map_err(fail),
+        Err(e) => Err(fail(e)),
+    });
+    remove_files(&tmp).map_err(fail)?;
+    made?;
+    open(path, false)
+}
+
+/// Writes the schema and `meta` into a new file and closes it (WAL folded in).
+fn fill_new(path: &Path, meta: &[(&str, String)]) -> Result<(), StoreError> {
+    let mut conn = Connection::open(path).at(path)?;
     tune(&conn, path)?;
-    conn.execute_batch(SCHEMA).at(path)?;
-    conn.execute(
+    let tx = conn.transaction().at(path)?;
+    tx.execute_batch(SCHEMA).at(path)?;
+    tx.execute(
         "INSERT INTO schema_version (version) VALUES (?1)",
         params![SCHEMA_VERSION],
     )
     .at(path)?;
     for (k, v) in meta {
-        conn.execute(
+        tx.execute(
             "INSERT INTO meta (key, value) VALUES (?1, ?2)",
             params![k, v],
         )
         .at(path)?;
     }
-    Ok(conn)
+    tx.commit().at(path)?;
+    conn.close().map_err(|(_, source)| StoreError::Sqlite {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
-/// Opens an existing store, checking that it is one, of this schema version.
+/// Removes a store file and its WAL and shared-memory files, where they exist.
+pub fn remove_files(path: &Path) -> std::io::Result<()> {
+    for suffix in ["", "-wal", "-shm"] {
+        let p = PathBuf::from(format!("{}{suffix}", path.display()));
+        match std::fs::remove_file(&p) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// Opens an existing store, checking that it is one, of this schema version (an older
+/// version is migrated first, which needs write access).
 pub fn open(path: &Path, read_only: bool) -> Result<Connection, StoreError> {
     if !path.is_file() {
         return Err(StoreError::bad(path, "no such store"));
     }
-    let flags = if read_only {
-        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX
-    } else {
-        OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX
-    };
-    let conn = Connection::open_with_flags(path, flags).at(path)?;
-    let version: Option<i64> = conn
-        .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
-        .optional()
-        .map_err(|e| StoreError::bad(path, format!("not a dtzoo trajectory store ({e})")))?;
-    match version {
-        Some(SCHEMA_VERSION) => {}
-        Some(v) => {
+    if version(&connect(path, true)?, path)? < SCHEMA_VERSION {
+        migrate(path)?;
+    }
+    let conn = connect(path, read_only)?;
+    match version(&conn, path)? {
+        SCHEMA_VERSION => {}
+        v => {
             return Err(StoreError::bad(
                 path,
                 format!(
@@ -155,17 +197,52 @@ pub fn open(path: &Path, read_only: bool) -> Result<Connection, StoreError> {
                 ),
             ));
         }
-        None => {
-            return Err(StoreError::bad(
-                path,
-                "not a dtzoo trajectory store (no schema version)",
-            ));
-        }
     }
-    if !read_only {
+    if read_only {
+        conn.pragma_update(None, "foreign_keys", "ON").at(path)?;
+    } else {
         tune(&conn, path)?;
     }
     Ok(conn)
+}
+
+fn connect(path: &Path, read_only: bool) -> Result<Connection, StoreError> {
+    let flags = if read_only {
+        OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX
+    } else {
+        OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX
+    };
+    Connection::open_with_flags(path, flags).at(path)
+}
+
+fn version(conn: &Connection, path: &Path) -> Result<i64, StoreError> {
+    conn.query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+        .optional()
+        .map_err(|e| StoreError::bad(path, format!("not a dtzoo trajectory store ({e})")))?
+        .ok_or_else(|| StoreError::bad(path, "not a dtzoo trajectory store (no schema version)"))
+}
+
+/// Brings a store of an older schema version to this one, in one transaction (a second
+/// process that migrates at the same time waits, then finds nothing to do).
+fn migrate(path: &Path) -> Result<(), StoreError> {
+    let mut conn = connect(path, false).map_err(|e| {
+        StoreError::bad(
+            path,
+            format!("an older store schema; migrating it needs write access ({e})"),
+        )
+    })?;
+    tune(&conn, path)?;
+    let tx = conn
+        .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+        .at(path)?;
+    if version(&tx, path)? == 1 {
+        tx.execute_batch("ALTER TABLE trajectories ADD COLUMN digest BLOB;")
+            .at(path)?;
+        super::digest::fill(&tx, path)?;
+        tx.execute("UPDATE schema_version SET version = 2", [])
+            .at(path)?;
+    }
+    tx.commit().at(path)
 }
 
 /// A value of the `meta` table.

@@ -2,6 +2,7 @@
 
 mod backend;
 pub mod checkpoint;
+mod snapshot;
 mod trainer;
 mod variant;
 

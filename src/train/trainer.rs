@@ -3,23 +3,23 @@
 
 use super::backend::Backend;
 use super::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
+use super::snapshot::{CommitError, Snapshots};
 use super::variant::Variant;
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{
     self, Chunk, DtBatch, DtBatcher, ReadOptions, Split, StoreError, TrajectoryStore,
 };
+use crate::{fault, interrupt};
 use burn::data::dataloader::batcher::Batcher;
 use burn::grad_clipping::GradientClippingConfig;
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::Device;
-use dtzoo_mapf::hash::FastHasher;
 use indicatif::{ProgressBar, ProgressStyle};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::hash::Hasher;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -36,6 +36,9 @@ pub enum TrainError {
     Input(String),
     #[error("{}: {problem}", path.display())]
     Io { path: PathBuf, problem: String },
+    /// Stopped by Ctrl-C after checkpointing `step`.
+    #[error("interrupted at step {step}, checkpointed")]
+    Interrupted { step: usize },
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
@@ -123,6 +126,20 @@ struct RunState {
     log_bytes: u64,
     /// Seconds spent training so far (all invocations).
     seconds: f64,
+    /// The logging window in progress (a checkpoint on Ctrl-C falls inside one).
+    #[serde(default)]
+    window: Window,
+}
+
+/// Sums over the steps since the last training line of the log.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct Window {
+    loss: f64,
+    correct: i64,
+    /// Real (not padded) steps predicted.
+    steps: usize,
+    /// Optimiser steps.
+    n: usize,
 }
 
 /// One line of log.jsonl.
@@ -145,21 +162,9 @@ enum LogLine {
     },
 }
 
-/// The store's identity: recipe, experts and contents (not its path).
+/// The store's identity: a content hash of its trajectories (not its path).
 pub fn store_fingerprint(db: &Path) -> Result<String, StoreError> {
-    let s = store::stats(db)?;
-    let mut h = FastHasher::default();
-    for part in [
-        s.recipe.as_str(),
-        &s.experts.join(","),
-        &s.instances.to_string(),
-        &s.trajectories.to_string(),
-        &s.steps.to_string(),
-    ] {
-        h.write(part.as_bytes());
-        h.write_u8(0);
-    }
-    Ok(format!("{:016x}", h.finish()))
+    store::fingerprint(db)
 }
 
 /// The chunk indices of step `step`: consecutive slices of one seeded permutation per
@@ -255,36 +260,40 @@ fn save_state(dir: &Path, state: &RunState) -> Result<(), TrainError> {
     std::fs::rename(&tmp, &path).map_err(|e| io(&path, e))
 }
 
-/// Saves weights, optimiser and state so that `--resume` continues exactly here.
+/// Saves weights, optimiser and state as a new generation of `snapshots`, so that
+/// `--resume` continues exactly here (see [`Snapshots`] for why a kill cannot hurt).
 fn checkpoint_all(
-    dir: &Path,
+    snapshots: &Snapshots,
     model: &DecisionTransformer,
     optim: &ModuleOptimizer,
     card: &Card,
     state: &RunState,
 ) -> Result<(), TrainError> {
-    // Into a fresh folder, then swapped in: a kill at any moment leaves either the old
-    // checkpoint or the new one, never a mix of weights and optimiser state.
-    let tmp = dir.with_extension("tmp");
-    if tmp.exists() {
-        std::fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+    let written = snapshots.commit(state.step, |dir: &Path| -> Result<(), TrainError> {
+        checkpoint::save(dir, &model.valid(), card)?;
+        fault::point("checkpoint:weights");
+        let optim_path = dir.join("optim.bpk");
+        optim.save(&optim_path).map_err(|e| io(&optim_path, e))?;
+        fault::point("checkpoint:optimizer");
+        save_state(dir, state)
+    });
+    match written {
+        Ok(_) => Ok(()),
+        Err(CommitError::Write(e)) => Err(e),
+        Err(CommitError::Io { path, source }) => Err(io(&path, source)),
     }
-    checkpoint::save(&tmp, &model.valid(), card)?;
-    let optim_path = tmp.join("optim.bpk");
-    optim.save(&optim_path).map_err(|e| io(&optim_path, e))?;
-    save_state(&tmp, state)?;
-    let old = dir.with_extension("old");
-    if dir.exists() {
-        if old.exists() {
-            std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
-        }
-        std::fs::rename(dir, &old).map_err(|e| io(dir, e))?;
-    }
-    std::fs::rename(&tmp, dir).map_err(|e| io(dir, e))?;
-    if old.exists() {
-        std::fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
-    }
-    Ok(())
+}
+
+/// The checkpoint `--resume` continues from: the newest generation, or a checkpoint
+/// folder of dtzoo before generations (its files directly in `RUN/checkpoint`).
+fn resumable(snapshots: &Snapshots, ckpt_dir: &Path) -> Result<Option<PathBuf>, TrainError> {
+    let latest = snapshots.latest().map_err(|e| io(ckpt_dir, e))?;
+    Ok(latest.map(|(_, dir)| dir).or_else(|| {
+        ckpt_dir
+            .join("state.json")
+            .is_file()
+            .then(|| ckpt_dir.to_path_buf())
+    }))
 }
 
 fn optimizer(v: &Variant) -> ModuleOptimizer {
@@ -370,6 +379,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     let ckpt_dir = opts.run_dir.join("checkpoint");
     let log_path = opts.run_dir.join("log.jsonl");
 
+    let snapshots = Snapshots::new(ckpt_dir.clone());
     if opts.run_dir.exists() && !opts.resume {
         if !opts.force && ckpt_dir.exists() {
             return Err(TrainError::Input(format!(
@@ -379,37 +389,49 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         }
         std::fs::remove_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
     }
+    let from = if opts.resume {
+        match resumable(&snapshots, &ckpt_dir)? {
+            Some(dir) => Some(dir),
+            None => {
+                return Err(TrainError::Input(format!(
+                    "{}: no checkpoint to resume from (the run stopped before its first); start it again without --resume",
+                    opts.run_dir.display()
+                )));
+            }
+        }
+    } else {
+        None
+    };
     std::fs::create_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
 
     device.seed(v.seed);
-    let (mut model, mut optim, mut state) = if opts.resume && ckpt_dir.join("state.json").is_file()
-    {
-        let (model, card) = checkpoint::load(&ckpt_dir, Some(v), &device)?;
+    let (mut model, mut optim, mut state) = if let Some(ckpt) = &from {
+        let (model, card) = checkpoint::load(ckpt, Some(v), &device)?;
         if card.variant != *v {
             return Err(TrainError::Input(format!(
                 "{}: the run was started with another `{}` variant; `--force` to start again",
-                ckpt_dir.display(),
+                ckpt.display(),
                 v.name
             )));
         }
         if card.store_fingerprint != fingerprint {
             return Err(TrainError::Input(format!(
                 "{}: the run was trained on another store ({}); `--force` to start again",
-                ckpt_dir.display(),
+                ckpt.display(),
                 card.store
             )));
         }
         if card.mix != mix_card || card.init != init {
             return Err(TrainError::Input(format!(
                 "{}: the run was started with another --mix or --init; `--force` to start again",
-                ckpt_dir.display()
+                ckpt.display()
             )));
         }
-        let optim_path = ckpt_dir.join("optim.bpk");
+        let optim_path = ckpt.join("optim.bpk");
         let optim = optimizer(v)
             .load(&optim_path)
             .map_err(|e| io(&optim_path, e))?;
-        let state_path = ckpt_dir.join("state.json");
+        let state_path = ckpt.join("state.json");
         let text = std::fs::read_to_string(&state_path).map_err(|e| io(&state_path, e))?;
         let state: RunState = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
         (model, optim, state)
@@ -457,8 +479,6 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     let main_per_batch = v.batch_size - mix.as_ref().map_or(0, |m| m.2);
     let started = Instant::now();
     let seconds_before = state.seconds;
-    let (mut window_loss, mut window_correct, mut window_steps, mut window_n) =
-        (0.0f64, 0i64, 0usize, 0usize);
     let mut window_start = Instant::now();
     const LOG_EVERY: usize = 10;
     let write_line = |log: &mut std::fs::File, line: &LogLine| -> Result<u64, TrainError> {
@@ -488,31 +508,32 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         if state.initial_loss.is_none() {
             state.initial_loss = Some(loss_value);
         }
-        window_loss += loss_value;
-        window_correct += correct.into_scalar::<i64>();
-        window_steps += real;
-        window_n += 1;
+        let w = &mut state.window;
+        w.loss += loss_value;
+        w.correct += correct.into_scalar::<i64>();
+        w.steps += real;
+        w.n += 1;
         let done = step + 1;
         bar.set_position(done as u64);
 
         if done % LOG_EVERY == 0 || done == total {
             let secs = window_start.elapsed().as_secs_f64();
-            let rate = (window_n * v.batch_size) as f64 / secs.max(1e-9);
-            let mean = window_loss / window_n as f64;
+            let w = std::mem::take(&mut state.window);
+            let rate = (w.n * v.batch_size) as f64 / secs.max(1e-9);
+            let mean = w.loss / w.n as f64;
             state.last_loss = Some(mean);
             state.log_bytes = write_line(
                 &mut log,
                 &LogLine::Train {
                     step: done,
                     loss: mean,
-                    accuracy: window_correct as f64 / window_steps.max(1) as f64,
+                    accuracy: w.correct as f64 / w.steps.max(1) as f64,
                     lr,
                     samples_per_s: rate,
                     seconds: seconds_before + started.elapsed().as_secs_f64(),
                 },
             )?;
             bar.set_message(format!("loss {mean:.4}  {rate:.0} samples/s"));
-            (window_loss, window_correct, window_steps, window_n) = (0.0, 0, 0, 0);
             window_start = Instant::now();
         }
         if (done % v.eval_every == 0 || done == total) && !val_store.is_empty() {
@@ -541,12 +562,18 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
             }
             window_start = Instant::now();
         }
-        if done % v.checkpoint_every == 0 || done == total {
+        let stop = interrupt::requested();
+        if done % v.checkpoint_every == 0 || done == total || stop {
             state.step = done;
             state.seconds = seconds_before + started.elapsed().as_secs_f64();
-            checkpoint_all(&ckpt_dir, &model, &optim, &card(done), &state)?;
+            checkpoint_all(&snapshots, &model, &optim, &card(done), &state)?;
             window_start = Instant::now();
         }
+        if stop && done < total {
+            bar.finish_and_clear();
+            return Err(TrainError::Interrupted { step: done });
+        }
+        fault::point("train:step");
     }
     bar.finish_and_clear();
     let final_dir = opts.run_dir.join("final");

@@ -15,6 +15,8 @@ pub mod interrupt;
 pub mod llm;
 pub mod mine;
 pub mod model;
+pub mod sqlite;
 pub mod store;
+pub mod toml_error;
 pub mod train;
 pub mod zoo;

@@ -395,3 +395,57 @@ fn validate_judges_plans() {
         .code(2)
         .stderr(predicate::str::contains("cut.json"));
 }
+
+/// The features cargo resolves for every crate the binary uses, building it alone
+/// (`cargo run`) or with the tests' dev-dependencies (`cargo test`).
+fn features(with_dev: bool) -> std::collections::BTreeMap<String, String> {
+    let edges = if with_dev {
+        "normal,build,dev"
+    } else {
+        "normal,build"
+    };
+    let out = std::process::Command::new(std::env::var("CARGO").unwrap_or("cargo".into()))
+        .args([
+            "tree",
+            "--workspace",
+            "--offline",
+            "--prefix",
+            "none",
+            "-e",
+            edges,
+        ])
+        .args(["-f", "{p}|{f}", "--manifest-path"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.toml"))
+        .output()
+        .expect("cargo runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.trim_end_matches(" (*)").split_once('|'))
+        .map(|(p, f)| (p.to_string(), f.to_string()))
+        .collect()
+}
+
+/// The README's two commands build the dependency graph once: no crate that the binary
+/// shares with the tests gets other features under `cargo test` (each such crate, and
+/// all above it, burn included, would be compiled again).
+#[test]
+fn the_binary_and_the_tests_resolve_one_feature_set() {
+    let (alone, tested) = (features(false), features(true));
+    assert!(alone.keys().any(|p| p.starts_with("burn ")), "{alone:?}");
+    let differ: Vec<String> = alone
+        .iter()
+        .filter(|(p, f)| tested.get(*p) != Some(f))
+        .map(|(p, f)| format!("{p}: [{f}] alone, [{}] with the tests", tested[p]))
+        .collect();
+    assert!(
+        differ.is_empty(),
+        "ask for these features in Cargo.toml's [dependencies]:\n{}",
+        differ.join("\n")
+    );
+}

@@ -321,9 +321,7 @@ impl ActingArgs {
                 };
                 let client = ChatClient::new(config).map_err(input)?;
                 let prompts = Prompts::load(&self.prompts).map_err(input)?;
-                let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(|e| {
-                    input(anyhow!("{}: {e}", data_dir.join("llm-cache.db").display()))
-                })?;
+                let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(input)?;
                 let steer =
                     LlmSteer::new(client, prompts, cache).map_err(|e| Failure::Work(e.into()))?;
                 Ok(Some(Box::new(steer)))

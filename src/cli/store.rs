@@ -269,7 +269,7 @@ pub fn run(cmd: StoreCommand) -> Result<Output, Failure> {
             let s = store::stats(&a.db).map_err(store_failure)?;
             output(a.json, &s, || {
                 let mut t = format!(
-                    "{}: recipe {}, expert {}\n  instances {} (solved {}, failed {})\n  trajectories {}, agent-steps {}, chunks {} of {} steps\n  observations {}x{}, {:.1} MB",
+                    "{}: recipe {}, expert {}\n  instances {} (solved {}, failed {})\n  trajectories {}, agent-steps {}, chunks {} of {} steps\n  observations {}x{}, {:.1} MB\n  fingerprint {}",
                     s.db.display(),
                     s.recipe,
                     s.experts.join(", "),
@@ -282,7 +282,8 @@ pub fn run(cmd: StoreCommand) -> Result<Output, Failure> {
                     s.context,
                     s.obs_size,
                     s.obs_size,
-                    s.bytes as f64 / 1e6
+                    s.bytes as f64 / 1e6,
+                    s.fingerprint
                 );
                 for (why, n) in &s.failures {
                     t += &format!("\n  failed {n}: {why}");

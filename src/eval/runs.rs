@@ -158,38 +158,46 @@ impl RunStore {
         let mut conn = Connection::open(path).map_err(at)?;
         // Several `eval` processes may share the store: each waits for the other's
         // transaction instead of failing on a lock.
-        conn.busy_timeout(std::time::Duration::from_secs(60))
-            .map_err(at)?;
-        conn.pragma_update(None, "journal_mode", "WAL")
-            .map_err(at)?;
-        conn.pragma_update(None, "foreign_keys", "ON").map_err(at)?;
+        conn.busy_timeout(crate::sqlite::BUSY_TIMEOUT).map_err(at)?;
+        let bad = |problem: String| RunsError::Bad {
+            path: path.to_path_buf(),
+            problem,
+        };
         let tx = conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(at)?;
-        tx.execute_batch(SCHEMA).map_err(at)?;
-        let version: Option<i64> = tx
-            .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
-            .optional()
-            .map_err(at)?;
-        match version {
-            None => {
-                tx.execute(
-                    "INSERT INTO schema_version VALUES (?1)",
-                    [RUNS_SCHEMA_VERSION],
-                )
-                .map_err(at)?;
+        // Nothing is written to a database that is not a run store of this version.
+        let tables = crate::sqlite::tables(&tx).map_err(at)?;
+        if !tables.is_empty() {
+            if !tables.iter().any(|t| t == "schema_version") {
+                return Err(bad(format!(
+                    "not a dtzoo run store (it holds the tables {})",
+                    tables.join(", ")
+                )));
             }
-            Some(RUNS_SCHEMA_VERSION) => {}
-            Some(v) => {
-                return Err(RunsError::Bad {
-                    path: path.to_path_buf(),
-                    problem: format!(
-                        "run store schema version {v}, this dtzoo reads {RUNS_SCHEMA_VERSION}"
-                    ),
-                });
+            let version: Option<i64> = tx
+                .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
+                .optional()
+                .map_err(at)?;
+            if version != Some(RUNS_SCHEMA_VERSION) {
+                return Err(bad(format!(
+                    "run store schema version {}, this dtzoo reads {RUNS_SCHEMA_VERSION}",
+                    version.map_or("none".into(), |v| v.to_string())
+                )));
             }
         }
+        tx.execute_batch(SCHEMA).map_err(at)?;
+        if tables.is_empty() {
+            tx.execute(
+                "INSERT INTO schema_version VALUES (?1)",
+                [RUNS_SCHEMA_VERSION],
+            )
+            .map_err(at)?;
+        }
         tx.commit().map_err(at)?;
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(at)?;
+        conn.pragma_update(None, "foreign_keys", "ON").map_err(at)?;
         Ok(RunStore {
             conn,
             path: path.to_path_buf(),

@@ -14,6 +14,25 @@ pub struct Cached {
     pub completion_tokens: u64,
 }
 
+/// The cache's columns, in order.
+const COLUMNS: [&str; 7] = [
+    "key",
+    "model",
+    "request",
+    "response",
+    "prompt_tokens",
+    "completion_tokens",
+    "created",
+];
+
+/// A cache file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {problem}", path.display())]
+pub struct CacheError {
+    pub path: std::path::PathBuf,
+    pub problem: String,
+}
+
 pub struct ResponseCache {
     conn: Mutex<Connection>,
 }
@@ -25,12 +44,37 @@ pub fn key(request: &str) -> String {
 }
 
 impl ResponseCache {
-    pub fn open(path: &Path) -> rusqlite::Result<ResponseCache> {
+    /// Opens (creating if needed) the cache at `path`; a database that holds anything
+    /// but this cache's table is refused, untouched.
+    pub fn open(path: &Path) -> Result<ResponseCache, CacheError> {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             let _ = std::fs::create_dir_all(dir);
         }
-        let conn = Connection::open(path)?;
-        conn.pragma_update(None, "journal_mode", "WAL")?;
+        let at = |e: rusqlite::Error| CacheError {
+            path: path.to_path_buf(),
+            problem: e.to_string(),
+        };
+        let conn = Connection::open(path).map_err(at)?;
+        conn.busy_timeout(crate::sqlite::BUSY_TIMEOUT).map_err(at)?;
+        let tables = crate::sqlite::tables(&conn).map_err(at)?;
+        let columns = crate::sqlite::columns(&conn, "responses").map_err(at)?;
+        let foreign = match tables.as_slice() {
+            [] => false,
+            [one] if one == "responses" => columns != COLUMNS,
+            _ => true,
+        };
+        if foreign {
+            return Err(CacheError {
+                path: path.to_path_buf(),
+                problem: format!(
+                    "not a dtzoo LLM cache (tables {}; `responses` with columns {})",
+                    tables.join(", "),
+                    columns.join(", ")
+                ),
+            });
+        }
+        conn.pragma_update(None, "journal_mode", "WAL")
+            .map_err(at)?;
         conn.execute_batch(
             "CREATE TABLE IF NOT EXISTS responses (
                 key TEXT PRIMARY KEY,
@@ -41,7 +85,8 @@ impl ResponseCache {
                 completion_tokens INTEGER NOT NULL,
                 created TEXT NOT NULL DEFAULT (datetime('now'))
             )",
-        )?;
+        )
+        .map_err(at)?;
         Ok(ResponseCache {
             conn: Mutex::new(conn),
         })

@@ -25,6 +25,8 @@ pub struct StoreStats {
     pub steps: u64,
     pub obs_size: usize,
     pub bytes: u64,
+    /// A content hash of the trajectories ([`super::digest`]).
+    pub fingerprint: String,
 }
 
 pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
@@ -99,6 +101,7 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
         steps: steps as u64,
         obs_size,
         bytes,
+        fingerprint: super::digest::fingerprint(&conn, path)?,
     })
 }
 

@@ -125,17 +125,6 @@ pub const DEFAULT_CONTEXT: usize = 50;
 pub const DEFAULT_TIME_LIMIT: f64 = 1.0;
 pub const DEFAULT_AGENT_SHARE: f64 = 1.0 / 3.0;
 
-/// A TOML error as "line N: message (`that line`)", so a bad value names its key.
-fn toml_problem(text: &str, e: &toml::de::Error) -> String {
-    let Some(span) = e.span() else {
-        return e.message().to_string();
-    };
-    let start = span.start.min(text.len());
-    let line_no = text[..start].matches('\n').count() + 1;
-    let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
-    format!("line {line_no}: {} (`{line}`)", e.message())
-}
-
 impl Recipe {
     pub fn read(path: &Path) -> Result<Recipe, RecipeError> {
         let text = std::fs::read_to_string(path).map_err(|e| bad(path, e.to_string()))?;
@@ -144,7 +133,8 @@ impl Recipe {
 
     /// Parses and checks a recipe; `path` names it in errors and anchors `path`.
     pub fn parse(text: &str, path: &Path) -> Result<Recipe, RecipeError> {
-        let f: RecipeFile = toml::from_str(text).map_err(|e| bad(path, toml_problem(text, &e)))?;
+        let f: RecipeFile =
+            toml::from_str(text).map_err(|e| bad(path, crate::toml_error::describe(text, &e)))?;
         let generated = matches!(f.kind, Kind::Random | Kind::Maze);
         let shapes = match (&f.sizes, &f.width, &f.height) {
             (Some(sizes), None, None) => sizes.iter().map(|&s| (s, s)).collect(),

@@ -427,13 +427,18 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
                 ckpt.display()
             )));
         }
+        // A damaged file of the checkpoint is bad input (exit 2), named.
+        let damaged = |path: &Path, e: &dyn std::fmt::Display| CheckpointError {
+            path: path.to_path_buf(),
+            problem: format!("cannot be resumed from: {e}"),
+        };
         let optim_path = ckpt.join("optim.bpk");
         let optim = optimizer(v)
             .load(&optim_path)
-            .map_err(|e| io(&optim_path, e))?;
+            .map_err(|e| damaged(&optim_path, &e))?;
         let state_path = ckpt.join("state.json");
-        let text = std::fs::read_to_string(&state_path).map_err(|e| io(&state_path, e))?;
-        let state: RunState = serde_json::from_str(&text).map_err(|e| io(&state_path, e))?;
+        let text = std::fs::read_to_string(&state_path).map_err(|e| damaged(&state_path, &e))?;
+        let state: RunState = serde_json::from_str(&text).map_err(|e| damaged(&state_path, &e))?;
         (model, optim, state)
     } else {
         let model = match &opts.init {

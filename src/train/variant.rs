@@ -154,7 +154,8 @@ impl Variant {
             problem,
         };
         let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-        let v: Variant = toml::from_str(&text).map_err(|e| bad(e.message().to_string()))?;
+        let v: Variant =
+            toml::from_str(&text).map_err(|e| bad(crate::toml_error::describe(&text, &e)))?;
         v.check().map_err(bad)?;
         Ok(v)
     }

@@ -97,7 +97,8 @@ fn read_file(path: &Path, shipped: bool) -> Result<Vec<Entry>, ZooError> {
         return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(path).map_err(|e| file(path, e))?;
-    let f: RegistryFile = toml::from_str(&text).map_err(|e| file(path, e.message()))?;
+    let f: RegistryFile =
+        toml::from_str(&text).map_err(|e| file(path, crate::toml_error::describe(&text, &e)))?;
     let base = path.parent().unwrap_or(Path::new("."));
     Ok(f.models
         .into_iter()

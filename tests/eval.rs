@@ -8,6 +8,8 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
+mod common;
+
 fn dtzoo(data: &Path) -> Command {
     let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
     c.arg("--data-dir").arg(data);
@@ -465,33 +467,18 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
             })
             .unwrap_or(0)
     };
-    let started = Instant::now();
-    while count() < 2 && started.elapsed() < Duration::from_secs(120) {
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    // SAFETY: a signal to our own child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    common::wait_until(|| count() >= 2);
+    let command = common::interrupt(child);
     let stored = count();
     assert!(
         stored < whole["episodes"].as_i64().unwrap(),
         "{stored} stored: stopped early"
     );
-    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
-    assert_eq!(command[0], "dtzoo");
-    assert!(command.ends_with(&["eval", "--resume", "2"]), "{command:?}");
-    let resumed = std::process::Command::new(&bin)
-        .args(&command[1..])
-        .arg("--json")
-        .output()
-        .unwrap();
     assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
+        command.ends_with(&["eval".into(), "--resume".into(), "2".into()]),
+        "{command:?}"
     );
+    let resumed = common::resume(&command, &["--json"]);
     assert_eq!(figures(whole), figures(json(&resumed.stdout)));
 }
 

@@ -13,6 +13,8 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 use tempfile::TempDir;
 
+mod common;
+
 fn dtzoo() -> Command {
     Command::cargo_bin("dtzoo").expect("the binary is built")
 }
@@ -35,6 +37,23 @@ fn collect(recipe: &Path, db: &Path, expert: &str, extra: &[&str]) -> assert_cmd
         .arg(db)
         .args(extra)
         .assert()
+}
+
+/// `recipe` collected by lacam-first in `n` shards, `part1.db` … `partN.db` in `dir`.
+fn shards(recipe: &Path, dir: &Path, n: usize) -> Vec<PathBuf> {
+    (1..=n)
+        .map(|k| {
+            let part = dir.join(format!("part{k}.db"));
+            collect(
+                recipe,
+                &part,
+                "lacam-first",
+                &["--shard", &format!("{k}/{n}")],
+            )
+            .success();
+            part
+        })
+        .collect()
 }
 
 /// Everything a store holds, by instance key, without ids and timings.
@@ -189,18 +208,7 @@ fn shards_merge_into_the_whole() {
     let recipe = write(dir.path(), "t.toml", RECIPE);
     let whole = dir.path().join("whole.db");
     collect(&recipe, &whole, "lacam-first", &[]).success();
-    let parts: Vec<PathBuf> = (1..=3)
-        .map(|k| dir.path().join(format!("part{k}.db")))
-        .collect();
-    for (k, part) in parts.iter().enumerate() {
-        collect(
-            &recipe,
-            part,
-            "lacam-first",
-            &["--shard", &format!("{}/3", k + 1)],
-        )
-        .success();
-    }
+    let parts = shards(&recipe, dir.path(), 3);
     let merged = dir.path().join("merged.db");
     dtzoo()
         .args(["store", "merge", "--json", "--out"])
@@ -523,6 +531,14 @@ fn check_passes_a_collected_store_and_names_each_broken_row() {
             vec!["the episode ends after"],
         ),
         (
+            "a trajectory missing",
+            Box::new(|c: &Connection| {
+                c.execute("DELETE FROM trajectories WHERE id = ?1", [tid])
+                    .unwrap();
+            }),
+            vec!["trajectories for"],
+        ),
+        (
             "a trajectory without its instance",
             Box::new(|c: &Connection| {
                 c.execute_batch("PRAGMA foreign_keys = OFF").unwrap();
@@ -564,18 +580,7 @@ fn fingerprints_hash_the_trajectories_however_they_were_collected() {
     let recipe = write(dir.path(), "t.toml", RECIPE);
     let whole = dir.path().join("whole.db");
     collect(&recipe, &whole, "lacam-first", &[]).success();
-    let parts: Vec<PathBuf> = (1..=2)
-        .map(|k| dir.path().join(format!("part{k}.db")))
-        .collect();
-    for (k, part) in parts.iter().enumerate() {
-        collect(
-            &recipe,
-            part,
-            "lacam-first",
-            &["--shard", &format!("{}/2", k + 1)],
-        )
-        .success();
-    }
+    let parts = shards(&recipe, dir.path(), 2);
     let merged = dir.path().join("merged.db");
     dtzoo()
         .args(["store", "merge", "--out"])
@@ -736,18 +741,7 @@ fn two_collects_on_one_store_lose_and_double_nothing() {
 fn a_merge_killed_before_its_rename_leaves_the_old_store() {
     let dir = TempDir::new().unwrap();
     let recipe = write(dir.path(), "t.toml", RECIPE);
-    let parts: Vec<PathBuf> = (1..=2)
-        .map(|k| dir.path().join(format!("part{k}.db")))
-        .collect();
-    for (k, part) in parts.iter().enumerate() {
-        collect(
-            &recipe,
-            part,
-            "lacam-first",
-            &["--shard", &format!("{}/2", k + 1)],
-        )
-        .success();
-    }
+    let parts = shards(&recipe, dir.path(), 2);
     let out = dir.path().join("merged.db");
     dtzoo()
         .args(["store", "merge", "--out"])
@@ -802,36 +796,16 @@ fn ctrl_c_ends_the_transaction_in_flight_and_prints_the_resume_command() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // Read-only: opening it to write would make the file before collect does.
     let stored = || -> i64 {
-        Connection::open(&db)
+        Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
             .and_then(|c| c.query_row("SELECT count(*) FROM instances", [], |r| r.get(0)))
             .unwrap_or(0)
     };
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while stored() < 3 && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    // SAFETY: a signal to our own child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    common::wait_until(|| stored() >= 3);
+    let command = common::interrupt(child);
     assert!(stored() < 96, "stopped before the end");
     assert_eq!(integrity(&db), "ok");
-    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
-    assert_eq!(command[0], "dtzoo");
-    assert!(
-        !command.contains(&"--force"),
-        "resuming must not start again: {command:?}"
-    );
-    let resumed = std::process::Command::new(&bin)
-        .args(&command[1..])
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    common::resume(&command, &[]);
     assert_eq!(content(&db), content(&whole));
 }

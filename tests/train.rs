@@ -13,6 +13,8 @@ use std::process::Stdio;
 use std::time::{Duration, Instant};
 use tempfile::TempDir;
 
+mod common;
+
 fn dtzoo(data: &Path) -> Command {
     let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
     c.arg("--data-dir").arg(data);
@@ -361,6 +363,14 @@ fn a_training_killed_anywhere_resumes_to_the_same_model() {
             data.path().join("runs/train/early/log.jsonl").exists(),
             "{point}: the refused resume removed nothing"
         );
+        // Without --resume it starts again, and says so.
+        dtzoo(data.path())
+            .args(["train", "--variant", v, "--name", "early", "--json"])
+            .assert()
+            .success()
+            .stderr(predicate::str::contains(
+                "stopped before its first checkpoint",
+            ));
         fs::remove_dir_all(data.path().join("runs/train/early")).unwrap();
     }
 
@@ -431,35 +441,12 @@ fn ctrl_c_checkpoints_prints_the_resume_command_and_exits_130() {
         .spawn()
         .unwrap();
     let log = data.path().join("runs/train/ctrl-c/log.jsonl");
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while fs::metadata(&log).map_or(true, |m| m.len() == 0) && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    // SAFETY: a signal to our own child.
-    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
-    let out = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("resume with"), "{stderr}");
-    let command: Vec<&str> = stderr.lines().last().unwrap().split_whitespace().collect();
-    assert_eq!(command[0], "dtzoo");
-    assert!(command.contains(&"--resume"), "{command:?}");
-    assert!(
-        !command.contains(&"--force"),
-        "resuming must not start again: {command:?}"
-    );
+    common::wait_until(|| fs::metadata(&log).is_ok_and(|m| m.len() > 0));
+    let command = common::interrupt(child);
+    assert!(command.iter().any(|a| a == "--resume"), "{command:?}");
     // The command it printed goes on from the step it stopped at (between two
     // checkpoints), to the model an uninterrupted run makes.
-    let resumed = std::process::Command::new(&bin)
-        .args(&command[1..])
-        .arg("--json")
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    let resumed = common::resume(&command, &["--json"]);
     let s = json(&resumed.stdout);
     let run = s["steps_run"].as_u64().unwrap();
     assert!(0 < run && run < 300, "resumed after {run} steps");

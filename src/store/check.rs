@@ -67,21 +67,13 @@ pub fn check(path: &Path) -> Result<CheckReport, StoreError> {
     sqlite_checks(&conn, path, &mut r)?;
     let obs_size = schema::meta_usize(&conn, path, "obs_size")?;
     schema::meta_usize(&conn, path, "context")?;
-    let offsets = schema::has_offsets(&conn, path)?;
+    let (first_step, join) = schema::first_step_sql(&conn, path)?;
+    // Untrimmed, every agent of a solved instance has a trajectory of the episode's length.
+    let trimmed = schema::meta(&conn, path, "trim_after_arrival")?.as_deref() != Some("false");
     let mut stmt = conn
         .prepare(&format!(
-            "SELECT i.id, i.key, i.agents, i.status, i.steps, i.success, i.instance, {}
-             FROM instances i {} ORDER BY i.id",
-            if offsets {
-                "coalesce(o.first_step, 0)"
-            } else {
-                "0"
-            },
-            if offsets {
-                "LEFT JOIN offsets o ON o.instance_id = i.id"
-            } else {
-                ""
-            }
+            "SELECT i.id, i.key, i.agents, i.status, i.steps, i.success, i.instance, {first_step}
+             FROM instances i {join} ORDER BY i.id"
         ))
         .at(path)?;
     let mut rows = stmt.query([]).at(path)?;
@@ -109,6 +101,18 @@ pub fn check(path: &Path) -> Result<CheckReport, StoreError> {
         }
         for t in &trajectories {
             check_blobs(&key, first_step, obs_size, agents, t, &mut r);
+            if t.length as i64 > steps || (!trimmed && t.length as i64 != steps) {
+                r.problem(format!(
+                    "{at}, agent {}: {} steps in an episode of {steps}",
+                    t.agent, t.length
+                ));
+            }
+        }
+        if !trimmed && steps > 0 && trajectories.len() as i64 != agents {
+            r.problem(format!(
+                "{at}: {} trajectories for {agents} agents",
+                trajectories.len()
+            ));
         }
         let parsed = match parse_instance(&instance, &key) {
             Ok(i) => i,

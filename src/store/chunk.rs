@@ -121,15 +121,12 @@ impl TrajectoryStore {
         let mut entries = Vec::new();
         let mut chunks = 0u64;
         {
-            let query = if schema::has_offsets(&conn, path)? {
-                "SELECT t.id, t.length, i.key, i.success, coalesce(o.first_step, 0)
-                 FROM trajectories t JOIN instances i ON t.instance_id = i.id
-                 LEFT JOIN offsets o ON o.instance_id = i.id ORDER BY t.id"
-            } else {
-                "SELECT t.id, t.length, i.key, i.success, 0 FROM trajectories t
-                 JOIN instances i ON t.instance_id = i.id ORDER BY t.id"
-            };
-            let mut stmt = conn.prepare(query).at(path)?;
+            let (first_step, join) = schema::first_step_sql(&conn, path)?;
+            let query = format!(
+                "SELECT t.id, t.length, i.key, i.success, {first_step}
+                 FROM trajectories t JOIN instances i ON t.instance_id = i.id {join} ORDER BY t.id"
+            );
+            let mut stmt = conn.prepare(&query).at(path)?;
             let rows = stmt
                 .query_map([], |r| {
                     Ok((

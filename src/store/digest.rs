@@ -58,20 +58,10 @@ pub fn fingerprint(conn: &Connection, path: &Path) -> Result<String, StoreError>
 
 /// Fills in the digest of every trajectory (the migration from schema version 1).
 pub fn fill(conn: &Connection, path: &Path) -> Result<u64, StoreError> {
-    let offsets = schema::has_offsets(conn, path)?;
+    let (first_step, join) = schema::first_step_sql(conn, path)?;
     let sql = format!(
-        "SELECT t.id, i.key, {}, t.agent, t.actions, t.events, t.observations
-         FROM trajectories t JOIN instances i ON i.id = t.instance_id {}",
-        if offsets {
-            "coalesce(o.first_step, 0)"
-        } else {
-            "0"
-        },
-        if offsets {
-            "LEFT JOIN offsets o ON o.instance_id = i.id"
-        } else {
-            ""
-        }
+        "SELECT t.id, i.key, {first_step}, t.agent, t.actions, t.events, t.observations
+         FROM trajectories t JOIN instances i ON i.id = t.instance_id {join}"
     );
     let mut select = conn.prepare(&sql).at(path)?;
     let mut update = conn

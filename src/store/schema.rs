@@ -5,7 +5,8 @@
 //! - `instances`: one row per recipe instance, solved or failed (with its reason).
 //! - `trajectories`: one row per agent of a solved instance: its actions, step events
 //!   and packed observations as blobs, one entry per step, and their SHA-256 (`digest`,
-//!   see [`super::digest`]).
+//!   see [`super::digest`]), the digests also in an index of their own, so that the
+//!   fingerprint reads a few MB instead of every row's blobs.
 //!
 //! Version 1 had no `digest`; opening such a store adds the column and fills it, in
 //! one transaction, and marks the store version 2.
@@ -48,6 +49,7 @@ CREATE TABLE trajectories (
     digest BLOB NOT NULL,
     UNIQUE (instance_id, agent)
 );
+CREATE INDEX trajectories_digest ON trajectories (instance_id, agent, digest);
 ";
 
 /// Relabelled stores only (`collect --from-run`): the episode step at which an
@@ -69,6 +71,22 @@ pub fn has_offsets(conn: &Connection, path: &Path) -> Result<bool, StoreError> {
     )
     .map(|n| n > 0)
     .at(path)
+}
+
+/// The SQL of an instance's first step: its column (the instances' alias is `i`) and
+/// the join that brings it, or `0` and no join in a store without offsets.
+pub fn first_step_sql(
+    conn: &Connection,
+    path: &Path,
+) -> Result<(&'static str, &'static str), StoreError> {
+    Ok(if has_offsets(conn, path)? {
+        (
+            "coalesce(o.first_step, 0)",
+            "LEFT JOIN offsets o ON o.instance_id = i.id",
+        )
+    } else {
+        ("0", "")
+    })
 }
 
 #[derive(Debug, Error)]
@@ -239,6 +257,10 @@ fn migrate(path: &Path) -> Result<(), StoreError> {
         tx.execute_batch("ALTER TABLE trajectories ADD COLUMN digest BLOB;")
             .at(path)?;
         super::digest::fill(&tx, path)?;
+        tx.execute_batch(
+            "CREATE INDEX trajectories_digest ON trajectories (instance_id, agent, digest);",
+        )
+        .at(path)?;
         tx.execute("UPDATE schema_version SET version = 2", [])
             .at(path)?;
     }

@@ -381,11 +381,18 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
 
     let snapshots = Snapshots::new(ckpt_dir.clone());
     if opts.run_dir.exists() && !opts.resume {
-        if !opts.force && ckpt_dir.exists() {
+        let resumable = resumable(&snapshots, &ckpt_dir)?.is_some();
+        if !opts.force && resumable {
             return Err(TrainError::Input(format!(
                 "{} holds a run already: `--resume` to continue it, `--force` to start again",
                 opts.run_dir.display()
             )));
+        }
+        if !resumable {
+            eprintln!(
+                "note: {} stopped before its first checkpoint; starting it again",
+                opts.run_dir.display()
+            );
         }
         std::fs::remove_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
     }

@@ -320,7 +320,16 @@ fn a_training_killed_anywhere_resumes_to_the_same_model() {
         "checkpoint:pruning@1",
         "checkpoint:pruned@1",
         "train:step@33",
+        // Between the weights and the card of the 4th such write (20: a checkpoint, 30:
+        // RUN/best, 40: a checkpoint, 60: RUN/best where validation improves there).
+        "card:weights@4",
     ];
+    let best_step = |name: &str| {
+        checkpoint::read_card(&data.path().join(format!("runs/train/{name}/best")))
+            .unwrap()
+            .step
+    };
+    let best = best_step("whole");
     for (k, point) in points.iter().enumerate() {
         let name = format!("cut{k}");
         let out = train(&name, Some(point), false);
@@ -347,6 +356,11 @@ fn a_training_killed_anywhere_resumes_to_the_same_model() {
             ),
             whole,
             "{point} then {next}: the resumed run differs from the uninterrupted one"
+        );
+        assert_eq!(
+            best_step(&name),
+            best,
+            "{point} then {next}: RUN/best is whole"
         );
     }
 

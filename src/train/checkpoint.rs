@@ -60,7 +60,9 @@ pub struct MixCard {
 }
 
 /// Writes weights and card into `dir` (created), replacing what was there only once
-/// both are complete.
+/// both are complete. The old card goes first and the new one comes last, so a kill
+/// in between leaves a folder without a card (refused by name on loading, and written
+/// again when a resumed training gets there), never weights beside another's card.
 pub fn save(dir: &Path, model: &DecisionTransformer, card: &Card) -> Result<(), CheckpointError> {
     std::fs::create_dir_all(dir).map_err(|e| bad(dir, e.to_string()))?;
     let tmp_model = dir.join(format!("{MODEL_FILE}.tmp"));
@@ -71,8 +73,13 @@ pub fn save(dir: &Path, model: &DecisionTransformer, card: &Card) -> Result<(), 
     let tmp_card = dir.join(format!("{CARD_FILE}.tmp"));
     let text = serde_json::to_string_pretty(card).map_err(|e| bad(&tmp_card, e.to_string()))?;
     std::fs::write(&tmp_card, text).map_err(|e| bad(&tmp_card, e.to_string()))?;
+    let card_path = dir.join(CARD_FILE);
+    if card_path.exists() {
+        std::fs::remove_file(&card_path).map_err(|e| bad(&card_path, e.to_string()))?;
+    }
     std::fs::rename(&tmp_model, dir.join(MODEL_FILE)).map_err(|e| bad(dir, e.to_string()))?;
-    std::fs::rename(&tmp_card, dir.join(CARD_FILE)).map_err(|e| bad(dir, e.to_string()))?;
+    crate::fault::point("card:weights");
+    std::fs::rename(&tmp_card, &card_path).map_err(|e| bad(dir, e.to_string()))?;
     Ok(())
 }
 

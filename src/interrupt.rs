@@ -1,6 +1,7 @@
-//! Ctrl-C as users make it: the first SIGINT asks the long loops (collect, train, eval)
-//! to stop after the write in flight, so that the command can print how to resume and
-//! exit 130; a second SIGINT ends the process at once, as it would without dtzoo.
+//! Ctrl-C as users make it: in `collect`, `train` and `eval` (which [`install`] the
+//! handler) the first SIGINT asks the long loops to stop after the write in flight, so
+//! that the command can print how to resume and exit 130; a second SIGINT ends the
+//! process at once. Every other command ends on the first, as without the handler.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

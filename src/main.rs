@@ -4,7 +4,6 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     dtzoo::allocator::tune_for_tensors();
-    dtzoo::interrupt::install();
     match run(Cli::parse()) {
         Ok(out) => {
             println!("{out}");

@@ -449,3 +449,23 @@ fn the_binary_and_the_tests_resolve_one_feature_set() {
         differ.join("\n")
     );
 }
+
+/// Commands that do not stop cleanly on Ctrl-C keep the default: the first one ends them.
+#[cfg(unix)]
+#[test]
+fn other_commands_end_on_the_first_ctrl_c() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"))
+        .args(["env", "bench", "--min-time", "60"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    // SAFETY: a signal to our own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let started = std::time::Instant::now();
+    let status = child.wait().unwrap();
+    assert_eq!(status.signal(), Some(libc::SIGINT), "{status:?}");
+    assert!(started.elapsed() < std::time::Duration::from_secs(10));
+}

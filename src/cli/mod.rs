@@ -145,6 +145,13 @@ pub(crate) fn input(e: impl Into<anyhow::Error>) -> Failure {
 }
 
 pub fn run(cli: Cli) -> Result<Output, Failure> {
+    // The commands that stop cleanly on Ctrl-C catch it; the others end at once.
+    if matches!(
+        cli.command,
+        Command::Collect(_) | Command::Train(_) | Command::Eval(_)
+    ) {
+        crate::interrupt::install();
+    }
     match cli.command {
         Command::Map(cmd) => map::run(cmd),
         Command::Env(cmd) => env::run(cmd),

@@ -128,8 +128,7 @@ impl<T> Context<T> for rusqlite::Result<T> {
 
 fn tune(conn: &Connection, path: &Path) -> Result<(), StoreError> {
     // Another process may hold the store (two `collect`s on one file): wait for it.
-    conn.busy_timeout(std::time::Duration::from_secs(30))
-        .at(path)?;
+    conn.busy_timeout(crate::sqlite::BUSY_TIMEOUT).at(path)?;
     // WAL: a reader never waits for the writer, and a transaction is all or nothing
     // even if the process is killed (NORMAL sync is durable against that).
     conn.pragma_update(None, "journal_mode", "WAL").at(path)?;

@@ -10,12 +10,17 @@ static REQUESTED: AtomicBool = AtomicBool::new(false);
 /// Exit code of a command stopped by SIGINT (128 + 2, as shells report it).
 pub const EXIT_CODE: u8 = 130;
 
-/// Catches SIGINT from now on (a no-op off Unix, where Ctrl-C ends the process).
+/// Catches SIGINT from now on (a no-op off Unix, where Ctrl-C ends the process). A
+/// process that was started with SIGINT ignored (a background job of a script, `nohup`)
+/// keeps ignoring it, as Unix programs do.
 pub fn install() {
     #[cfg(unix)]
     // SAFETY: the handler only touches an atomic and calls async-signal-safe functions.
     unsafe {
-        libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);
+        let before = libc::signal(libc::SIGINT, on_sigint as *const () as libc::sighandler_t);
+        if before == libc::SIG_IGN {
+            libc::signal(libc::SIGINT, libc::SIG_IGN);
+        }
     }
 }
 

@@ -6,6 +6,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use tempfile::TempDir;
 
+mod common;
+
 fn dtzoo() -> Command {
     Command::cargo_bin("dtzoo").expect("the binary is built")
 }
@@ -455,8 +457,7 @@ fn the_binary_and_the_tests_resolve_one_feature_set() {
 #[test]
 fn other_commands_end_on_the_first_ctrl_c() {
     use std::os::unix::process::ExitStatusExt;
-    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"))
-        .args(["env", "bench", "--min-time", "60"])
+    let mut child = common::sigint_default(&["env", "bench", "--min-time", "60"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()

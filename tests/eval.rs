@@ -447,11 +447,9 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
     let data = tempfile::tempdir().unwrap();
     let args = ["--suite", "random-16", "--wave", "1"];
     let whole = eval(data.path(), &args);
-    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
-    let child = std::process::Command::new(&bin)
+    let child = common::sigint_default(&["eval", "--model", "small", "--json"])
         .arg("--data-dir")
         .arg(data.path())
-        .args(["eval", "--model", "small", "--json"])
         .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -784,18 +784,16 @@ fn ctrl_c_ends_the_transaction_in_flight_and_prints_the_resume_command() {
     let whole = dir.path().join("whole.db");
     collect(&recipe, &whole, &expert, &[]).success();
     let db = dir.path().join("stopped.db");
-    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
-    let child = std::process::Command::new(&bin)
-        .args([
-            "collect", "--jobs", "2", "--force", "--expert", &expert, "--recipe",
-        ])
-        .arg(&recipe)
-        .arg("--db")
-        .arg(&db)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = common::sigint_default(&[
+        "collect", "--jobs", "2", "--force", "--expert", &expert, "--recipe",
+    ])
+    .arg(&recipe)
+    .arg("--db")
+    .arg(&db)
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
     // Read-only: opening it to write would make the file before collect does.
     let stored = || -> i64 {
         Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
@@ -808,4 +806,36 @@ fn ctrl_c_ends_the_transaction_in_flight_and_prints_the_resume_command() {
     assert_eq!(integrity(&db), "ok");
     common::resume(&command, &[]);
     assert_eq!(content(&db), content(&whole));
+}
+
+/// Started with SIGINT ignored (a background job of a script, `nohup`), collect keeps
+/// ignoring it, as Unix programs do.
+#[test]
+fn an_ignored_sigint_stays_ignored() {
+    let dir = TempDir::new().unwrap();
+    let recipe = write(dir.path(), "t.toml", RECIPE);
+    let expert = slow_expert(dir.path());
+    let db = dir.path().join("t.db");
+    let mut child = common::with_sigint(
+        &["collect", "--jobs", "2", "--expert", &expert],
+        libc::SIG_IGN,
+    )
+    .arg("--recipe")
+    .arg(&recipe)
+    .arg("--db")
+    .arg(&db)
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        // SAFETY: a signal to our own child.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    assert_eq!(check(&db).0, 0, "the store is whole");
 }

@@ -445,11 +445,9 @@ fn ctrl_c_checkpoints_prints_the_resume_command_and_exits_130() {
         .args(["train", "--variant", v, "--name", "whole", "--json"])
         .assert()
         .success();
-    let bin = assert_cmd::cargo::cargo_bin("dtzoo");
-    let child = std::process::Command::new(&bin)
+    let child = common::sigint_default(&["train", "--variant", v, "--name", "ctrl-c", "--force"])
         .arg("--data-dir")
         .arg(data.path())
-        .args(["train", "--variant", v, "--name", "ctrl-c", "--force"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()

@@ -1,8 +1,31 @@
 //! What several CLI test files share: stopping a command with Ctrl-C and running the
 //! command it prints to resume.
+#![allow(dead_code)] // each test file uses its part
+
+use std::os::unix::process::CommandExt;
 
 use std::process::{Child, Output};
 use std::time::{Duration, Instant};
+
+/// `dtzoo` with `args`, to be spawned with SIGINT at its default whatever this test
+/// process inherited (a script's background job starts with it ignored).
+pub fn sigint_default(args: &[&str]) -> std::process::Command {
+    with_sigint(args, libc::SIG_DFL)
+}
+
+/// `dtzoo` with `args`, to be spawned with SIGINT's disposition `sigint`.
+pub fn with_sigint(args: &[&str], sigint: libc::sighandler_t) -> std::process::Command {
+    let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"));
+    c.args(args);
+    // SAFETY: only an async-signal-safe call between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            libc::signal(libc::SIGINT, sigint);
+            Ok(())
+        });
+    }
+    c
+}
 
 /// Waits (two minutes at most) until `ready` holds.
 pub fn wait_until(mut ready: impl FnMut() -> bool) {

@@ -628,3 +628,59 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         .unwrap();
     assert_eq!(json(&out.stdout).as_array().unwrap().len(), 2);
 }
+
+/// On a POGEMA suite, compare shows the published rows that ship with dtzoo, with no
+/// file from outside the repository; --baselines adds rows, --no-baselines hides them.
+#[test]
+fn compare_shows_the_shipped_published_rows_on_pogema_suites() {
+    let data = tempfile::tempdir().unwrap();
+    let run = eval(data.path(), &["--suite", "random-12", "--limit", "2"])["run"].to_string();
+    // A run on POGEMA's random suite, as far as compare can tell.
+    rusqlite::Connection::open(data.path().join("runs.db"))
+        .unwrap()
+        .execute("UPDATE runs SET pogema = 'random' WHERE id = ?1", [&run])
+        .unwrap();
+    let compare = |extra: &[&str]| -> Value {
+        let out = dtzoo(data.path())
+            .args(["compare", &run, "--json"])
+            .args(extra)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        json(&out)
+    };
+    let labels = |v: &Value| -> Vec<String> {
+        v["baselines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["label"].as_str().unwrap().to_string())
+            .collect()
+    };
+    let shipped = compare(&[]);
+    assert_eq!(
+        labels(&shipped),
+        [
+            "DCC (published)",
+            "LaCAM (published)",
+            "MAMBA (published)",
+            "SCRIMP (published)"
+        ]
+    );
+    assert!(labels(&compare(&["--no-baselines"])).is_empty());
+    let extra = data.path().join("mine.csv");
+    std::fs::write(
+        &extra,
+        "suite,algorithm,num_agents,maps,CSR,SoC,makespan\nrandom,Mine,8,128,0.5,100,20\n",
+    )
+    .unwrap();
+    let more = compare(&["--baselines", extra.to_str().unwrap()]);
+    assert!(
+        labels(&more).contains(&"Mine (published)".to_string()),
+        "{:?}",
+        labels(&more)
+    );
+    assert_eq!(labels(&more).len(), 5);
+}

@@ -24,10 +24,13 @@ pub struct CompareArgs {
     /// The suite for --variants.
     #[arg(long)]
     suite: Option<String>,
-    /// POGEMA's published results (shared/benchmarks/pogema/published-baselines.csv):
-    /// added as rows when the runs are on a POGEMA suite.
+    /// More published rows for POGEMA suites, beside the shipped ones (LaCAM, SCRIMP,
+    /// DCC, MAMBA): a CSV of suite,algorithm,num_agents,maps,CSR,SoC,makespan.
     #[arg(long, env = "DTZOO_BASELINES", hide_env_values = true)]
     baselines: Option<PathBuf>,
+    /// Leave out the published rows on POGEMA suites.
+    #[arg(long, conflicts_with = "baselines")]
+    no_baselines: bool,
     /// A Markdown table instead of aligned text.
     #[arg(long)]
     markdown: bool,
@@ -107,8 +110,11 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
         reports.push(r);
     }
     let mut baseline_cols = Vec::new();
-    if let (Some(kind), Some(path)) = (&pogema, &args.baselines) {
-        let b = report::read_baselines(path).map_err(|e| input(anyhow!(e)))?;
+    if let Some(kind) = pogema.as_ref().filter(|_| !args.no_baselines) {
+        let mut b = report::published_baselines();
+        if let Some(path) = &args.baselines {
+            b.extend(report::read_baselines(path).map_err(|e| input(anyhow!(e)))?);
+        }
         baseline_cols = report::baseline_columns(&b, kind);
     }
     let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
@@ -130,9 +136,6 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
         for (label, rows) in &dynamic {
             t += &format!("\n{label}: goal changes\n");
             t += &report::dynamic_table(rows, args.markdown);
-        }
-        if pogema.is_some() && args.baselines.is_none() {
-            t += "\n(POGEMA suite: --baselines shared/benchmarks/pogema/published-baselines.csv adds the published rows)\n";
         }
         if let Some(p) = &args.plot {
             t += &format!("\nplot: {}\n", p.display());

@@ -195,9 +195,23 @@ pub struct Baseline {
     pub makespan: f64,
 }
 
-/// Reads `published-baselines.csv` (suite,algorithm,num_agents,maps,CSR,SoC,makespan).
+/// POGEMA's published results, shipped in `datasets/pogema/` and embedded.
+const PUBLISHED: &str = include_str!("../../datasets/pogema/published-baselines.csv");
+
+/// The published baselines that ship with dtzoo.
+pub fn published_baselines() -> Vec<Baseline> {
+    parse_baselines(PUBLISHED, "datasets/pogema/published-baselines.csv")
+        .expect("the shipped baselines parse (a unit test reads them)")
+}
+
+/// Reads a baselines file (suite,algorithm,num_agents,maps,CSR,SoC,makespan).
 pub fn read_baselines(path: &Path) -> Result<Vec<Baseline>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    parse_baselines(&text, &path.display().to_string())
+}
+
+/// Parses baselines text; `source` names it in errors.
+fn parse_baselines(text: &str, source: &str) -> Result<Vec<Baseline>, String> {
     let mut out = Vec::new();
     for (n, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() {
@@ -206,8 +220,7 @@ pub fn read_baselines(path: &Path) -> Result<Vec<Baseline>, String> {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let bad = || {
             format!(
-                "{} line {}: expected suite,algorithm,num_agents,maps,CSR,SoC,makespan",
-                path.display(),
+                "{source} line {}: expected suite,algorithm,num_agents,maps,CSR,SoC,makespan",
                 n + 1
             )
         };
@@ -455,18 +468,27 @@ mod tests {
     }
 
     #[test]
-    fn the_shared_baselines_parse() {
-        let shared = std::env::var("DTZOO_SHARED").unwrap_or_else(|_| "../shared".into());
-        let path = Path::new(&shared).join("benchmarks/pogema/published-baselines.csv");
-        if !path.is_file() {
-            eprintln!("skipped: {} not found", path.display());
-            return;
+    fn the_shipped_baselines_parse_for_both_suites() {
+        let b = published_baselines();
+        for suite in ["random", "mazes"] {
+            let cols = baseline_columns(&b, suite);
+            for algorithm in ["LaCAM", "SCRIMP", "DCC", "MAMBA"] {
+                let c = cols
+                    .iter()
+                    .find(|c| c.label.starts_with(algorithm))
+                    .unwrap_or_else(|| panic!("{algorithm} on {suite}"));
+                assert_eq!(c.rows.len(), 6, "{algorithm} on {suite}: 8 to 64 agents");
+            }
         }
-        let b = read_baselines(&path).unwrap();
-        let cols = baseline_columns(&b, "random");
-        assert!(cols.iter().any(|c| c.label.starts_with("SCRIMP")));
-        let scrimp = cols.iter().find(|c| c.label.starts_with("SCRIMP")).unwrap();
-        assert_eq!(scrimp.rows.len(), 6);
+        let scrimp = baseline_columns(&b, "random")
+            .into_iter()
+            .find(|c| c.label.starts_with("SCRIMP"))
+            .unwrap();
         assert_eq!(scrimp.rows[0].csr, 1.0);
+        assert!(
+            parse_baselines("h\nrandom,X,8", "f.csv")
+                .unwrap_err()
+                .contains("f.csv line 2")
+        );
     }
 }

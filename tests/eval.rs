@@ -380,6 +380,17 @@ fn a_shielded_run_cancels_no_move_and_keeps_its_shield() {
     }
 }
 
+/// Episodes of run `run` in the run store so far (0 before the store exists).
+fn episodes_stored(data: &Path, run: i64) -> i64 {
+    rusqlite::Connection::open(data.join("runs.db"))
+        .and_then(|c| {
+            c.query_row("SELECT count(*) FROM episodes WHERE run = ?1", [run], |r| {
+                r.get(0)
+            })
+        })
+        .unwrap_or(0)
+}
+
 /// A run killed part-way keeps the episodes of its finished waves; `--resume` plays
 /// the rest, and the whole equals an uninterrupted run.
 #[cfg(unix)]
@@ -398,16 +409,7 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let db = data.path().join("runs.db");
-    let count = || -> i64 {
-        rusqlite::Connection::open(&db)
-            .and_then(|c| {
-                c.query_row("SELECT count(*) FROM episodes WHERE run = 2", [], |r| {
-                    r.get(0)
-                })
-            })
-            .unwrap_or(0)
-    };
+    let count = || episodes_stored(data.path(), 2);
     let started = Instant::now();
     while count() < 3 && started.elapsed() < Duration::from_secs(120) {
         std::thread::sleep(Duration::from_millis(20));
@@ -455,16 +457,7 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let db = data.path().join("runs.db");
-    let count = || -> i64 {
-        rusqlite::Connection::open(&db)
-            .and_then(|c| {
-                c.query_row("SELECT count(*) FROM episodes WHERE run = 2", [], |r| {
-                    r.get(0)
-                })
-            })
-            .unwrap_or(0)
-    };
+    let count = || episodes_stored(data.path(), 2);
     common::wait_until(|| count() >= 2);
     let command = common::interrupt(child);
     let stored = count();

@@ -164,17 +164,23 @@ fn slow_expert(dir: &Path) -> String {
     format!("cmd:{}", path.display())
 }
 
-#[test]
-fn a_killed_collect_resumes_to_the_same_store() {
-    let dir = TempDir::new().unwrap();
+/// A recipe of 96 instances, the slow expert, and the store it collects uninterrupted.
+fn slow_whole(dir: &Path) -> (PathBuf, String, PathBuf) {
     let recipe = write(
-        dir.path(),
+        dir,
         "t.toml",
         &RECIPE.replace("maps_per_combo = 6", "maps_per_combo = 12"),
     );
-    let expert = slow_expert(dir.path());
-    let whole = dir.path().join("whole.db");
+    let expert = slow_expert(dir);
+    let whole = dir.join("whole.db");
     collect(&recipe, &whole, &expert, &[]).success();
+    (recipe, expert, whole)
+}
+
+#[test]
+fn a_killed_collect_resumes_to_the_same_store() {
+    let dir = TempDir::new().unwrap();
+    let (recipe, expert, whole) = slow_whole(dir.path());
     let killed = dir.path().join("killed.db");
     let mut kills = 0;
     for round in 0..20 {
@@ -775,14 +781,7 @@ fn a_merge_killed_before_its_rename_leaves_the_old_store() {
 #[test]
 fn ctrl_c_ends_the_transaction_in_flight_and_prints_the_resume_command() {
     let dir = TempDir::new().unwrap();
-    let recipe = write(
-        dir.path(),
-        "t.toml",
-        &RECIPE.replace("maps_per_combo = 6", "maps_per_combo = 12"),
-    );
-    let expert = slow_expert(dir.path());
-    let whole = dir.path().join("whole.db");
-    collect(&recipe, &whole, &expert, &[]).success();
+    let (recipe, expert, whole) = slow_whole(dir.path());
     let db = dir.path().join("stopped.db");
     let child = common::sigint_default(&[
         "collect", "--jobs", "2", "--force", "--expert", &expert, "--recipe",

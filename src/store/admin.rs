@@ -184,7 +184,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
     // Into a file beside `out`, renamed over it once whole: a failed or killed merge
     // leaves `out` as it was.
     let partial = PathBuf::from(format!("{}.partial", out.display()));
-    remove_store_files(&partial)?;
+    schema::remove_files(&partial)?;
     meta.push(("expert", experts.join(",")));
     meta.push((
         "merged_from",
@@ -196,7 +196,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
     ));
     let (instances, duplicates) = merge_into(&partial, &meta, inputs)?;
     crate::fault::point("merge:partial");
-    remove_store_files(out)?;
+    schema::remove_files(out)?;
     std::fs::rename(&partial, out).map_err(|e| StoreError::bad(out, e.to_string()))?;
     Ok(MergeReport {
         out: out.to_path_buf(),
@@ -204,10 +204,6 @@ pub fn merge(out: &Path, inputs: &[PathBuf], force: bool) -> Result<MergeReport,
         instances,
         duplicates,
     })
-}
-
-fn remove_store_files(path: &Path) -> Result<(), StoreError> {
-    schema::remove_files(path).map_err(|e| StoreError::bad(path, e.to_string()))
 }
 
 /// Writes the merged store to `out` and closes it (its WAL folded in); returns its

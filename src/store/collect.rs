@@ -76,7 +76,7 @@ fn prepare(
 ) -> Result<Connection, StoreError> {
     let path = opts.db.as_path();
     if opts.force {
-        schema::remove_files(path).map_err(|e| StoreError::bad(path, e.to_string()))?;
+        schema::remove_files(path)?;
     }
     let conn = if path.exists() {
         schema::open(path, false)?

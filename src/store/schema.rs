@@ -144,7 +144,7 @@ fn tune(conn: &Connection, path: &Path) -> Result<(), StoreError> {
 pub fn create(path: &Path, meta: &[(&str, String)]) -> Result<Connection, StoreError> {
     let tmp = PathBuf::from(format!("{}.new-{}", path.display(), std::process::id()));
     let fail = |e: std::io::Error| StoreError::bad(path, e.to_string());
-    remove_files(&tmp).map_err(fail)?;
+    remove_files(&tmp)?;
     let made = fill_new(&tmp, meta).and_then(|()| match std::fs::hard_link(&tmp, path) {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
@@ -152,7 +152,7 @@ pub fn create(path: &Path, meta: &[(&str, String)]) -> Result<Connection, StoreE
         Err(_) if !path.exists() => std::fs::rename(&tmp, path).map_err(fail),
         Err(e) => Err(fail(e)),
     });
-    remove_files(&tmp).map_err(fail)?;
+    remove_files(&tmp)?;
     made?;
     open(path, false)
 }
@@ -183,11 +183,13 @@ fn fill_new(path: &Path, meta: &[(&str, String)]) -> Result<(), StoreError> {
 }
 
 /// Removes a store file and its WAL and shared-memory files, where they exist.
-pub fn remove_files(path: &Path) -> std::io::Result<()> {
+pub fn remove_files(path: &Path) -> Result<(), StoreError> {
     for suffix in ["", "-wal", "-shm"] {
         let p = PathBuf::from(format!("{}{suffix}", path.display()));
         match std::fs::remove_file(&p) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(StoreError::bad(&p, e.to_string()));
+            }
             _ => {}
         }
     }

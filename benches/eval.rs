@@ -6,7 +6,7 @@
 use burn::tensor::Device;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dtzoo::env::RewardScheme;
-use dtzoo::eval::{Acting, DtPolicy, Target, Window, play_wave};
+use dtzoo::eval::{DtPolicy, Rules, Target, Window, play_wave};
 use dtzoo::model::DecisionTransformer;
 use dtzoo::train::Variant;
 use dtzoo_mapf::Instance;
@@ -55,10 +55,10 @@ fn acting(c: &mut Criterion) {
             RewardScheme::Standard,
         )
         .with_window(window);
-        let a = Acting {
+        let a = Rules {
             target: Target::Replan,
             window,
-            ..Acting::default()
+            ..Rules::default()
         };
         group.bench_function(BenchmarkId::new("base/16x8", window.to_string()), |b| {
             b.iter(|| play_wave(&wave, &mut policy, &a, v.model.obs_size, None).expect("plays"))

@@ -5,6 +5,7 @@
 //! the simulator ([`env`]) and the command-line interface's library side ([`cli`]);
 //! the MAPF core is the crate [`dtzoo_mapf`].
 
+pub mod acting;
 pub mod allocator;
 pub mod cli;
 pub mod env;

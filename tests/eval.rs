@@ -3,7 +3,7 @@
 
 use assert_cmd::Command;
 use predicates::prelude::*;
-use serde_json::Value;
+use serde_json::{Value, json};
 use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
@@ -22,7 +22,7 @@ fn json(out: &[u8]) -> Value {
 
 fn eval(data: &Path, args: &[&str]) -> Value {
     let out = dtzoo(data)
-        .args(["eval", "--model", "small", "--json"])
+        .args(["eval", "--model", "small", "--acting", "paper", "--json"])
         .args(args)
         .assert()
         .success()
@@ -105,7 +105,11 @@ fn a_run_is_stored_reproducible_and_reported() {
         ],
     );
     assert_eq!(figures(s1.clone()), figures(s2));
-    assert_eq!(s1["options"]["sample"], true);
+    assert_eq!(s1["options"]["acting"]["sample"]["sample"], true);
+    assert_eq!(
+        s1["options"]["overrides"],
+        json!(["--sample true", "--seed 4"])
+    );
 
     // The run store lists the runs; compare puts two side by side.
     let out = dtzoo(data.path())
@@ -176,7 +180,7 @@ fn a_run_is_stored_reproducible_and_reported() {
     let text = String::from_utf8(out).unwrap();
     assert!(text.starts_with("| agents"), "{text}");
     assert_eq!(
-        text.lines().filter(|l| l.contains("small (run")).count(),
+        text.lines().filter(|l| l.contains("small paper")).count(),
         4,
         "{text}"
     );
@@ -256,6 +260,8 @@ fn a_run_is_stored_reproducible_and_reported() {
                 "eval",
                 "--model",
                 "small",
+                "--acting",
+                "paper",
                 "--suite",
                 "random-10",
                 flag,
@@ -294,7 +300,10 @@ fn a_target_offset_needs_a_shortest_path_target() {
         .get_output()
         .stdout
         .clone();
-    assert_eq!(json(&out)["options"]["target_offset"], -2.5);
+    assert_eq!(
+        json(&out)["options"]["acting"]["target"]["target_offset"],
+        -2.5
+    );
 }
 
 /// Cancelled moves in a run, from `runs --steps`.
@@ -339,18 +348,29 @@ fn a_shielded_run_cancels_no_move_and_keeps_its_shield() {
         "the suite has collisions"
     );
     for (ranking, stored) in [
-        ("policy", None),
-        ("blend:1.0", Some("blend:1")),
-        ("distance", Some("distance")),
+        ("policy", "policy"),
+        ("blend:1.0", "blend:1"),
+        ("distance", "distance"),
     ] {
         let mut args = suite.to_vec();
-        args.extend(["--shield", "pibt+away+swap", "--shield-ranking", ranking]);
+        args.extend([
+            "--shield",
+            "pibt+away+swap",
+            "--shield-ranking",
+            ranking,
+            "--seed",
+            "9",
+        ]);
         let run = eval(data.path(), &args);
         assert_eq!(cancelled(data.path(), &run["run"]), 0, "{ranking}");
-        assert_eq!(run["options"]["shield"], "pibt+swap+away");
-        assert_eq!(run["options"]["shield_ranking"].as_str(), stored);
-        // A ranking at random draws from the seed, so the run keeps it.
-        assert_eq!(run["options"]["seed"].is_null(), ranking != "distance");
+        let shield = &run["options"]["acting"]["shield"];
+        assert_eq!(shield["shield"], "pibt+swap+away");
+        assert_eq!(shield["shield_ranking"], stored);
+        // A ranking at random draws from the seed, so the run keeps it (others store 0).
+        assert_eq!(
+            run["options"]["acting"]["seed"],
+            if ranking == "distance" { 9 } else { 0 }
+        );
     }
     let out = dtzoo(data.path())
         .args(["compare", "1", "3", "--json"])
@@ -362,7 +382,9 @@ fn a_shielded_run_cancels_no_move_and_keeps_its_shield() {
     let compared = json(&out);
     let label = compared["columns"][1]["label"].as_str().unwrap();
     assert!(
-        label.contains("pibt+swap+away shield by blend:1"),
+        label.starts_with("small paper, ")
+            && label.contains("--shield pibt+swap+away")
+            && label.contains("--shield-ranking blend:1"),
         "{label}"
     );
     // Unknown shields and rankings, and a ranking without a shield, are refused.
@@ -403,7 +425,7 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     let mut child = std::process::Command::new(bin)
         .arg("--data-dir")
         .arg(data.path())
-        .args(["eval", "--model", "small", "--json"])
+        .args(["eval", "--model", "small", "--acting", "paper", "--json"])
         .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -449,14 +471,15 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
     let data = tempfile::tempdir().unwrap();
     let args = ["--suite", "random-16", "--wave", "1"];
     let whole = eval(data.path(), &args);
-    let child = common::sigint_default(&["eval", "--model", "small", "--json"])
-        .arg("--data-dir")
-        .arg(data.path())
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child =
+        common::sigint_default(&["eval", "--model", "small", "--acting", "paper", "--json"])
+            .arg("--data-dir")
+            .arg(data.path())
+            .args(args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
     let count = || episodes_stored(data.path(), 2);
     common::wait_until(|| count() >= 2);
     let command = common::interrupt(child);
@@ -483,7 +506,8 @@ fn two_evals_at_once_share_the_run_store() {
             .arg("--data-dir")
             .arg(data.path())
             .args([
-                "eval", "--model", "small", "--json", "--wave", "1", "--suite", suite,
+                "eval", "--model", "small", "--acting", "paper", "--json", "--wave", "1",
+                "--suite", suite,
             ])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -538,17 +562,16 @@ fn the_quickstart_runs_the_pipeline_and_compares() {
     let cols = v["columns"].as_array().unwrap();
     let labels: Vec<&str> = cols.iter().map(|c| c["label"].as_str().unwrap()).collect();
     assert_eq!(labels.len(), 4, "{labels:?}");
-    assert!(labels[0].starts_with("quickstart-tiny (run 1, auto)"));
-    assert!(labels[1].starts_with("small (run 2, auto)"));
-    // The shipped model again, acting as its card's figures were measured.
-    assert!(
-        labels[2].starts_with("small (run 3, replan +5, cap:64 clock, mask-walls"),
-        "{labels:?}"
-    );
-    // And shielded, as the card's "Shielded" figures were.
-    assert!(
-        labels[3].starts_with("small (run 4, replan +5, pibt+swap+away shield by blend:1"),
-        "{labels:?}"
+    // The model trained here acts as the paper's agents; the shipped one plays its
+    // card's presets: the paper's, the recommended one, the shielded one.
+    assert_eq!(
+        labels,
+        [
+            "quickstart-tiny paper (run 1)",
+            "small paper (run 2)",
+            "small decentralised (run 3)",
+            "small shielded (run 4)"
+        ]
     );
     assert!(data.path().join("runs.db").is_file());
 }
@@ -568,6 +591,8 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
                 "random-12",
                 "--limit",
                 "4",
+                "--acting",
+                "paper",
                 "--target",
                 "replan",
                 "--target-offset",
@@ -604,13 +629,17 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
         .iter()
         .map(|c| c["label"].as_str().unwrap())
         .collect();
-    assert!(labels[0].starts_with("small (run") && labels[1].starts_with("small-paper (run"));
+    assert!(labels[0].starts_with("small paper, ") && labels[1].starts_with("small-paper paper, "));
     assert!(
-        labels.iter().all(|l| l.contains("replan +5")
-            && l.contains("yield 2")
-            && l.contains("back-off 3")
-            && l.contains("detour 6 (+5), narrow ×2, memory 3")
-            && l.contains("cap:64 clock")),
+        labels.iter().all(|l| l.contains("--target replan")
+            && l.contains("--target-offset 5")
+            && l.contains("--yield-after 2")
+            && l.contains("--back-off-after 3")
+            && l.contains("--detour-after 6")
+            && l.contains("--detour-penalty 5")
+            && l.contains("--detour-narrow 2")
+            && l.contains("--detour-memory 3")
+            && l.contains("--clock cap:64")),
         "{labels:?}"
     );
     // The second time nothing is evaluated: the same runs.
@@ -676,4 +705,183 @@ fn compare_shows_the_shipped_published_rows_on_pogema_suites() {
         labels(&more)
     );
     assert_eq!(labels(&more).len(), 5);
+}
+
+/// Each stored episode's actions of a run.
+fn actions(data: &Path, run: &Value) -> Vec<Vec<u8>> {
+    let c = rusqlite::Connection::open_with_flags(
+        data.join("runs.db"),
+        rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY,
+    )
+    .unwrap();
+    let mut q = c
+        .prepare("SELECT actions FROM episodes WHERE run = ?1 ORDER BY episode")
+        .unwrap();
+    q.query_map([run.as_i64().unwrap()], |r| r.get(0))
+        .unwrap()
+        .map(Result::unwrap)
+        .collect()
+}
+
+/// With no acting flag a zoo model plays its card's recommended preset, which is the
+/// card's options as flags; `--acting` picks another preset, flags change a preset's
+/// values and the label says which; an unknown preset names the known ones.
+#[test]
+fn a_model_plays_its_cards_preset_unless_told_otherwise() {
+    let data = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let out = dtzoo(data.path())
+            .args([
+                "eval",
+                "--model",
+                "small",
+                "--suite",
+                "random-10",
+                "--limit",
+                "12",
+            ])
+            .args(args)
+            .arg("--json")
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        json(&out)
+    };
+    let card = run(&[]);
+    assert_eq!(card["options"]["preset"], "decentralised");
+    assert_eq!(card["options"]["overrides"], json!([]));
+    let flags = run(&[
+        "--acting",
+        "paper",
+        "--target",
+        "replan",
+        "--target-offset",
+        "5",
+        "--mask-walls",
+        "--unstick-after",
+        "4",
+        "--yield-after",
+        "4",
+        "--unstick-temperature",
+        "2",
+        "--clock",
+        "cap:64",
+        "--detour-after",
+        "8",
+        "--detour-narrow",
+        "2",
+        "--detour-memory",
+        "3",
+    ]);
+    assert_eq!(flags["options"]["acting"], card["options"]["acting"]);
+    assert_eq!(
+        actions(data.path(), &flags["run"]),
+        actions(data.path(), &card["run"])
+    );
+    let paper = run(&["--acting", "paper"]);
+    assert_ne!(
+        actions(data.path(), &paper["run"]),
+        actions(data.path(), &card["run"])
+    );
+    let changed = run(&["--yield-after", "off", "--mask-walls", "false"]);
+    assert_eq!(
+        changed["options"]["overrides"],
+        json!(["--mask-walls false", "--yield-after off"])
+    );
+    let out = dtzoo(data.path())
+        .args(["compare", &changed["run"].to_string(), "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let label = json(&out)["columns"][0]["label"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    assert!(
+        label.starts_with("small decentralised, --mask-walls false, --yield-after off (run"),
+        "{label}"
+    );
+    dtzoo(data.path())
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-10",
+            "--acting",
+            "best",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("decentralised, paper, shielded"));
+}
+
+/// The agents' play, pinned: each shipped model with each preset of its card on six
+/// generated episodes (random and maze maps, 8 to 32 agents), every episode's actions
+/// as a digest. A change that alters one action of one agent anywhere here changes the
+/// snapshot (`cargo insta review` shows which episodes); a refactor must leave it as is.
+#[test]
+fn the_agents_play_as_pinned() {
+    use sha2::{Digest, Sha256};
+    let data = tempfile::tempdir().unwrap();
+    let suite = data.path().join("pinned");
+    std::fs::create_dir(&suite).unwrap();
+    for (kind, size, agents, seed) in [
+        ("random", "16", "8", "1"),
+        ("random", "20", "16", "2"),
+        ("random", "20", "32", "3"),
+        ("maze", "16", "8", "4"),
+        ("maze", "16", "16", "5"),
+        ("maze", "20", "24", "6"),
+    ] {
+        let file = suite.join(format!("{kind}-{size}-a{agents}.json"));
+        dtzoo(data.path())
+            .args([
+                "map", "gen", "--kind", kind, "--size", size, "--agents", agents,
+            ])
+            .args(["--seed", seed, "--out"])
+            .arg(&file)
+            .assert()
+            .success();
+    }
+    let suite = suite.to_str().unwrap();
+    let play = |model: &str, args: &[&str]| {
+        let out = dtzoo(data.path())
+            .args(["eval", "--model", model, "--suite", suite, "--json"])
+            .args(args)
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        let run = json(&out);
+        let digests: Vec<String> = actions(data.path(), &run["run"])
+            .iter()
+            .map(|a| format!("{:x}", Sha256::digest(a))[..10].to_string())
+            .collect();
+        format!(
+            "CSR {:.3} SoC {:.1} LLM {} | {}\n",
+            run["CSR"].as_f64().unwrap(),
+            run["SoC"].as_f64().unwrap(),
+            run["llm_calls"],
+            digests.join(" ")
+        )
+    };
+    let mut pinned = String::new();
+    for model in ["small", "medium"] {
+        for preset in ["paper", "decentralised", "shielded"] {
+            pinned += &format!("{model} {preset}: {}", play(model, &["--acting", preset]));
+        }
+    }
+    // The oracle taking over, a lever like the others.
+    let oracle = play(
+        "small",
+        &["--acting", "paper", "--llm", "oracle", "--llm-after", "16"],
+    );
+    pinned += &format!("small paper + oracle: {oracle}");
+    insta::assert_snapshot!("pinned-play", pinned);
 }

@@ -254,6 +254,8 @@ fn the_oracle_helps_and_failures_are_mined_into_the_prompt() {
                 "random-20",
                 "--limit",
                 "48",
+                "--acting",
+                "paper",
                 "--target",
                 "replan",
                 "--json",
@@ -484,4 +486,101 @@ fn retry_after_as_a_date_is_waited_for_and_json_mode_falls_back_once_refused() {
     let requests = seen.lock().unwrap().clone();
     assert!(!requests.is_empty());
     assert!(requests.iter().all(|r| r.body.contains("\"json_object\"")));
+}
+
+/// Every robot waits, as a [`Reply`].
+fn waits(_: usize, body: &str) -> (u16, &'static str, String) {
+    (200, "", all_wait(body))
+}
+
+/// An LLM run killed between two waves resumes with every LLM option it started with:
+/// the resumed episodes still call the same server with the same model, for as many
+/// steps, and nothing on the resume's command line repeats them.
+#[test]
+fn a_killed_llm_run_resumes_with_the_llm() {
+    let data = tempfile::tempdir().unwrap();
+    let (url, served, seen) = serve_recording(waits);
+    let started = dtzoo(data.path())
+        .env("DTZOO_FAULT", "eval:wave@2")
+        .env("RAYON_NUM_THREADS", "1")
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--acting",
+            "paper",
+            "--suite",
+            "random-12",
+        ])
+        .args([
+            "--limit",
+            "8",
+            "--wave",
+            "2",
+            "--llm",
+            "openai",
+            "--llm-after",
+            "2",
+        ])
+        .args([
+            "--llm-steps",
+            "2",
+            "--llm-model",
+            "resume-test",
+            "--llm-backoff",
+            "0",
+        ])
+        .args(["--llm-base-url", &url, "--json"])
+        .output()
+        .unwrap();
+    assert!(!started.status.success(), "the fault point killed it");
+    let db = data.path().join("runs.db");
+    let stored = || -> Vec<(i64, i64)> {
+        let c =
+            rusqlite::Connection::open_with_flags(&db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+                .unwrap();
+        let mut q = c
+            .prepare("SELECT episode, llm_calls FROM episodes WHERE run = 1 ORDER BY episode")
+            .unwrap();
+        q.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))
+            .unwrap()
+            .map(Result::unwrap)
+            .collect()
+    };
+    let before = stored();
+    assert_eq!(
+        before.len(),
+        4,
+        "two waves of two episodes stored: {before:?}"
+    );
+    let asked = served.load(Ordering::SeqCst);
+    assert!(asked > 0);
+
+    let out = dtzoo(data.path())
+        .args(["eval", "--resume", "1", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let report = json(&out);
+    assert_eq!(report["episodes"], 8);
+    let takeover = &report["options"]["acting"]["takeover"];
+    assert_eq!(takeover["llm"], "openai");
+    assert_eq!(takeover["llm_model"], "resume-test");
+    assert_eq!(takeover["llm_steps"], 2);
+    let after = stored();
+    let resumed: Vec<_> = after.iter().filter(|e| !before.contains(e)).collect();
+    assert_eq!(resumed.len(), 4);
+    assert!(resumed.iter().all(|(_, calls)| *calls > 0), "{after:?}");
+    assert!(served.load(Ordering::SeqCst) > asked);
+    let requests = seen.lock().unwrap();
+    assert!(requests.iter().all(|r| r.body.contains("\"resume-test\"")));
+
+    // The resume plays the run as it started: acting flags beside --resume are refused.
+    dtzoo(data.path())
+        .args(["eval", "--resume", "1", "--llm", "none"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("leave out --llm"));
 }

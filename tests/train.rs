@@ -217,6 +217,53 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         .code(2)
         .stderr(predicate::str::contains("--target"));
 
+    // A model trained here plays the paper's agents unless it takes a card's presets.
+    let out = dtzoo(data.path())
+        .args([
+            "train",
+            "--variant",
+            "tiny",
+            "--name",
+            "carded",
+            "--steps",
+            "5",
+        ])
+        .args(["--acting-from", "small", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&out)["steps"], 5);
+    let shown = |name: &str| {
+        json(
+            &dtzoo(data.path())
+                .args(["zoo", "show", name, "--json"])
+                .assert()
+                .success()
+                .get_output()
+                .stdout,
+        )
+    };
+    let carded = shown("carded");
+    assert_eq!(carded["recommended"], "decentralised");
+    let presets: Vec<&String> = carded["acting"].as_object().unwrap().keys().collect();
+    assert_eq!(presets, ["decentralised", "paper", "shielded"]);
+    assert!(
+        carded["acting"]["decentralised"].get("eval").is_none(),
+        "no figures copied"
+    );
+    assert!(shown("tiny")["recommended"].is_null());
+    let played = dtzoo(data.path())
+        .args(["eval", "--model", "carded", "--json", "--suite"])
+        .arg(&suite)
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&played)["options"]["preset"], "decentralised");
+
     // A run of that name exists: refused without --resume or --force.
     dtzoo(data.path())
         .args(["train", "--variant", "tiny"])

@@ -3,7 +3,7 @@
 //! what is missing first (the paper's reward-scheme comparison is
 //! `dtzoo compare --variants base,bonus --suite pogema-random`).
 
-use super::eval::{ActingArgs, evaluate_model, report_of, run_store};
+use super::eval::{ActingArgs, evaluate_model, report_of, run_store, stored_options};
 use super::{Failure, Output, input, output};
 use crate::eval::plot;
 use crate::eval::report::{self, Column};
@@ -71,15 +71,23 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
         let registry = Registry::open(&args.acting.zoo, data_dir).map_err(input)?;
         for v in &args.variants {
             let model = model_of(&registry, v)?;
-            let options = args.acting_options();
+            let options = args.acting.run_options(&model, data_dir)?;
             let found = run_store(data_dir)?
-                .latest(&model, &suite, &options)
+                .latest(&model, &suite, &options.to_json())
                 .map_err(input)?;
             let id = match found {
                 Some(id) => id,
                 None => {
                     eprintln!("evaluating {model} on {suite}");
-                    evaluate_model(&model, &suite, None, &args.acting, data_dir, args.json)?
+                    evaluate_model(
+                        &model,
+                        &suite,
+                        &options,
+                        None,
+                        &args.acting,
+                        data_dir,
+                        args.json,
+                    )?
                 }
             };
             ids.push(id);
@@ -96,7 +104,11 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     for &id in &ids {
         let info = store.run(id).map_err(input)?;
         let r = report_of(&store, &info)?;
-        let label = format!("{} (run {id}{})", info.model, option_summary(&info.options));
+        let label = format!(
+            "{} {} (run {id})",
+            info.model,
+            stored_options(&info)?.label()
+        );
         if info.pogema.is_some() {
             pogema = info.pogema.clone();
         }
@@ -142,69 +154,4 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
         }
         t
     })
-}
-
-/// The acting options that tell runs apart, for their labels: the target, and any
-/// window, LLM or acting option other than the default.
-fn option_summary(o: &serde_json::Value) -> String {
-    let mut parts = Vec::new();
-    if let Some(t) = o["target"].as_str() {
-        match o["target_offset"].as_f64() {
-            Some(r) => parts.push(format!("{t} {r:+}")),
-            None => parts.push(t.to_string()),
-        }
-    }
-    if let Some(w) = o["window"].as_str().filter(|w| *w != "chunked") {
-        parts.push(format!("{w} window"));
-    }
-    if let Some(c) = o["clock"].as_str().filter(|c| *c != "episode") {
-        parts.push(format!("{c} clock"));
-    }
-    if let Some(s) = o["shield"].as_str() {
-        match o["shield_ranking"].as_str() {
-            Some(r) => parts.push(format!("{s} shield by {r}")),
-            None => parts.push(format!("{s} shield")),
-        }
-    }
-    if let Some(l) = o["llm"].as_str().filter(|l| *l != "none") {
-        parts.push(l.to_string());
-    }
-    if o["mask_walls"] == true {
-        parts.push("mask-walls".into());
-    }
-    if o["sample"] == true {
-        parts.push("sampled".into());
-    }
-    if let Some(n) = o["unstick_after"].as_u64() {
-        parts.push(format!("unstick {n}"));
-    }
-    if let Some(n) = o["yield_after"].as_u64() {
-        parts.push(format!("yield {n}"));
-    }
-    if let Some(n) = o["back_off_after"].as_u64() {
-        parts.push(format!("back-off {n}"));
-    }
-    if let Some(n) = o["detour_after"].as_u64() {
-        match o["detour_penalty"].as_u64() {
-            Some(p) => parts.push(format!("detour {n} (+{p})")),
-            // Runs before the penalty: the agents seen were walls.
-            None => parts.push(format!("detour {n} (walls)")),
-        }
-        if let Some(m) = o["detour_narrow"].as_u64() {
-            parts.push(format!("narrow ×{m}"));
-        }
-        if let Some(k) = o["detour_memory"].as_u64() {
-            parts.push(format!("memory {k}"));
-        }
-    }
-    if let Some(t) = o["unstick_temperature"].as_f64().filter(|t| *t != 1.0) {
-        parts.push(format!("T {t}"));
-    }
-    parts.iter().map(|p| format!(", {p}")).collect()
-}
-
-impl CompareArgs {
-    fn acting_options(&self) -> serde_json::Value {
-        self.acting.options()
-    }
 }

@@ -1,22 +1,19 @@
 //! `dtzoo eval`: a zoo model's agents on a suite, every episode into the run store.
 
 use super::{Failure, Output, input, output};
-use crate::env::DEFAULT_DETOUR_PENALTY;
+use crate::acting::{Acting, Llm, Overrides, PAPER, Preset, RunOptions, TakeoverOptions};
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{
-    Acting, Choice, Clock, DetourRule, Ranked, RunStore, Shield, Target, Window, evaluate, suite,
-};
+use crate::eval::{Rules, RunStore, evaluate, suite};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
-use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Takeover, Tally};
+use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Tally};
 use crate::train::{Backend, checkpoint};
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use serde_json::json;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -25,145 +22,23 @@ use std::time::Duration;
 /// How to act and where to look: what `eval`, `compare` and `quickstart` share.
 #[derive(Debug, Clone, Args)]
 pub struct ActingArgs {
-    /// Each agent's starting return-to-go: a number, `auto` (what its own shortest path
-    /// would earn: 20 - 0.3 (d - 1), again after a goal change), or `replan` (that,
-    /// from where it stands, at every step).
-    #[arg(long, default_value = "auto")]
-    target: String,
-    /// Acting option: added to every `auto` or `replan` return-to-go target of an agent
-    /// off its goal (its start, every replanned step, a detour's way, a new goal's):
-    /// ask for more than the shortest path earns.
-    #[arg(
-        long,
-        value_name = "R",
-        default_value_t = 0.0,
-        allow_negative_numbers = true
-    )]
-    target_offset: f32,
-    /// What a full history of K steps keeps: `chunked` (nothing: histories restart
-    /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
-    /// `sliding` (the last K-1: the whole context recomputed every step).
-    #[arg(long, default_value = "chunked")]
-    window: String,
-    /// The timesteps a history carries: `episode` (the episode's step, the paper's),
-    /// `history` (the step within the agent's current history, so every history reads
-    /// as an episode's start, as most of training's chunks are) or `cap:N` (the
-    /// episode's step, held at N from step N on).
-    #[arg(long, default_value = "episode")]
-    clock: String,
-    /// Acting option: never choose a move into an obstacle the agent sees (the paper's
-    /// agents may).
-    #[arg(long)]
-    mask_walls: bool,
-    /// Sample actions from the model's distribution (seeded by --seed) instead of
-    /// taking the most likely.
-    #[arg(long)]
-    sample: bool,
-    /// Softmax temperature for --sample.
-    #[arg(long, default_value_t = 1.0)]
-    temperature: f32,
-    /// Acting option: an agent off its goal that has not come closer to it for N steps
-    /// samples its actions (at --unstick-temperature, seeded by --seed) until it does.
-    #[arg(long, value_name = "N")]
-    unstick_after: Option<u32>,
-    /// Acting option: an agent that has rested on its goal for N steps with an agent
-    /// beside it that stands on no goal it sees steps aside once (a move sampled at
-    /// --unstick-temperature into a free cell, seeded by --seed).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-    yield_after: Option<u32>,
-    /// Acting option: an agent off its goal whose most likely move has led into a cell
-    /// where it sees an agent for N steps in a row backs off with probability 1/2 a
-    /// step (a move sampled at --unstick-temperature into a free cell, seeded by --seed).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-    back_off_after: Option<u32>,
-    /// Acting option: an agent off its goal that has not come closer to it for N steps
-    /// reads its heuristic planes (and --target replan its return-to-go) from its
-    /// cheapest way to its goal when each agent it sees costs --detour-penalty moves more.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-    detour_after: Option<u32>,
-    /// The moves more that an agent in the way costs a detouring agent.
-    #[arg(long, value_name = "P", default_value_t = DEFAULT_DETOUR_PENALTY)]
-    detour_penalty: u32,
-    /// With --detour-after: an agent seen on a cell with at most two free neighbours (a
-    /// corridor, a dead end: it cannot step aside) costs M times --detour-penalty.
-    #[arg(long, value_name = "M", value_parser = clap::value_parser!(u32).range(1..), requires = "detour_after")]
-    detour_narrow: Option<u32>,
-    /// With --detour-after: a detouring agent remembers the cells where it saw an agent
-    /// stand still for K steps, and goes round them out of sight too, until it sees
-    /// such a cell empty or comes closer to its goal.
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..), requires = "detour_after")]
-    detour_memory: Option<u32>,
-    /// Softmax temperature of --unstick-after, --yield-after and --back-off-after.
-    #[arg(long, default_value_t = 1.0)]
-    unstick_temperature: f32,
-    /// What the agents' chosen actions pass through before they are played: `none`
-    /// (the paper's decentralised agents) or `pibt` (CS-PIBT over each agent's ranking
-    /// of its actions, see --shield-ranking; agents decide by priority, the longest off
-    /// their goals first, and one that wants a neighbour's cell makes the neighbour
-    /// move first: neighbours communicate; no move is cancelled), with `+swap`
-    /// (LaCAM3's swap operation in corridors) and/or `+away` (a pushed agent steps out
-    /// of its pusher's way first), e.g. `pibt+swap+away`.
-    #[arg(long, default_value = "none")]
-    shield: String,
-    /// With --shield: where an agent's ranking of its actions comes from: `policy` (its
-    /// choice, then its logits), `distance` (the distance each action leaves it from
-    /// its goal, ties at random, seeded by --seed: the shield without the DT, an
-    /// ablation) or `blend:W` (each action's logit less W times the steps it adds to
-    /// the distance from its goal).
-    #[arg(long, default_value = "policy")]
-    shield_ranking: String,
-    /// Seed of --sample, --unstick-after, --yield-after and --back-off-after (episode i
-    /// uses seed + i).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
+    /// A preset of the model's card (`dtzoo zoo show MODEL` lists them; `paper`: the
+    /// paper's agents, the most likely action and no lever); the acting flags below
+    /// change its values [default: the card's recommended preset].
+    #[arg(long, value_name = "PRESET")]
+    pub(crate) acting: Option<String>,
+    #[command(flatten)]
+    flags: Overrides<Acting>,
     /// Episodes of one agent count played together as one batch.
     #[arg(long, default_value_t = 8)]
     wave: usize,
     /// At most this many instances of the suite (in order; 0: all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
-    /// The folder holding POGEMA's benchmark instances, `random/` and `mazes/`, as
-    /// shared/tools/pogema_export.py writes them (for `pogema-random`, `pogema-mazes`).
+    /// The folder holding POGEMA's benchmark instances, `random/` and `mazes/` (for
+    /// `pogema-random`, `pogema-mazes`).
     #[arg(long, env = "DTZOO_POGEMA", hide_env_values = true)]
     pub(crate) pogema: Option<PathBuf>,
-    /// Who takes over from the DT for a few steps: none, openai (any OpenAI-compatible
-    /// server; key in OPENAI_API_KEY), or oracle (LaCAM's plan of the current state).
-    #[arg(long, default_value = "none")]
-    llm: String,
-    /// The model the server runs.
-    #[arg(long, default_value = "gpt-4o")]
-    llm_model: String,
-    /// An OpenAI-compatible server (vLLM, llama.cpp, Ollama: http://127.0.0.1:8000/v1).
-    #[arg(long, env = "OPENAI_BASE_URL", hide_env_values = true, default_value = crate::llm::client::OPENAI)]
-    llm_base_url: String,
-    /// Static episodes: the step at which the LLM takes over if any agent is off its
-    /// goal [default: half the episode's budget].
-    #[arg(long)]
-    llm_after: Option<u32>,
-    /// Steps the LLM acts for (from --llm-after, or from each goal change).
-    #[arg(long, default_value_t = 5)]
-    llm_steps: u32,
-    /// Requests in flight at once.
-    #[arg(long, default_value_t = 8)]
-    llm_concurrency: usize,
-    /// Seconds before a request times out.
-    #[arg(long, default_value_t = 60.0)]
-    llm_timeout: f64,
-    /// Retries of a request after 429, 5xx, a time-out or a connection error.
-    #[arg(long, default_value_t = 5)]
-    llm_retries: u32,
-    /// The first back-off in seconds (doubled at each retry; Retry-After wins).
-    #[arg(long, default_value_t = 0.5)]
-    llm_backoff: f64,
-    /// Prompts estimated above this many tokens are not sent (the DT acts instead).
-    #[arg(long, default_value_t = 120_000)]
-    llm_max_prompt_tokens: usize,
-    /// US dollars per million prompt and completion tokens (GPT-4o's by default).
-    #[arg(long, num_args = 2, value_names = ["IN", "OUT"], default_values_t = [2.5, 10.0])]
-    llm_price: Vec<f64>,
-    /// The prompt templates and mined examples.
-    #[arg(long, default_value = "prompts")]
-    prompts: PathBuf,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
     backend: String,
@@ -173,169 +48,84 @@ pub struct ActingArgs {
 }
 
 impl ActingArgs {
-    fn acting(&self) -> Result<Acting, Failure> {
-        let target = match self.target.as_str() {
-            "auto" => Target::ShortestPath,
-            "replan" => Target::Replan,
-            v => Target::Fixed(
-                v.parse()
-                    .map_err(|_| input(anyhow!("--target `{v}`: a number, `auto` or `replan`")))?,
-            ),
+    /// How `model` acts: its preset (`--acting`, else its card's recommended one) with
+    /// the flags given over it.
+    pub(crate) fn run_options(&self, model: &str, data_dir: &Path) -> Result<RunOptions, Failure> {
+        let entry = if Path::new(model).join(checkpoint::CARD_FILE).is_file() {
+            None
+        } else {
+            let registry = Registry::open(&self.zoo, data_dir).map_err(input)?;
+            Some(registry.get(model).map_err(input)?.clone())
         };
-        if !self.target_offset.is_finite() {
-            return Err(input(anyhow!("--target-offset must be a number")));
-        }
-        if self.target_offset != 0.0 && matches!(target, Target::Fixed(_)) {
-            return Err(input(anyhow!(
-                "--target-offset raises `auto` or `replan` targets, not a fixed --target"
-            )));
-        }
-        let window: Window = self.window.parse().map_err(|e: String| input(anyhow!(e)))?;
-        let clock: Clock = self.clock.parse().map_err(|e: String| input(anyhow!(e)))?;
-        let shield: Shield = self.shield.parse().map_err(|e: String| input(anyhow!(e)))?;
-        let shield_ranking: Ranked = self
-            .shield_ranking
-            .parse()
-            .map_err(|e: String| input(anyhow!(e)))?;
-        if shield == Shield::None && shield_ranking != Ranked::Policy {
-            return Err(input(anyhow!("--shield-ranking ranks for a --shield")));
-        }
-        if self.sample && (self.temperature.is_nan() || self.temperature <= 0.0) {
-            return Err(input(anyhow!("--temperature must be above 0")));
-        }
-        Ok(Acting {
-            target,
-            target_offset: self.target_offset,
-            window,
-            clock,
-            choice: Choice {
-                mask_walls: self.mask_walls,
-                temperature: self.sample.then_some(self.temperature),
-                unstick_after: self.unstick_after,
-                yield_after: self.yield_after,
-                back_off_after: self.back_off_after,
-                detour: self.detour_after.map(|after| DetourRule {
-                    after,
-                    penalty: self.detour_penalty,
-                    narrow: self.detour_narrow,
-                    memory: self.detour_memory,
-                }),
-                unstick_temperature: self.unstick_temperature.max(1e-3),
-            },
-            shield,
-            shield_ranking,
-            seed: self.seed,
-            wave: self.wave.max(1),
-            takeover: Takeover {
-                after: self.llm_after,
-                steps: self.llm_steps,
-            },
-        })
+        let name = match (&self.acting, &entry) {
+            (Some(name), _) => name.clone(),
+            (None, Some(e)) => e.default_preset().to_string(),
+            (None, None) => PAPER.to_string(),
+        };
+        let preset = match &entry {
+            Some(e) => e.preset(&name).map_err(input)?,
+            None if name == PAPER => Preset::paper(),
+            None => {
+                return Err(input(anyhow!(
+                    "`{model}` is a checkpoint folder: its only preset is `{PAPER}` (zoo models have their card's)"
+                )));
+            }
+        };
+        let acting = self.flags.over(&preset.options).map_err(input)?;
+        acting.check().map_err(|e| input(anyhow!(e)))?;
+        Ok(RunOptions::new(&name, &preset.options, &acting, self.limit))
     }
 
-    /// Whether an acting option samples stuck agents at --unstick-temperature (seeded).
-    fn samples_when_stuck(&self) -> bool {
-        self.unstick_after.is_some() || self.yield_after.is_some() || self.back_off_after.is_some()
+    /// The acting flags given (refused with `--resume`, which plays the run's own).
+    fn given(&self) -> Vec<String> {
+        let mut given = self.flags.given();
+        if self.acting.is_some() {
+            given.insert(0, "--acting".into());
+        }
+        given
     }
+}
 
-    /// Whether the run draws from --seed.
-    fn is_seeded(&self) -> bool {
-        self.sample || self.samples_when_stuck() || self.shield_ranking == "distance"
-    }
-
-    /// What the run store keeps as the run's options (runs with equal options compare).
-    pub(crate) fn options(&self) -> serde_json::Value {
-        let mut options = json!({
-            "target": self.target, "window": self.window, "mask_walls": self.mask_walls,
-            "sample": self.sample, "temperature": if self.sample { Some(self.temperature) } else { None },
-            "seed": if self.is_seeded() { Some(self.seed) } else { None }, "limit": self.limit,
-            "unstick_after": self.unstick_after,
-            "unstick_temperature": if self.samples_when_stuck() { Some(self.unstick_temperature) } else { None },
-            "llm": self.llm,
-            "llm_model": if self.llm == "openai" { Some(&self.llm_model) } else { None },
-            "llm_price": if self.llm == "openai" { Some(&self.llm_price) } else { None },
-            "llm_after": if self.llm == "none" { None } else { self.llm_after },
-            "llm_steps": if self.llm == "none" { None } else { Some(self.llm_steps) },
-        });
-        // Only where they differ from the paper's, so that earlier runs compare equal;
-        // in their canonical spelling (values that do not parse are refused before).
-        let clock = canonical::<Clock>(&self.clock);
-        if clock != "episode" {
-            options["clock"] = json!(clock);
+/// The steerer `takeover` names (none for `none`).
+fn steerer(takeover: &TakeoverOptions, data_dir: &Path) -> Result<Option<Box<dyn Steer>>, Failure> {
+    match takeover.llm {
+        Llm::None => Ok(None),
+        Llm::Oracle => {
+            let expert = crate::experts::Registry::load(Path::new("plugins"))
+                .map_err(input)?
+                .get("lacam-first")
+                .map_err(input)?;
+            Ok(Some(Box::new(OracleSteer::new(expert, 1.0))))
         }
-        if self.target_offset != 0.0 {
-            options["target_offset"] = json!(self.target_offset);
-        }
-        let shield = canonical::<Shield>(&self.shield);
-        if shield != "none" {
-            options["shield"] = json!(shield);
-        }
-        let ranking = canonical::<Ranked>(&self.shield_ranking);
-        if ranking != "policy" {
-            options["shield_ranking"] = json!(ranking);
-        }
-        if let Some(n) = self.yield_after {
-            options["yield_after"] = json!(n);
-        }
-        if let Some(n) = self.back_off_after {
-            options["back_off_after"] = json!(n);
-        }
-        if let Some(n) = self.detour_after {
-            options["detour_after"] = json!(n);
-            options["detour_penalty"] = json!(self.detour_penalty);
-            if let Some(m) = self.detour_narrow {
-                options["detour_narrow"] = json!(m);
-            }
-            if let Some(k) = self.detour_memory {
-                options["detour_memory"] = json!(k);
-            }
-        }
-        options
-    }
-
-    /// The steerer `--llm` names (none for `none`).
-    fn steerer(&self, data_dir: &Path) -> Result<Option<Box<dyn Steer>>, Failure> {
-        match self.llm.as_str() {
-            "none" => Ok(None),
-            "oracle" => {
-                let expert = crate::experts::Registry::load(Path::new("plugins"))
-                    .map_err(input)?
-                    .get("lacam-first")
-                    .map_err(input)?;
-                Ok(Some(Box::new(OracleSteer::new(expert, 1.0))))
-            }
-            "openai" => {
-                let config = ClientConfig {
-                    base_url: self.llm_base_url.clone(),
-                    model: self.llm_model.clone(),
-                    key: std::env::var("OPENAI_API_KEY")
-                        .ok()
-                        .filter(|k| !k.is_empty())
-                        .map(crate::llm::ApiKey::new),
-                    timeout: Duration::from_secs_f64(self.llm_timeout.max(0.1)),
-                    retries: self.llm_retries,
-                    backoff: Duration::from_secs_f64(self.llm_backoff.max(0.0)),
-                    concurrency: self.llm_concurrency.max(1),
-                    temperature: 0.0,
-                    max_prompt_tokens: self.llm_max_prompt_tokens,
-                };
-                let client = ChatClient::new(config).map_err(input)?;
-                let prompts = Prompts::load(&self.prompts).map_err(input)?;
-                let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(input)?;
-                let steer =
-                    LlmSteer::new(client, prompts, cache).map_err(|e| Failure::Work(e.into()))?;
-                Ok(Some(Box::new(steer)))
-            }
-            other => Err(input(anyhow!("--llm `{other}`: none, openai or oracle"))),
+        Llm::Openai => {
+            let t = takeover;
+            let config = ClientConfig {
+                base_url: t.llm_base_url.clone(),
+                model: t.llm_model.clone(),
+                key: std::env::var("OPENAI_API_KEY")
+                    .ok()
+                    .filter(|k| !k.is_empty())
+                    .map(crate::llm::ApiKey::new),
+                timeout: Duration::from_secs_f64(t.llm_timeout),
+                retries: t.llm_retries,
+                backoff: Duration::from_secs_f64(t.llm_backoff),
+                concurrency: t.llm_concurrency as usize,
+                temperature: 0.0,
+                max_prompt_tokens: t.llm_max_prompt_tokens,
+            };
+            let client = ChatClient::new(config).map_err(input)?;
+            let prompts = Prompts::load(&t.prompts).map_err(input)?;
+            let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(input)?;
+            let steer =
+                LlmSteer::new(client, prompts, cache).map_err(|e| Failure::Work(e.into()))?;
+            Ok(Some(Box::new(steer)))
         }
     }
 }
 
-/// `value` as its type prints it, or as given where it does not parse.
-fn canonical<T: std::str::FromStr + std::fmt::Display>(value: &str) -> String {
-    value
-        .parse::<T>()
-        .map_or_else(|_| value.to_string(), |v| v.to_string())
+/// A stored run's options, typed.
+pub(crate) fn stored_options(info: &RunInfo) -> Result<RunOptions, Failure> {
+    RunOptions::from_json(&info.options).map_err(|e| input(anyhow!("run {}: {e}", info.id)))
 }
 
 #[derive(Debug, Args)]
@@ -379,7 +169,8 @@ pub struct EvalReport {
     pub by_agents: Vec<Row>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub dynamic: Vec<report::DynamicRow>,
-    pub options: serde_json::Value,
+    /// The preset, the flags that changed it, and the options played.
+    pub options: RunOptions,
     pub seconds: f64,
     /// The LLM's part, summed over the episodes.
     #[serde(flatten)]
@@ -402,18 +193,13 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
     for e in &episodes {
         llm.add(&e.llm);
     }
-    let price = |k: usize, d: f64| {
-        info.options["llm_price"]
-            .get(k)
-            .and_then(|v| v.as_f64())
-            .unwrap_or(d)
-    };
-    let cost = if info.options["llm"] == "openai" {
-        (llm.llm_prompt_tokens as f64 * price(0, 2.5)
-            + llm.llm_completion_tokens as f64 * price(1, 10.0))
-            / 1e6
-    } else {
-        0.0
+    let options = stored_options(info)?;
+    let t = &options.acting.takeover;
+    let cost = match t.llm {
+        Llm::Openai => t
+            .llm_price
+            .cost(llm.llm_prompt_tokens, llm.llm_completion_tokens),
+        Llm::None | Llm::Oracle => 0.0,
     };
     Ok(EvalReport {
         run: info.id,
@@ -428,7 +214,7 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
         cr: all.cr,
         by_agents: rows,
         dynamic: report::dynamic_rows(&episodes),
-        options: info.options.clone(),
+        options,
         seconds: info.seconds,
         llm_tokens: llm.tokens(),
         llm,
@@ -436,17 +222,18 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
     })
 }
 
-/// Evaluates `model` on `suite_name` (or resumes run `resume`), storing every episode;
-/// returns the run's id.
+/// Evaluates `model` on `suite_name` as `options` say (or resumes run `resume`, whose
+/// options they are), storing every episode; returns the run's id.
 pub(crate) fn evaluate_model(
     model_name: &str,
     suite_name: &str,
+    options: &RunOptions,
     resume: Option<i64>,
     args: &ActingArgs,
     data_dir: &Path,
     quiet: bool,
 ) -> Result<i64, Failure> {
-    let acting = args.acting()?;
+    let rules = Rules::new(&options.acting, args.wave);
     let path = Path::new(model_name);
     let checkpoint_dir = if path.join(checkpoint::CARD_FILE).is_file() {
         path.to_path_buf()
@@ -461,10 +248,10 @@ pub(crate) fn evaluate_model(
     let device = backend.device().map_err(|e| input(anyhow!(e)))?;
     let (model, card) = checkpoint::load(&checkpoint_dir, None, &device).map_err(input)?;
     let mut suite = suite::resolve(suite_name, args.pogema.as_deref()).map_err(input)?;
-    if args.limit > 0 {
-        suite.instances.truncate(args.limit);
+    if options.limit > 0 {
+        suite.instances.truncate(options.limit);
     }
-    let steer = args.steerer(data_dir)?;
+    let steer = steerer(&options.acting.takeover, data_dir)?;
     let mut store = run_store(data_dir)?;
     let (run, todo) = match resume {
         Some(id) => {
@@ -482,7 +269,7 @@ pub(crate) fn evaluate_model(
                     variant: &card.variant.name,
                     suite: suite_name,
                     pogema: suite.pogema.as_deref(),
-                    options: &args.options(),
+                    options: &options.to_json(),
                     episodes: suite.instances.len(),
                 })
                 .map_err(input)?;
@@ -511,6 +298,7 @@ pub(crate) fn evaluate_model(
             .map_err(|_| "run store lock".to_string())?;
         s.put(run, &instances, episodes)
             .map_err(|e| e.to_string())?;
+        crate::fault::point("eval:wave");
         bar.inc(episodes.len() as u64);
         Ok(())
     };
@@ -521,7 +309,7 @@ pub(crate) fn evaluate_model(
         &device,
         &config,
         card.variant.reward,
-        &acting,
+        &rules,
         steer.as_deref(),
         &on_wave,
     )
@@ -569,8 +357,13 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
         })
         .collect();
     let mut t = format!(
-        "run {}: {} on {} ({} episodes, {:.1} s)\n",
-        r.run, r.model, r.suite, r.episodes, r.seconds
+        "run {}: {} ({}) on {} ({} episodes, {:.1} s)\n",
+        r.run,
+        r.model,
+        r.options.label(),
+        r.suite,
+        r.episodes,
+        r.seconds
     );
     t += &report::table(
         &[
@@ -598,52 +391,34 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
 }
 
 pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let (model, suite, acting) = match args.resume {
+    let (model, suite, options) = match args.resume {
         Some(id) => {
+            let given = args.acting.given();
+            if !given.is_empty() {
+                return Err(input(anyhow!(
+                    "--resume plays run {id} as it started; leave out {}",
+                    given.join(", ")
+                )));
+            }
             let info = run_store(data_dir)?.run(id).map_err(input)?;
-            let mut acting = args.acting.clone();
-            let o = &info.options;
-            let text =
-                |k: &str, d: &str| o.get(k).and_then(|v| v.as_str()).unwrap_or(d).to_string();
-            acting.target = text("target", "auto");
-            acting.target_offset = o
-                .get("target_offset")
-                .and_then(|v| v.as_f64())
-                .unwrap_or(0.0) as f32;
-            acting.window = text("window", "chunked");
-            acting.clock = text("clock", "episode");
-            acting.shield = text("shield", "none");
-            acting.shield_ranking = text("shield_ranking", "policy");
-            acting.mask_walls = o
-                .get("mask_walls")
-                .and_then(|v| v.as_bool())
-                .unwrap_or(false);
-            acting.sample = o.get("sample").and_then(|v| v.as_bool()).unwrap_or(false);
-            acting.temperature =
-                o.get("temperature").and_then(|v| v.as_f64()).unwrap_or(1.0) as f32;
-            acting.seed = o.get("seed").and_then(|v| v.as_u64()).unwrap_or(0);
-            let steps = |k: &str| o.get(k).and_then(|v| v.as_u64()).map(|v| v as u32);
-            acting.unstick_after = steps("unstick_after");
-            acting.yield_after = steps("yield_after");
-            acting.back_off_after = steps("back_off_after");
-            acting.detour_after = steps("detour_after");
-            acting.detour_penalty = steps("detour_penalty").unwrap_or(DEFAULT_DETOUR_PENALTY);
-            acting.detour_narrow = steps("detour_narrow");
-            acting.detour_memory = steps("detour_memory");
-            acting.unstick_temperature = o
-                .get("unstick_temperature")
-                .and_then(|v| v.as_f64())
-                .unwrap_or(1.0) as f32;
-            acting.limit = o.get("limit").and_then(|v| v.as_u64()).unwrap_or(0) as usize;
-            (info.model, info.suite, acting)
+            let options = stored_options(&info)?;
+            (info.model, info.suite, options)
         }
-        None => (
-            args.model.clone().unwrap_or_default(),
-            args.suite.clone().unwrap_or_default(),
-            args.acting.clone(),
-        ),
+        None => {
+            let model = args.model.clone().unwrap_or_default();
+            let options = args.acting.run_options(&model, data_dir)?;
+            (model, args.suite.clone().unwrap_or_default(), options)
+        }
     };
-    let id = evaluate_model(&model, &suite, args.resume, &acting, data_dir, args.json)?;
+    let id = evaluate_model(
+        &model,
+        &suite,
+        &options,
+        args.resume,
+        &args.acting,
+        data_dir,
+        args.json,
+    )?;
     let store = run_store(data_dir)?;
     let info = store.run(id).map_err(input)?;
     let report = report_of(&store, &info)?;

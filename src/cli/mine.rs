@@ -41,9 +41,10 @@ pub struct MineArgs {
 pub fn run(args: MineArgs, data_dir: &Path) -> Result<Output, Failure> {
     let store = run_store(data_dir)?;
     let info = store.run(args.run).map_err(input)?;
-    let after = args
-        .after
-        .or_else(|| info.options["llm_after"].as_u64().map(|v| v as u32));
+    let after = args.after.or(super::eval::stored_options(&info)?
+        .acting
+        .takeover
+        .llm_after);
     let expert = crate::experts::Registry::load(&args.plugins)
         .map_err(input)?
         .get(&args.expert)

@@ -1,49 +1,12 @@
 //! `dtzoo quickstart`: the whole pipeline on the CI-sized defaults, in minutes. It runs
 //! the same commands a user would: collect `datasets/tiny.toml` with LaCAM, train the
-//! `tiny` variant, evaluate it and the shipped model (as the paper's agents act, with
-//! the acting options its card gives, and shielded) on a built-in suite, compare.
+//! `tiny` variant, evaluate it and the shipped model (its card's presets: the paper's
+//! agents, the recommended one, and shielded) on a built-in suite, compare.
 
 use super::{Cli, Failure, Output, input, run as run_command};
 use anyhow::anyhow;
 use clap::{Args, Parser};
 use std::path::{Path, PathBuf};
-
-/// The acting options the shipped model's figures are measured with (its registry entry,
-/// book/src/levers.md).
-const SHIPPED_ACTING: &[&str] = &[
-    "--target",
-    "replan",
-    "--target-offset",
-    "5",
-    "--mask-walls",
-    "--unstick-after",
-    "4",
-    "--yield-after",
-    "4",
-    "--unstick-temperature",
-    "2",
-    "--clock",
-    "cap:64",
-    "--detour-after",
-    "8",
-    "--detour-narrow",
-    "2",
-    "--detour-memory",
-    "3",
-];
-
-/// The shipped model's shielded acting (its card's "Shielded" figures): agents that
-/// communicate through PIBT (book/src/levers.md#collision-shield).
-const SHIELDED_ACTING: &[&str] = &[
-    "--target",
-    "replan",
-    "--target-offset",
-    "5",
-    "--shield",
-    "pibt+swap+away",
-    "--shield-ranking",
-    "blend:1",
-];
 
 /// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).
 const TINY_RECIPE: &str = include_str!("../../datasets/tiny.toml");
@@ -121,11 +84,13 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
     )?;
     eprintln!("{trained}");
     let mut runs = Vec::new();
+    // The shipped model as the paper's agents act, with its card's recommended preset
+    // (no --acting), and shielded: all three from its card.
     for (model, acting) in [
         ("quickstart-tiny", &[][..]),
+        ("small", &["--acting", "paper"][..]),
         ("small", &[][..]),
-        ("small", SHIPPED_ACTING),
-        ("small", SHIELDED_ACTING),
+        ("small", &["--acting", "shielded"][..]),
     ] {
         let mut eval = vec![
             "eval",

@@ -41,6 +41,10 @@ pub struct TrainArgs {
     /// instead of from scratch: a DAgger round fine-tunes the last round's model.
     #[arg(long, value_name = "MODEL")]
     init: Option<String>,
+    /// Give the trained model this zoo model's acting presets and its recommended one
+    /// (without their figures, measured on the other model) [default: the paper's only].
+    #[arg(long, value_name = "MODEL")]
+    acting_from: Option<String>,
     /// Folder of variants.
     #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
     zoo: PathBuf,
@@ -122,6 +126,10 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
         Some(m) if Path::new(m).is_dir() => Some(PathBuf::from(m)),
         Some(m) => Some(registry.get(m).map_err(input)?.path.clone()),
     };
+    let presets = match &args.acting_from {
+        Some(m) => Some(registry.get(m).map_err(input)?.clone()),
+        None => None,
+    };
     let mix = args.mix.as_ref().map(|db| train::Mix {
         db: db.clone(),
         ratio: args.mix_ratio,
@@ -145,9 +153,11 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
     let summary = train::train(&opts).map_err(train_failure)?;
     let card =
         train::checkpoint::read_card(&summary.checkpoint).map_err(|e| Failure::Work(e.into()))?;
-    registry
-        .put(Entry::from_training(&name, &summary, &card))
-        .map_err(|e| Failure::Work(e.into()))?;
+    let mut entry = Entry::from_training(&name, &summary, &card);
+    if let Some(other) = &presets {
+        entry.take_presets(other);
+    }
+    registry.put(entry).map_err(|e| Failure::Work(e.into()))?;
     output(args.json, &summary, || {
         let val = summary
             .final_val_loss

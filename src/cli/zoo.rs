@@ -81,7 +81,8 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
             })
         }
         ZooCommand::Show { name, json } => {
-            let e = registry.get(&name).map_err(input)?.clone();
+            let mut e = registry.get(&name).map_err(input)?.clone();
+            e.acting = e.presets();
             output(json, &e, || {
                 let mut t = format!(
                     "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
@@ -96,8 +97,18 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
                 for (k, v) in &e.training {
                     t += &format!("  {k} = {v}\n");
                 }
-                for (suite, v) in &e.eval {
-                    t += &format!("  eval {suite}: {v}\n");
+                t += &format!(
+                    "acting presets (`dtzoo eval --model {} --acting NAME`; * is played without --acting):\n",
+                    e.name
+                );
+                for (name, p) in &e.acting {
+                    let mark = if name == e.default_preset() { '*' } else { ' ' };
+                    t += &format!("{mark} {name}: {}\n", p.about);
+                    let flags = p.flags();
+                    if !flags.is_empty() {
+                        t += &format!("    {}\n", flags.join(" "));
+                    }
+                    t += &figures_table(&p.eval);
                 }
                 t
             })
@@ -116,4 +127,32 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
             Ok(Output::Text(format!("removed `{}`", e.name)))
         }
     }
+}
+
+/// A preset's figures, one line per suite and agent count.
+fn figures_table(eval: &std::collections::BTreeMap<String, crate::acting::Figures>) -> String {
+    if eval.is_empty() {
+        return String::new();
+    }
+    let mut t = format!(
+        "    {:<22} {:>8} {:>6} {:>6} {:>8}\n",
+        "suite", "episodes", "CSR", "ISR", "SoC"
+    );
+    let mut rows: Vec<_> = eval.iter().collect();
+    // pogema-random-a8 before pogema-random-a16.
+    rows.sort_by_key(|(k, _)| {
+        let (suite, n) = k.rsplit_once("-a").unwrap_or((k.as_str(), ""));
+        (suite.to_string(), n.parse::<u32>().unwrap_or(0))
+    });
+    for (k, f) in rows {
+        t += &format!(
+            "    {:<22} {:>8} {:>6.3} {:>6} {:>8.1}\n",
+            k,
+            f.episodes,
+            f.csr,
+            f.isr.map_or("-".into(), |v| format!("{v:.3}")),
+            f.soc
+        );
+    }
+    t
 }

@@ -15,7 +15,7 @@ pub mod suite;
 pub use policy::{
     Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return, shortest_path_target,
 };
-pub use rollout::{Acting, AgentOutcome, Episode, evaluate, play_wave};
+pub use rollout::{AgentOutcome, Episode, Rules, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
 pub use shield::{Ranked, Shield};
 pub use suite::Suite;

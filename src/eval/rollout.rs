@@ -1,10 +1,9 @@
 //! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{
-    Choice, Clock, DtPolicy, Seen, Target, Window, is_crowded, shortest_path_target,
-};
+use super::policy::{Choice, DetourRule, DtPolicy, Seen, is_crowded};
 use super::shield::{Pibt, Ranked, Ranking, Shield, blended_ranking, distance_ranking, ranking};
+use crate::acting::{Clock, Target, Window, shortest_path_target};
 use crate::env::{
     Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
     Resting, RewardScheme, StepEvent, World,
@@ -19,9 +18,9 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashMap;
 
-/// How the agents act.
+/// How the agents act, as the rollout reads it (from [`crate::acting::Acting`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Acting {
+pub struct Rules {
     pub target: Target,
     /// Added to every shortest-path return-to-go target of an agent off its goal
     /// (`auto`'s start, `replan`'s every step, a detour's way, a new goal's).
@@ -41,9 +40,41 @@ pub struct Acting {
     pub takeover: Takeover,
 }
 
-impl Default for Acting {
+impl Rules {
+    /// The rules of `acting`, `wave` episodes played together.
+    pub fn new(acting: &crate::acting::Acting, wave: usize) -> Rules {
+        let a = acting;
+        Rules {
+            target: a.target.target,
+            target_offset: a.target.target_offset,
+            window: a.history.window,
+            clock: a.history.clock,
+            choice: Choice {
+                mask_walls: a.masks.mask_walls,
+                temperature: a.sample.temperature(),
+                unstick_after: a.unstick.unstick_after.get(),
+                unstick_temperature: a.unstick.unstick_temperature.max(1e-3),
+                yield_after: a.yielding.yield_after.get(),
+                back_off_after: a.back_off.back_off_after.get(),
+                detour: a.detour.detour_after.get().map(|after| DetourRule {
+                    after,
+                    penalty: a.detour.detour_penalty,
+                    narrow: a.detour.detour_narrow.get(),
+                    memory: a.detour.detour_memory.get(),
+                }),
+            },
+            shield: a.shield.shield,
+            shield_ranking: a.shield.shield_ranking,
+            seed: a.seed,
+            wave: wave.max(1),
+            takeover: a.takeover.takeover(),
+        }
+    }
+}
+
+impl Default for Rules {
     fn default() -> Self {
-        Acting {
+        Rules {
             target: Target::ShortestPath,
             target_offset: 0.0,
             window: Window::default(),
@@ -277,7 +308,7 @@ impl Play<'_> {
 pub fn play_wave(
     wave: &[(usize, &Instance)],
     policy: &mut DtPolicy,
-    acting: &Acting,
+    acting: &Rules,
     obs_size: usize,
     steer: Option<&dyn Steer>,
 ) -> Result<Vec<Episode>, String> {
@@ -561,7 +592,7 @@ pub fn evaluate(
     device: &Device,
     config: &ModelConfig,
     scheme: RewardScheme,
-    acting: &Acting,
+    acting: &Rules,
     steer: Option<&dyn Steer>,
     on_wave: &(dyn Fn(&[Episode]) -> Result<(), String> + Sync),
 ) -> Result<Vec<Episode>, String> {
@@ -684,7 +715,7 @@ mod tests {
             })
             .collect();
         let run = |wave, shield, shield_ranking| {
-            let acting = Acting {
+            let acting = Rules {
                 wave,
                 shield,
                 shield_ranking,
@@ -704,7 +735,7 @@ mod tests {
                 },
                 clock: Clock::History,
                 seed: 3,
-                ..Acting::default()
+                ..Rules::default()
             };
             let todo: Vec<usize> = (0..suite.len()).collect();
             evaluate(

@@ -1,5 +1,6 @@
 //! Reading, merging and writing the two registry files.
 
+use crate::acting::{PAPER, Preset};
 use crate::train::{Card, TrainSummary};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -12,6 +13,12 @@ pub enum ZooError {
     File { path: PathBuf, problem: String },
     #[error("no model `{name}` in the zoo (known: {known})")]
     Unknown { name: String, known: String },
+    #[error("model `{model}` has no acting preset `{name}` (its presets: {known})")]
+    UnknownPreset {
+        model: String,
+        name: String,
+        known: String,
+    },
     #[error("`{0}` is a shipped model: it lives in the repository's zoo/ and is not removed")]
     Shipped(String),
 }
@@ -40,9 +47,14 @@ pub struct Entry {
     /// Training figures: steps, losses, samples/s, seconds, backend.
     #[serde(default)]
     pub training: BTreeMap<String, toml::Value>,
-    /// Evaluation results by suite, added by `dtzoo eval`.
-    #[serde(default)]
-    pub eval: BTreeMap<String, toml::Value>,
+    /// The preset `dtzoo eval --model NAME` plays with no `--acting` (the paper's
+    /// agents where the card names none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recommended: Option<String>,
+    /// Named acting options, each with the figures measured with it; `paper` is
+    /// there whether listed or not.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub acting: BTreeMap<String, Preset>,
 }
 
 impl Entry {
@@ -80,8 +92,52 @@ impl Entry {
             store: card.store.clone(),
             store_fingerprint: card.store_fingerprint.clone(),
             training,
-            eval: BTreeMap::new(),
+            recommended: None,
+            acting: BTreeMap::new(),
         }
+    }
+
+    /// The name of the preset played with no `--acting`.
+    pub fn default_preset(&self) -> &str {
+        self.recommended.as_deref().unwrap_or(PAPER)
+    }
+
+    /// The presets, `paper` among them.
+    pub fn presets(&self) -> BTreeMap<String, Preset> {
+        let mut all = self.acting.clone();
+        all.entry(PAPER.to_string()).or_insert_with(Preset::paper);
+        all
+    }
+
+    /// The preset called `name`.
+    pub fn preset(&self, name: &str) -> Result<Preset, ZooError> {
+        let mut all = self.presets();
+        all.remove(name).ok_or_else(|| ZooError::UnknownPreset {
+            model: self.name.clone(),
+            name: name.to_string(),
+            known: all.keys().cloned().collect::<Vec<_>>().join(", "),
+        })
+    }
+
+    /// `other`'s presets (without their figures, which were measured on `other`) and
+    /// its recommendation, for a model trained here.
+    pub fn take_presets(&mut self, other: &Entry) {
+        self.acting = other
+            .acting
+            .iter()
+            .map(|(k, p)| {
+                let about = format!("{} (from `{}`)", p.about, other.name);
+                (
+                    k.clone(),
+                    Preset {
+                        about,
+                        options: p.options.clone(),
+                        eval: BTreeMap::new(),
+                    },
+                )
+            })
+            .collect();
+        self.recommended = other.recommended.clone();
     }
 }
 
@@ -99,6 +155,14 @@ fn read_file(path: &Path, shipped: bool) -> Result<Vec<Entry>, ZooError> {
     let text = std::fs::read_to_string(path).map_err(|e| file(path, e))?;
     let f: RegistryFile =
         toml::from_str(&text).map_err(|e| file(path, crate::toml_error::describe(&text, &e)))?;
+    for m in &f.models {
+        m.preset(m.default_preset()).map_err(|e| file(path, e))?;
+        for (name, p) in &m.acting {
+            p.options
+                .check()
+                .map_err(|e| file(path, format!("model `{}`, preset `{name}`: {e}", m.name)))?;
+        }
+    }
     let base = path.parent().unwrap_or(Path::new("."));
     Ok(f.models
         .into_iter()

@@ -1,0 +1,114 @@
+//! Lever: what an agent's history keeps when its K steps are full (`--window`), and
+//! which timesteps it carries (`--clock`, the capped clock among them).
+
+use super::value::text_serde;
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Args, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HistoryOptions {
+    /// What a full history of K steps keeps: `chunked` (nothing: histories restart
+    /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
+    /// `sliding` (the last K-1: the whole context recomputed every step) [paper: chunked].
+    #[arg(long, required = false)]
+    pub window: Window,
+    /// The timesteps a history carries: `episode` (the episode's step, the paper's),
+    /// `history` (the step within the agent's current history, so every history reads
+    /// as an episode's start, as most of training's chunks are) or `cap:N` (the
+    /// episode's step, held at N from step N on) [paper: episode].
+    #[arg(long, required = false)]
+    pub clock: Clock,
+}
+
+/// What an agent's history keeps when its K steps are full.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Window {
+    /// The last K − 1 steps: every prediction sees K steps (the whole context is
+    /// recomputed at each step from then on).
+    Sliding,
+    /// Nothing: a new history every K steps, as training cuts trajectories into chunks
+    /// of K (each step costs its new tokens only).
+    #[default]
+    Chunked,
+    /// The last K/2 steps: histories of K/2..K steps, recomputed every K/2 steps.
+    Half,
+}
+
+impl Window {
+    /// Steps kept when a history of `k` steps is full.
+    pub fn keep(self, k: usize) -> usize {
+        match self {
+            Window::Sliding => k - 1,
+            Window::Chunked => 0,
+            Window::Half => k / 2,
+        }
+    }
+}
+
+impl FromStr for Window {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "sliding" => Ok(Window::Sliding),
+            "chunked" => Ok(Window::Chunked),
+            "half" => Ok(Window::Half),
+            _ => Err(format!("unknown window `{s}` (chunked, half, sliding)")),
+        }
+    }
+}
+
+impl fmt::Display for Window {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Window::Sliding => "sliding",
+            Window::Chunked => "chunked",
+            Window::Half => "half",
+        })
+    }
+}
+
+/// Which timestep each history step carries into the model's timestep embedding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Clock {
+    /// The step of the episode (the paper's): beyond the expert episodes' lengths the
+    /// embeddings are ones training rarely or never saw.
+    #[default]
+    Episode,
+    /// The step within the agent's current history (0 where it starts): every new
+    /// history reads as the start of an episode from the state the agent is in, as
+    /// training's first chunks do.
+    History,
+    /// The step of the episode, held at N once it gets there: late steps read like the
+    /// last step that the expert episodes of training reach.
+    Capped(usize),
+}
+
+impl FromStr for Clock {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || format!("unknown clock `{s}` (episode, history, cap:N)");
+        match s {
+            "episode" => Ok(Clock::Episode),
+            "history" => Ok(Clock::History),
+            _ => match s.strip_prefix("cap:").map(str::parse::<usize>) {
+                Some(Ok(n)) => Ok(Clock::Capped(n)),
+                _ => Err(unknown()),
+            },
+        }
+    }
+}
+
+impl fmt::Display for Clock {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Clock::Episode => f.write_str("episode"),
+            Clock::History => f.write_str("history"),
+            Clock::Capped(n) => write!(f, "cap:{n}"),
+        }
+    }
+}
+
+text_serde!(Window, Clock);

@@ -1,0 +1,124 @@
+//! Lever: where each agent's return-to-go starts (`--target`), and how far above its
+//! shortest path's return (`--target-offset`).
+
+use super::value::{finite, text_serde};
+use crate::env::RewardScheme;
+use clap::Args;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Debug, Clone, Copy, PartialEq, Default, Args, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TargetOptions {
+    /// Each agent's starting return-to-go: a number, `auto` (what its own shortest path
+    /// would earn: 20 - 0.3 (d - 1), again after a goal change), or `replan` (that,
+    /// from where it stands, at every step) [paper: auto].
+    #[arg(long, required = false)]
+    pub target: Target,
+    /// Added to every `auto` or `replan` return-to-go target of an agent off its goal
+    /// (its start, every replanned step, a detour's way, a new goal's): ask for more
+    /// than the shortest path earns [paper: 0].
+    #[arg(long, value_name = "R", required = false, allow_negative_numbers = true, value_parser = finite)]
+    pub target_offset: f32,
+}
+
+impl TargetOptions {
+    pub fn check(&self) -> Result<(), String> {
+        if self.target_offset != 0.0 && matches!(self.target, Target::Fixed(_)) {
+            return Err(
+                "--target-offset raises `auto` or `replan` targets, not a fixed --target".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Where each agent's return-to-go starts.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Target {
+    /// The same value for every agent.
+    Fixed(f32),
+    /// What the agent's own shortest path would earn under the standard scheme:
+    /// +20 for the arrival, −0.3 for each of the other moves (the data's typical R̂₀).
+    #[default]
+    ShortestPath,
+    /// [`Target::ShortestPath`] from where the agent stands, again at every step (0 on
+    /// its goal): the return-to-go never drifts with the collisions and waits behind it.
+    Replan,
+}
+
+impl FromStr for Target {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "auto" => Ok(Target::ShortestPath),
+            "replan" => Ok(Target::Replan),
+            v => finite(v)
+                .map(Target::Fixed)
+                .map_err(|_| format!("target `{v}`: a number, `auto` or `replan`")),
+        }
+    }
+}
+
+impl fmt::Display for Target {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Target::Fixed(v) => write!(f, "{v}"),
+            Target::ShortestPath => f.write_str("auto"),
+            Target::Replan => f.write_str("replan"),
+        }
+    }
+}
+
+text_serde!(Target);
+
+/// What an agent `d` steps from its goal earns by walking there: +20 for the arrival,
+/// −0.3 for each of the other moves; 0 on its goal (or with no way there).
+pub fn shortest_path_return(d: Option<u32>) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
+    }
+}
+
+/// A shortest-path target for an agent `d` steps from its goal: what the path earns,
+/// plus `offset` for an agent off its goal (`--target-offset`); 0 on its goal.
+pub fn shortest_path_target(d: Option<u32>, offset: f32) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        d => shortest_path_return(d) + offset,
+    }
+}
+
+impl Target {
+    /// Each agent's starting return-to-go; `offset` is added to the shortest-path
+    /// targets (see [`shortest_path_target`]), not to a fixed one.
+    pub fn for_instance(self, instance: &dtzoo_mapf::Instance, offset: f32) -> Vec<f32> {
+        (0..instance.agents())
+            .map(|i| match self {
+                Target::Fixed(v) => v,
+                Target::ShortestPath | Target::Replan => {
+                    let field = dtzoo_mapf::distance::DistanceField::new(
+                        instance.grid(),
+                        instance.goals()[i],
+                    );
+                    shortest_path_target(field.get(instance.starts()[i]), offset)
+                }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_parse_and_print_as_given() {
+        for text in ["auto", "replan", "7", "-2.5"] {
+            assert_eq!(text.parse::<Target>().unwrap().to_string(), text);
+        }
+        assert!("nan".parse::<Target>().is_err() && "far".parse::<Target>().is_err());
+    }
+}

@@ -4,7 +4,8 @@
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dtzoo::env::bench::{BenchSpec, instance, record_actions};
-use dtzoo::env::{Detour, HEURISTIC_PLANES, Observations, Observer, OnTarget, StepEvent, World};
+use dtzoo::acting::Detour;
+use dtzoo::env::{HEURISTIC_PLANES, Observations, Observer, OnTarget, StepEvent, World};
 use std::hint::black_box;
 
 fn simulator(c: &mut Criterion) {

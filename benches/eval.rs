@@ -5,8 +5,9 @@
 
 use burn::tensor::Device;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use dtzoo::acting::{Acting, Target, Window};
 use dtzoo::env::RewardScheme;
-use dtzoo::eval::{DtPolicy, Rules, Target, Window, play_wave};
+use dtzoo::eval::{DtPolicy, play_wave};
 use dtzoo::model::DecisionTransformer;
 use dtzoo::train::Variant;
 use dtzoo_mapf::Instance;
@@ -55,11 +56,9 @@ fn acting(c: &mut Criterion) {
             RewardScheme::Standard,
         )
         .with_window(window);
-        let a = Rules {
-            target: Target::Replan,
-            window,
-            ..Rules::default()
-        };
+        let mut a = Acting::default();
+        a.target.target = Target::Replan;
+        a.history.window = window;
         group.bench_function(BenchmarkId::new("base/16x8", window.to_string()), |b| {
             b.iter(|| play_wave(&wave, &mut policy, &a, v.model.obs_size, None).expect("plays"))
         });

@@ -1,6 +1,7 @@
 //! Lever: what an agent's history keeps when its K steps are full (`--window`), and
 //! which timesteps it carries (`--clock`, the capped clock among them).
 
+use super::LeverOptions;
 use super::value::text_serde;
 use clap::Args;
 use serde::{Deserialize, Serialize};
@@ -22,6 +23,9 @@ pub struct HistoryOptions {
     #[arg(long, required = false)]
     pub clock: Clock,
 }
+
+/// No rule of its own: the policy keeps and stamps its histories as these say.
+impl LeverOptions for HistoryOptions {}
 
 /// What an agent's history keeps when its K steps are full.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

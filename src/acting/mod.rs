@@ -2,14 +2,18 @@
 //! typed value, [`Acting`], that the flags fill (clap), the zoo's presets name (TOML),
 //! and the run store keeps and `--resume` reads back (JSON), with no hand mapping
 //! between them. A new lever is a file with its options (an `Args` + serde struct that
-//! implements [`LeverOptions`]) and one line in the `levers!` list below.
+//! implements [`LeverOptions`]) and its rule (a [`Lever`]), and one line in the
+//! `levers!` list below: the list gives the flags, the stored field and the order in
+//! which the rollout calls the rules.
 
 mod back_off;
 mod detour;
 mod history;
 mod legacy;
+pub mod lever;
 mod masks;
 mod overrides;
+pub mod pick;
 mod preset;
 mod sample;
 mod shield;
@@ -20,8 +24,9 @@ pub mod value;
 mod yielding;
 
 pub use back_off::BackOffOptions;
-pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, DetourOptions};
+pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, Detour, DetourOptions, Resting};
 pub use history::{Clock, HistoryOptions, Window};
+pub use lever::Lever;
 pub use masks::MaskOptions;
 pub use overrides::Overrides;
 pub use preset::{Figures, PAPER, Preset, RunOptions, StoredOptionsError};
@@ -52,83 +57,9 @@ pub trait LeverOptions: Clone + Default {
     fn canonical(&self) -> Self {
         self.clone()
     }
-}
-
-impl LeverOptions for TargetOptions {
-    fn check(&self) -> Result<(), String> {
-        TargetOptions::check(self)
-    }
-}
-impl LeverOptions for HistoryOptions {}
-impl LeverOptions for MaskOptions {}
-impl LeverOptions for SampleOptions {
-    fn draws(&self) -> bool {
-        self.sample
-    }
-    fn canonical(&self) -> Self {
-        if self.sample { *self } else { Self::default() }
-    }
-}
-impl LeverOptions for UnstickOptions {
-    fn draws(&self) -> bool {
-        self.unstick_after.is_on()
-    }
-    fn steps_aside(&self) -> bool {
-        self.unstick_after.is_on()
-    }
-}
-impl LeverOptions for YieldOptions {
-    fn draws(&self) -> bool {
-        self.yield_after.is_on()
-    }
-    fn steps_aside(&self) -> bool {
-        self.yield_after.is_on()
-    }
-}
-impl LeverOptions for BackOffOptions {
-    fn draws(&self) -> bool {
-        self.back_off_after.is_on()
-    }
-    fn steps_aside(&self) -> bool {
-        self.back_off_after.is_on()
-    }
-}
-impl LeverOptions for DetourOptions {
-    fn check(&self) -> Result<(), String> {
-        DetourOptions::check(self)
-    }
-    fn canonical(&self) -> Self {
-        if self.detour_after.is_on() {
-            *self
-        } else {
-            Self::default()
-        }
-    }
-}
-impl LeverOptions for ShieldOptions {
-    fn check(&self) -> Result<(), String> {
-        ShieldOptions::check(self)
-    }
-    fn draws(&self) -> bool {
-        self.shield_ranking == Ranked::Distance
-    }
-}
-impl LeverOptions for TakeoverOptions {
-    fn check(&self) -> Result<(), String> {
-        TakeoverOptions::check(self)
-    }
-    fn canonical(&self) -> Self {
-        match self.llm {
-            Llm::None => Self::default(),
-            // The oracle calls no server.
-            Llm::Oracle => TakeoverOptions {
-                llm: Llm::Oracle,
-                llm_after: self.llm_after,
-                llm_steps: self.llm_steps,
-                ..Self::default()
-            },
-            Llm::Openai => self.clone(),
-        }
+    /// The lever's rule over one episode, if it is on.
+    fn lever(&self, _acting: &Acting, _instance: &dtzoo_mapf::Instance) -> Option<Box<dyn Lever>> {
+        None
     }
 }
 
@@ -164,6 +95,13 @@ macro_rules! levers {
             /// Whether any lever samples moves at `--unstick-temperature`.
             pub fn steps_aside(&self) -> bool {
                 false $( || self.$field.steps_aside() )*
+            }
+
+            /// The rules of the levers that are on, in the list's order, for one episode.
+            pub fn levers(&self, instance: &dtzoo_mapf::Instance) -> Vec<Box<dyn Lever>> {
+                let mut levers = Vec::new();
+                $( levers.extend(self.$field.lever(self, instance)); )*
+                levers
             }
 
             /// The options with every value that changes no action at its default.

@@ -1,8 +1,11 @@
 //! Lever: sample each action from the model's distribution (`--sample`) instead of
 //! taking the most likely.
 
+use super::lever::{Lever, Turn};
 use super::value::positive;
+use super::{Acting, LeverOptions};
 use clap::{ArgAction, Args};
+use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Args, Serialize, Deserialize)]
@@ -30,5 +33,31 @@ impl SampleOptions {
     /// The temperature actions are sampled at, if they are.
     pub fn temperature(&self) -> Option<f32> {
         self.sample.then_some(self.temperature)
+    }
+}
+
+/// The rule: every agent samples at the temperature.
+pub struct Sampling(f32);
+
+impl LeverOptions for SampleOptions {
+    fn draws(&self) -> bool {
+        self.sample
+    }
+
+    fn canonical(&self) -> Self {
+        if self.sample { *self } else { Self::default() }
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let _ = (acting, instance);
+
+        self.sample
+            .then(|| Box::new(Sampling(self.temperature)) as Box<dyn Lever>)
+    }
+}
+
+impl Lever for Sampling {
+    fn shape(&self, turn: &mut Turn<'_>) {
+        turn.pick.temperature = Some(self.0);
     }
 }

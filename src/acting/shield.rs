@@ -2,8 +2,14 @@
 //! (`--shield`), and where a shielded agent's ranking of its actions comes from
 //! (`--shield-ranking`). The shield itself is [`crate::eval::shield::Pibt`].
 
+use super::lever::{Lever, Resolve, Turn};
 use super::value::text_serde;
+use super::{Acting, LeverOptions};
+use crate::eval::shield::{Pibt, Ranking, blended_ranking, distance_ranking, ranking};
 use clap::Args;
+use dtzoo_mapf::Instance;
+use dtzoo_mapf::{Action, Pos};
+use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -27,15 +33,6 @@ pub struct ShieldOptions {
     /// the distance from its goal) [paper: policy].
     #[arg(long, required = false)]
     pub shield_ranking: Ranked,
-}
-
-impl ShieldOptions {
-    pub fn check(&self) -> Result<(), String> {
-        if self.shield == Shield::None && self.shield_ranking != Ranked::Policy {
-            return Err("--shield-ranking ranks for a --shield".into());
-        }
-        Ok(())
-    }
 }
 
 /// Which shield, if any, the agents' chosen actions pass through.
@@ -150,3 +147,76 @@ impl fmt::Display for Ranked {
 }
 
 text_serde!(Shield, Ranked);
+
+/// The rule: each agent ranks its actions as it chooses, and PIBT turns the rankings
+/// into a joint action without conflicts (not on a step a steerer chose).
+pub struct Shielding {
+    pibt: Pibt,
+    ranked: Ranked,
+    rankings: Vec<Ranking>,
+}
+
+impl LeverOptions for ShieldOptions {
+    fn check(&self) -> Result<(), String> {
+        if self.shield == Shield::None && self.shield_ranking != Ranked::Policy {
+            return Err("--shield-ranking ranks for a --shield".into());
+        }
+        Ok(())
+    }
+
+    fn draws(&self) -> bool {
+        self.shield_ranking == Ranked::Distance
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let _ = acting;
+
+        let Shield::Pibt { swap, away } = self.shield else {
+            return None;
+        };
+        let n = instance.agents();
+        Some(Box::new(Shielding {
+            pibt: Pibt::new(instance.grid(), n, swap, away),
+            ranked: self.shield_ranking,
+            rankings: vec![Action::ALL; n],
+        }))
+    }
+}
+
+impl Lever for Shielding {
+    fn chosen(&mut self, turn: &mut Turn<'_>, action: Action) {
+        let field = turn.fields.of(turn.grid, turn.goal);
+        let dist = |c: Pos| field.get(c).unwrap_or(u32::MAX / 2);
+        self.rankings[turn.agent] = match self.ranked {
+            Ranked::Policy => ranking(action, turn.logits),
+            Ranked::Distance => {
+                let noise = std::array::from_fn(|_| turn.rng.random::<f32>());
+                distance_ranking(turn.grid, turn.at, dist, noise)
+            }
+            Ranked::Blend(w) => blended_ranking(turn.grid, turn.at, dist, turn.logits, w),
+        };
+    }
+
+    fn resolve(&mut self, ctx: &mut Resolve<'_>) {
+        // The steerer's steps are played as it chose them.
+        if ctx.steered {
+            return;
+        }
+        let (fields, s) = (ctx.fields, ctx.scene);
+        // `chosen` made every agent's goal field this step.
+        let dist = |i: usize, c: Pos| {
+            fields
+                .made(s.goals[i])
+                .and_then(|f| f.get(c))
+                .unwrap_or(u32::MAX / 2)
+        };
+        self.pibt.resolve(
+            s.grid,
+            s.positions,
+            s.goals,
+            &self.rankings,
+            &dist,
+            ctx.joint,
+        );
+    }
+}

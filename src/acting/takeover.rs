@@ -1,8 +1,11 @@
 //! Lever: an LLM (or LaCAM's oracle) takes over from the DT for a few steps: once in a
 //! static episode (`--llm-after`), and from each goal change in a dynamic one.
 
+use super::lever::{Lever, Scene, Stepped};
 use super::value::{Price, text_serde};
+use super::{Acting, LeverOptions};
 use clap::Args;
+use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::PathBuf;
@@ -116,7 +119,26 @@ impl Default for TakeoverOptions {
 }
 
 impl TakeoverOptions {
-    pub fn check(&self) -> Result<(), String> {
+    /// When the steerer takes over.
+    pub fn takeover(&self) -> crate::llm::Takeover {
+        crate::llm::Takeover {
+            after: self.llm_after,
+            steps: self.llm_steps,
+        }
+    }
+}
+
+/// The rule: the steerer acts for `steps` steps once in a static episode (at `after`,
+/// if an agent is off its goal) and from each goal change in a dynamic one.
+pub struct TakingOver {
+    steps: u32,
+    /// The static episode's step of the take-over; none in a dynamic episode.
+    at: Option<u32>,
+    left: u32,
+}
+
+impl LeverOptions for TakeoverOptions {
+    fn check(&self) -> Result<(), String> {
         let seconds = |v: f64| v.is_finite() && v >= 0.0;
         if !seconds(self.llm_timeout) || self.llm_timeout < 0.1 || !seconds(self.llm_backoff) {
             return Err("--llm-timeout (at least 0.1) and --llm-backoff are seconds".into());
@@ -124,11 +146,56 @@ impl TakeoverOptions {
         Ok(())
     }
 
-    /// When the steerer takes over.
-    pub fn takeover(&self) -> crate::llm::Takeover {
-        crate::llm::Takeover {
-            after: self.llm_after,
+    fn canonical(&self) -> Self {
+        match self.llm {
+            Llm::None => Self::default(),
+            // The oracle calls no server.
+            Llm::Oracle => TakeoverOptions {
+                llm: Llm::Oracle,
+                llm_after: self.llm_after,
+                llm_steps: self.llm_steps,
+                ..Self::default()
+            },
+            Llm::Openai => self.clone(),
+        }
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let _ = acting;
+
+        if self.llm == Llm::None {
+            return None;
+        }
+        let at = instance
+            .goal_changes()
+            .is_empty()
+            .then(|| self.takeover().static_step(instance.max_steps()));
+        Some(Box::new(TakingOver {
             steps: self.llm_steps,
+            at,
+            left: 0,
+        }))
+    }
+}
+
+impl Lever for TakingOver {
+    fn steer(&mut self, scene: &Scene<'_>) -> bool {
+        if self.at == Some(scene.step) {
+            self.at = None;
+            if scene.positions.iter().zip(scene.goals).any(|(p, g)| p != g) {
+                self.left = self.steps;
+            }
+        }
+        if self.left == 0 {
+            return false;
+        }
+        self.left -= 1;
+        true
+    }
+
+    fn stepped(&mut self, ctx: &mut Stepped<'_>) {
+        if ctx.new_goal.iter().any(|&n| n) {
+            self.left = self.steps;
         }
     }
 }

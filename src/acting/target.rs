@@ -1,9 +1,12 @@
 //! Lever: where each agent's return-to-go starts (`--target`), and how far above its
 //! shortest path's return (`--target-offset`).
 
+use super::lever::{Aim, Lever, Stepped};
 use super::value::{finite, text_serde};
+use super::{Acting, LeverOptions};
 use crate::env::RewardScheme;
 use clap::Args;
+use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -21,17 +24,6 @@ pub struct TargetOptions {
     /// than the shortest path earns [paper: 0].
     #[arg(long, value_name = "R", required = false, allow_negative_numbers = true, value_parser = finite)]
     pub target_offset: f32,
-}
-
-impl TargetOptions {
-    pub fn check(&self) -> Result<(), String> {
-        if self.target_offset != 0.0 && matches!(self.target, Target::Fixed(_)) {
-            return Err(
-                "--target-offset raises `auto` or `replan` targets, not a fixed --target".into(),
-            );
-        }
-        Ok(())
-    }
 }
 
 /// Where each agent's return-to-go starts.
@@ -107,6 +99,65 @@ impl Target {
                 }
             })
             .collect()
+    }
+}
+
+/// The rule: where each return-to-go starts, and where it is set again (every step
+/// for `replan`, at a new goal for `auto`).
+pub struct Aiming {
+    target: Target,
+    offset: f32,
+}
+
+impl LeverOptions for TargetOptions {
+    fn check(&self) -> Result<(), String> {
+        if self.target_offset != 0.0 && matches!(self.target, Target::Fixed(_)) {
+            return Err(
+                "--target-offset raises `auto` or `replan` targets, not a fixed --target".into(),
+            );
+        }
+        Ok(())
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let _ = (acting, instance);
+
+        Some(Box::new(Aiming {
+            target: self.target,
+            offset: self.target_offset,
+        }))
+    }
+}
+
+impl Lever for Aiming {
+    fn begin(&mut self, instance: &dtzoo_mapf::Instance, returns: &mut [f32]) {
+        returns.copy_from_slice(&self.target.for_instance(instance, self.offset));
+    }
+
+    fn aim(&mut self, ctx: &mut Aim<'_>) {
+        if self.target != Target::Replan {
+            return;
+        }
+        let s = ctx.scene;
+        for i in 0..s.positions.len() {
+            // A detouring agent aims at what its way round would earn.
+            let d = match ctx.ways[i] {
+                Some(d) => Some(d),
+                None => ctx.fields.distance(s.grid, s.goals[i], s.positions[i]),
+            };
+            ctx.returns[i] = Some(shortest_path_target(d, self.offset));
+        }
+    }
+
+    fn stepped(&mut self, ctx: &mut Stepped<'_>) {
+        if self.target != Target::ShortestPath {
+            return;
+        }
+        let s = ctx.scene;
+        for (i, _) in ctx.new_goal.iter().enumerate().filter(|(_, n)| **n) {
+            let d = ctx.fields.distance(s.grid, s.goals[i], s.positions[i]);
+            ctx.returns[i] = Some(shortest_path_target(d, self.offset));
+        }
     }
 }
 

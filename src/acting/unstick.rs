@@ -2,8 +2,11 @@
 //! actions until it does (`--unstick-after`); `--unstick-temperature` is also the
 //! temperature of every move sampled to step aside (yielding, backing off).
 
+use super::lever::{Lever, Turn};
 use super::value::{After, positive};
+use super::{Acting, LeverOptions};
 use clap::Args;
+use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Args, Serialize, Deserialize)]
@@ -25,6 +28,40 @@ impl Default for UnstickOptions {
         UnstickOptions {
             unstick_after: After::OFF,
             unstick_temperature: 1.0,
+        }
+    }
+}
+
+/// The rule: an agent stalled for `after` steps samples at `temperature`.
+pub struct Unstick {
+    after: u32,
+    temperature: f32,
+}
+
+impl LeverOptions for UnstickOptions {
+    fn draws(&self) -> bool {
+        self.unstick_after.is_on()
+    }
+
+    fn steps_aside(&self) -> bool {
+        self.unstick_after.is_on()
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let _ = (acting, instance);
+
+        let after = self.unstick_after.get()?;
+        Some(Box::new(Unstick {
+            after,
+            temperature: self.unstick_temperature,
+        }))
+    }
+}
+
+impl Lever for Unstick {
+    fn shape(&self, turn: &mut Turn<'_>) {
+        if turn.stalled >= self.after {
+            turn.pick.temperature = Some(self.temperature);
         }
     }
 }

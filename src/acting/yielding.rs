@@ -1,8 +1,13 @@
 //! Lever: an agent resting on its goal beside an agent that is off its own steps aside
 //! (`--yield-after`).
 
+use super::lever::{Lever, Turn};
+use super::pick::{aside, is_crowded};
 use super::value::After;
+use super::{Acting, LeverOptions};
 use clap::Args;
+use dtzoo_mapf::Action;
+use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Args, Serialize, Deserialize)]
@@ -13,4 +18,49 @@ pub struct YieldOptions {
     /// --unstick-temperature into a free cell, seeded by --seed); `off` [paper: off].
     #[arg(long, value_name = "N", required = false)]
     pub yield_after: After,
+}
+
+/// The rule: per agent, the steps in a row it has been crowded on its goal; after
+/// `after` of them it steps aside (a move sampled at `aside`).
+pub struct Yielding {
+    after: u32,
+    aside: f32,
+    crowded: Vec<u32>,
+}
+
+impl LeverOptions for YieldOptions {
+    fn draws(&self) -> bool {
+        self.yield_after.is_on()
+    }
+
+    fn steps_aside(&self) -> bool {
+        self.yield_after.is_on()
+    }
+
+    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
+        let (agents, aside) = (instance.agents(), acting.unstick.unstick_temperature);
+
+        let after = self.yield_after.get()?;
+        Some(Box::new(Yielding {
+            after,
+            aside,
+            crowded: vec![0; agents],
+        }))
+    }
+}
+
+impl Lever for Yielding {
+    fn observe(&mut self, turn: &Turn<'_>) {
+        let c = &mut self.crowded[turn.agent];
+        *c = if is_crowded(&turn.view) { *c + 1 } else { 0 };
+    }
+
+    fn decide(&mut self, turn: &mut Turn<'_>) -> Option<Action> {
+        let c = &mut self.crowded[turn.agent];
+        if *c < self.after {
+            return None;
+        }
+        *c = 0;
+        Some(aside(turn.logits, &turn.view, self.aside, turn.rng))
+    }
 }

@@ -4,7 +4,7 @@ use super::{Failure, Output, input, output};
 use crate::acting::{Acting, Llm, Overrides, PAPER, Preset, RunOptions, TakeoverOptions};
 use crate::eval::report::{self, Row};
 use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{Rules, RunStore, evaluate, suite};
+use crate::eval::{RunStore, evaluate, suite};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
 use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Tally};
@@ -233,7 +233,6 @@ pub(crate) fn evaluate_model(
     data_dir: &Path,
     quiet: bool,
 ) -> Result<i64, Failure> {
-    let rules = Rules::new(&options.acting, args.wave);
     let path = Path::new(model_name);
     let checkpoint_dir = if path.join(checkpoint::CARD_FILE).is_file() {
         path.to_path_buf()
@@ -309,7 +308,8 @@ pub(crate) fn evaluate_model(
         &device,
         &config,
         card.variant.reward,
-        &rules,
+        &options.acting,
+        args.wave,
         steer.as_deref(),
         &on_wave,
     )

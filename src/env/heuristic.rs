@@ -105,7 +105,7 @@ fn descending(grid: &Grid, field: &DistanceField, p: Pos) -> u8 {
 /// The four planes of the F×F window around `pos` into `out` (4 × F rows, bit j of a
 /// row is column j), placed as [`super::Observer`] places its window, from `mask`'s
 /// moves at each cell of a `(height, width)` map inside the window.
-pub(super) fn write_window(
+pub fn write_window(
     pos: Pos,
     size: usize,
     (height, width): (u16, u16),

@@ -22,26 +22,22 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
-mod detour;
 mod events;
 mod heuristic;
 mod metrics;
 mod observation;
 pub mod replay;
-mod resting;
 mod reward;
 mod soft;
 mod world;
 
-pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, Detour};
 pub use events::{Cancel, StepEvent};
-pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32};
+pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32, write_window};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
-    unpack_f32,
+    in_window, unpack_f32,
 };
-pub use resting::Resting;
 pub use reward::{RewardScheme, returns_to_go};
 pub use world::{OnTarget, StepError, World};
 

@@ -340,7 +340,7 @@ impl Observer {
 
 /// Whether `q` lies in the F×F window around `from` (`size` = F), placed as the
 /// [`Observer`] places it: rows and columns from `-(F-1)/2` to `F/2` around `from`.
-pub(super) fn in_window(from: Pos, q: Pos, size: usize) -> bool {
+pub fn in_window(from: Pos, q: Pos, size: usize) -> bool {
     let lo = -((size as i32 - 1) / 2);
     let hi = lo + size as i32 - 1;
     let dr = i32::from(q.row) - i32::from(from.row);

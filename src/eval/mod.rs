@@ -12,10 +12,8 @@ pub mod shield;
 pub mod steps;
 pub mod suite;
 
-pub use policy::{
-    Choice, Clock, DetourRule, DtPolicy, Target, Window, shortest_path_return, shortest_path_target,
-};
-pub use rollout::{AgentOutcome, Episode, Rules, evaluate, play_wave};
+pub use policy::{DtPolicy, Seen};
+pub use rollout::{AgentOutcome, Episode, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
 pub use shield::{Ranked, Shield};
 pub use suite::Suite;

@@ -4,196 +4,13 @@
 //! return-to-go starts at a target and is lowered by every reward the agent receives
 //! (DESIGN.md). A key/value cache makes a step cost its new tokens only.
 
-pub use crate::acting::{Clock, Target, Window, shortest_path_return, shortest_path_target};
+use crate::acting::{Clock, Window};
 use crate::env::{
-    HEURISTIC_PLANES, ObsKind, Observation, Observations, PLANES, Plane, RewardScheme, StepEvent,
-    rows_f32,
+    HEURISTIC_PLANES, ObsKind, Observations, PLANES, RewardScheme, StepEvent, rows_f32,
 };
 use crate::model::{ACTIONS, DecisionTransformer, Input, KvCache};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use dtzoo_mapf::Action;
-use rand::Rng;
-
-/// The window cell `action` leads the agent to, where that cell is inside its window.
-fn target_cell(view: &Observation<'_>, action: Action) -> Option<(usize, usize)> {
-    let c = (view.size() - 1) / 2;
-    let (dr, dc) = action.delta();
-    let (r, col) = (c as i32 + dr, c as i32 + dc);
-    let inside = r >= 0 && col >= 0 && (r as usize) < view.size() && (col as usize) < view.size();
-    inside.then_some((r as usize, col as usize))
-}
-
-/// Whether `action` keeps clear of the obstacles in the agent's window (waiting always
-/// does; cells off the map are obstacles there).
-fn is_free(view: &Observation<'_>, action: Action) -> bool {
-    target_cell(view, action).is_none_or(|(r, c)| !view.get(Plane::Obstacles, r, c))
-}
-
-/// Whether the cell `action` leads to holds an agent the agent sees.
-fn is_taken(view: &Observation<'_>, action: Action) -> bool {
-    target_cell(view, action).is_some_and(|(r, c)| view.get(Plane::Agents, r, c))
-}
-
-/// Whether the agent stands on its own goal with another agent beside it (one of the
-/// four cells it can step to) that stands on no goal the agent sees, so is off its own:
-/// the situation in which a resting agent may be in someone's way.
-pub fn is_crowded(view: &Observation<'_>) -> bool {
-    let c = (view.size() - 1) / 2;
-    view.get(Plane::OwnGoal, c, c)
-        && [Action::Up, Action::Down, Action::Left, Action::Right]
-            .into_iter()
-            .any(|a| {
-                target_cell(view, a).is_some_and(|(r, c)| {
-                    view.get(Plane::Agents, r, c) && !view.get(Plane::OtherGoals, r, c)
-                })
-            })
-}
-
-/// How an agent turns its logits into an action.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Choice {
-    /// Never a move into an obstacle the agent sees (the paper's agents may).
-    pub mask_walls: bool,
-    /// Sample from softmax(logits / temperature) instead of taking the most likely.
-    pub temperature: Option<f32>,
-    /// Acting option: an agent off its goal that has not come closer to it for this
-    /// many steps (waiting, oscillating, blocked) samples at `unstick_temperature`
-    /// until it does.
-    pub unstick_after: Option<u32>,
-    pub unstick_temperature: f32,
-    /// Acting option: an agent that has rested on its goal for this many steps with an
-    /// agent beside it that is off its own goal ([`is_crowded`]) steps aside: it
-    /// samples a move (not a wait) into a free cell at `unstick_temperature`.
-    pub yield_after: Option<u32>,
-    /// Acting option: an agent off its goal whose most likely move has been into a
-    /// cell where it sees an agent for this many steps in a row ([`Choice::is_blocked`])
-    /// backs off with probability ½ a step: a move into a free cell, as
-    /// [`Choice::pick_aside`] samples it (a head-on in a corridor ends when one of the
-    /// two gives way).
-    pub back_off_after: Option<u32>,
-    /// Acting option: the way round for agents that have stalled ([`DetourRule`]).
-    pub detour: Option<DetourRule>,
-}
-
-/// Acting option: an agent off its goal that has not come closer to it for `after`
-/// steps reads its heuristic planes (where the model reads them), and `Target::Replan`
-/// its return-to-go, from its cheapest way to its goal when each agent it sees costs
-/// `penalty` moves more ([`crate::env::Detour`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DetourRule {
-    pub after: u32,
-    pub penalty: u32,
-    /// An agent seen on a cell with at most two free neighbours (it cannot step aside)
-    /// costs this many times `penalty`.
-    pub narrow: Option<u32>,
-    /// A stalled agent remembers the cells where it saw an agent stand still for this
-    /// many steps ([`crate::env::Resting`]) and detours round them out of sight too.
-    pub memory: Option<u32>,
-}
-
-impl Choice {
-    /// The choice for an agent that has been stuck for `stalled` steps.
-    pub fn for_stalled(&self, stalled: u32) -> Choice {
-        match self.unstick_after {
-            Some(n) if stalled >= n => Choice {
-                temperature: Some(self.unstick_temperature),
-                ..*self
-            },
-            _ => *self,
-        }
-    }
-
-    /// Whether an agent that has been crowded for `crowded` steps steps aside.
-    pub fn yields(&self, crowded: u32) -> bool {
-        self.yield_after.is_some_and(|n| crowded >= n)
-    }
-
-    /// Whether an agent blocked for `blocked` steps backs off (before its coin).
-    pub fn backs_off(&self, blocked: u32) -> bool {
-        self.back_off_after.is_some_and(|n| blocked >= n)
-    }
-
-    /// Whether the agent is off its goal and its most likely move (walls masked as
-    /// `mask_walls` says) leads into a cell where it sees an agent.
-    pub fn is_blocked(&self, logits: &[f32], view: &Observation<'_>) -> bool {
-        let c = (view.size() - 1) / 2;
-        if view.get(Plane::OwnGoal, c, c) {
-            return false;
-        }
-        let wanted = self.greedy(logits, view);
-        wanted != Action::Wait && is_taken(view, wanted)
-    }
-
-    /// The most likely action, walls masked as `mask_walls` says.
-    fn greedy(&self, logits: &[f32], view: &Observation<'_>) -> Action {
-        Action::ALL
-            .into_iter()
-            .filter(|&a| !self.mask_walls || is_free(view, a))
-            .max_by(|x, y| logits[x.index() as usize].total_cmp(&logits[y.index() as usize]))
-            .unwrap_or(Action::Wait)
-    }
-
-    /// The move of an agent stepping aside: sampled from the model's distribution at
-    /// `unstick_temperature` over the moves into cells without obstacles or agents it
-    /// sees; a wait where there is none.
-    pub fn pick_aside(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
-        let aside = Choice {
-            mask_walls: true,
-            temperature: Some(self.unstick_temperature),
-            ..*self
-        };
-        aside.sample(logits, rng, |a| {
-            a != Action::Wait && is_free(view, a) && !is_taken(view, a)
-        })
-    }
-
-    /// The action for one agent: greedy, or sampled with `rng` when a temperature is set.
-    pub fn pick(&self, logits: &[f32], view: &Observation<'_>, rng: &mut impl Rng) -> Action {
-        let allowed = |a: Action| !self.mask_walls || is_free(view, a);
-        match self.temperature {
-            None => self.greedy(logits, view),
-            Some(_) => self.sample(logits, rng, allowed),
-        }
-    }
-
-    /// Samples among the `allowed` actions from softmax(logits / temperature); a wait
-    /// where none is allowed.
-    fn sample(
-        &self,
-        logits: &[f32],
-        rng: &mut impl Rng,
-        allowed: impl Fn(Action) -> bool,
-    ) -> Action {
-        let temp = self.temperature.unwrap_or(1.0).max(1e-3);
-        let top = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        let mut weights = [0.0f32; ACTIONS];
-        for a in Action::ALL {
-            if allowed(a) {
-                weights[a.index() as usize] = ((logits[a.index() as usize] - top) / temp).exp();
-            }
-        }
-        let total: f32 = weights.iter().sum();
-        if total <= 0.0 {
-            return Action::Wait;
-        }
-        let mut u = rng.random::<f32>() * total;
-        for a in Action::ALL {
-            u -= weights[a.index() as usize];
-            if u < 0.0 {
-                return a;
-            }
-        }
-        // Rounding left u at the top: a wait, or where it is not allowed the last move that is.
-        if allowed(Action::Wait) {
-            return Action::Wait;
-        }
-        Action::ALL
-            .into_iter()
-            .rev()
-            .find(|&a| allowed(a))
-            .unwrap_or(Action::Wait)
-    }
-}
 
 /// What one episode's agents see at a step: the paper's planes, and for a model that
 /// reads them the heuristic planes (4 × F rows per agent, agent after agent; empty
@@ -471,7 +288,7 @@ mod tests {
     use crate::model::ModelConfig;
     use dtzoo_mapf::Instance;
     use dtzoo_mapf::generate::{GenSpec, MapKind};
-    use rand::SeedableRng;
+    use rand::{Rng, SeedableRng};
 
     fn argmax(v: &[f32]) -> i64 {
         (0..v.len()).max_by(|&a, &b| v[a].total_cmp(&v[b])).unwrap() as i64
@@ -599,121 +416,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    fn stalled_agents_sample_and_the_others_do_not() {
-        let c = Choice {
-            unstick_after: Some(4),
-            unstick_temperature: 1.5,
-            ..Choice::default()
-        };
-        assert_eq!(c.for_stalled(3).temperature, None);
-        assert_eq!(c.for_stalled(4).temperature, Some(1.5));
-        assert_eq!(Choice::default().for_stalled(100).temperature, None);
-    }
-
-    /// Agent 0 rests on its goal in a corridor; agent 1 stands beside it on a cell that
-    /// is nobody's goal. One open row above agent 0's cell at `(0, 2)` when `up` is set.
-    fn corridor(up: bool, second_goal: &str) -> (Instance, Observations) {
-        let top = if up { "@@.@@" } else { "@@@@@" };
-        let text = format!(
-            r#"{{"name": "c", "grid": ["{top}", ".....", "@@@@@"], "starts": [[1, 2], [1, 1]], "goals": [[1, 2], {second_goal}], "max_steps": 16}}"#
-        );
-        let instance = dtzoo_mapf::format::json::parse_instance(&text, "c").unwrap();
-        let world = World::new(&instance, OnTarget::Nothing);
-        let mut obs = Observations::new(2, 10);
-        Observer::new(instance.grid(), 10)
-            .unwrap()
-            .observe_all(&world, &mut obs);
-        (instance, obs)
-    }
-
-    #[test]
-    fn a_resting_agent_is_crowded_by_a_neighbour_off_every_goal_it_sees() {
-        let (_, obs) = corridor(false, "[1, 4]");
-        assert!(is_crowded(&obs.agent(0)));
-        // Agent 1 is off its goal itself, so never crowded.
-        assert!(!is_crowded(&obs.agent(1)));
-        // A neighbour standing on a goal may be resting there: not crowded.
-        let (_, obs) = corridor(false, "[1, 1]");
-        assert!(!is_crowded(&obs.agent(0)));
-    }
-
-    /// An agent off its goal whose most likely move leads into an agent it sees is
-    /// blocked; one on its goal, or whose move leads into a free cell, or that waits,
-    /// is not.
-    #[test]
-    fn an_agent_pushing_into_another_is_blocked() {
-        let c = Choice {
-            mask_walls: true,
-            back_off_after: Some(3),
-            ..Choice::default()
-        };
-        assert!(!c.backs_off(2) && c.backs_off(3) && !Choice::default().backs_off(100));
-        let (_, obs) = corridor(false, "[1, 4]");
-        // Wait, up, down, left, right: agent 1 (at (1, 1)) wants right, into agent 0.
-        let push_right = [0.0, 0.0, 0.0, 0.0, 4.0];
-        assert!(c.is_blocked(&push_right, &obs.agent(1)));
-        // Agent 0 rests on its goal: the yield rule's case, not this one.
-        let push_left = [0.0, 0.0, 0.0, 4.0, 0.0];
-        assert!(!c.is_blocked(&push_left, &obs.agent(0)));
-        assert!(
-            !c.is_blocked(&push_left, &obs.agent(1)),
-            "left of agent 1 is free"
-        );
-        assert!(
-            !c.is_blocked(&[4.0, 0.0, 0.0, 0.0, 0.0], &obs.agent(1)),
-            "a wait"
-        );
-        // Up is a wall: masked, agent 1's most likely move is then the push right.
-        let up_then_right = [0.0, 6.0, 0.0, 0.0, 4.0];
-        assert!(c.is_blocked(&up_then_right, &obs.agent(1)));
-        let unmasked = Choice {
-            mask_walls: false,
-            ..c
-        };
-        assert!(!unmasked.is_blocked(&up_then_right, &obs.agent(1)));
-    }
-
-    /// Stepping aside never waits, never walks into a wall or an agent it sees, and
-    /// samples among the moves left, whatever the model prefers.
-    #[test]
-    fn stepping_aside_moves_into_free_cells_only() {
-        let c = Choice {
-            yield_after: Some(2),
-            unstick_temperature: 2.0,
-            ..Choice::default()
-        };
-        assert!(!c.yields(1) && c.yields(2) && !Choice::default().yields(100));
-        // The model wants to wait, then to push into agent 1 on the left.
-        let logits = [9.0, 0.0, 0.0, 5.0, -3.0];
-        let (_, obs) = corridor(false, "[1, 4]");
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-        for _ in 0..50 {
-            assert_eq!(
-                c.pick_aside(&logits, &obs.agent(0), &mut rng),
-                Action::Right
-            );
-        }
-        let (_, obs) = corridor(true, "[1, 4]");
-        let picks: Vec<Action> = (0..200)
-            .map(|_| c.pick_aside(&logits, &obs.agent(0), &mut rng))
-            .collect();
-        assert!(
-            picks
-                .iter()
-                .all(|a| matches!(a, Action::Up | Action::Right))
-        );
-        assert!(picks.contains(&Action::Up) && picks.contains(&Action::Right));
-        // Walled in on every side but the agent's: it waits.
-        let text = r#"{"name": "w", "grid": ["@@@", "@..", "@@@"], "starts": [[1, 1], [1, 2]], "goals": [[1, 1], [1, 2]], "max_steps": 4}"#;
-        let instance = dtzoo_mapf::format::json::parse_instance(text, "w").unwrap();
-        let mut obs = Observations::new(2, 10);
-        Observer::new(instance.grid(), 10)
-            .unwrap()
-            .observe_all(&World::new(&instance, OnTarget::Nothing), &mut obs);
-        assert_eq!(c.pick_aside(&logits, &obs.agent(0), &mut rng), Action::Wait);
     }
 
     #[test]
@@ -916,10 +618,9 @@ mod tests {
                 max_steps: 40,
             };
             let instance = dtzoo_mapf::generate::instance(&spec, "m").expect("an instance");
-            let choice = Choice {
+            let choice = crate::acting::pick::Pick {
                 mask_walls: true,
                 temperature: (seed % 2 == 1).then_some(2.0),
-                ..Choice::default()
             };
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
             let mut policy = DtPolicy::new(model, device.clone(), &config, RewardScheme::Standard);

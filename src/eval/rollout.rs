@@ -1,96 +1,22 @@
 //! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{Choice, DetourRule, DtPolicy, Seen, is_crowded};
-use super::shield::{Pibt, Ranked, Ranking, Shield, blended_ranking, distance_ranking, ranking};
-use crate::acting::{Clock, Target, Window, shortest_path_target};
+use super::policy::{DtPolicy, Seen};
+use crate::acting::Acting;
+use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped, Turn};
+use crate::acting::pick::Pick;
 use crate::env::{
-    Descent, Detour, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
-    Resting, RewardScheme, StepEvent, World,
+    Descent, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
+    RewardScheme, StepEvent, World,
 };
-use crate::llm::{Query, Steer, Takeover, Tally};
+use crate::llm::{Query, Steer, Tally};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
 use burn::tensor::Device;
-use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::{Action, Instance, Pos};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::collections::HashMap;
-
-/// How the agents act, as the rollout reads it (from [`crate::acting::Acting`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rules {
-    pub target: Target,
-    /// Added to every shortest-path return-to-go target of an agent off its goal
-    /// (`auto`'s start, `replan`'s every step, a detour's way, a new goal's).
-    pub target_offset: f32,
-    pub window: Window,
-    pub clock: Clock,
-    pub choice: Choice,
-    /// What the chosen joint action passes through before it is played.
-    pub shield: Shield,
-    /// Where a shielded agent's ranking of its actions comes from.
-    pub shield_ranking: Ranked,
-    /// Seeds the sampling (with `choice.temperature`); episode i uses seed + i.
-    pub seed: u64,
-    /// Episodes played together as one batch (of the same agent count).
-    pub wave: usize,
-    /// When a [`Steer`] (an LLM, the oracle) takes over from the DT.
-    pub takeover: Takeover,
-}
-
-impl Rules {
-    /// The rules of `acting`, `wave` episodes played together.
-    pub fn new(acting: &crate::acting::Acting, wave: usize) -> Rules {
-        let a = acting;
-        Rules {
-            target: a.target.target,
-            target_offset: a.target.target_offset,
-            window: a.history.window,
-            clock: a.history.clock,
-            choice: Choice {
-                mask_walls: a.masks.mask_walls,
-                temperature: a.sample.temperature(),
-                unstick_after: a.unstick.unstick_after.get(),
-                unstick_temperature: a.unstick.unstick_temperature.max(1e-3),
-                yield_after: a.yielding.yield_after.get(),
-                back_off_after: a.back_off.back_off_after.get(),
-                detour: a.detour.detour_after.get().map(|after| DetourRule {
-                    after,
-                    penalty: a.detour.detour_penalty,
-                    narrow: a.detour.detour_narrow.get(),
-                    memory: a.detour.detour_memory.get(),
-                }),
-            },
-            shield: a.shield.shield,
-            shield_ranking: a.shield.shield_ranking,
-            seed: a.seed,
-            wave: wave.max(1),
-            takeover: a.takeover.takeover(),
-        }
-    }
-}
-
-impl Default for Rules {
-    fn default() -> Self {
-        Rules {
-            target: Target::ShortestPath,
-            target_offset: 0.0,
-            window: Window::default(),
-            clock: Clock::default(),
-            choice: Choice::default(),
-            shield: Shield::None,
-            shield_ranking: Ranked::Policy,
-            seed: 0,
-            wave: 8,
-            takeover: Takeover {
-                after: None,
-                steps: 5,
-            },
-        }
-    }
-}
 
 /// One agent at the end of an episode.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -145,49 +71,208 @@ struct Play<'a> {
     joint: Vec<Action>,
     actions: Vec<u8>,
     collisions: Vec<u32>,
-    fields: HashMap<Pos, DistanceField>,
+    fields: Fields,
     rng: ChaCha8Rng,
-    /// Steps the steerer still acts for; whether the static take-over happened.
-    steer_left: u32,
-    took_over: bool,
     llm: Tally,
+    /// Steps at which the steerer chose the actions.
     steered: Vec<u32>,
-    /// Per agent: its closest distance to its current goal so far, and the steps
-    /// since it last came closer (for `Choice::unstick_after`).
+    /// Per agent: its closest distance to its current goal so far, and the steps since
+    /// it last came closer.
     best: Vec<u32>,
     stalled: Vec<u32>,
-    /// Per agent: the steps in a row it has been crowded on its goal (for
-    /// `Choice::yield_after`).
-    crowded: Vec<u32>,
-    /// Per agent: the steps in a row its most likely move has led into an agent (for
-    /// `Choice::back_off_after`).
-    blocked: Vec<u32>,
-    /// The way round for agents that have stalled (for `Choice::detour`), and each
-    /// agent's distance along it at this step.
-    detour: Option<Detour>,
-    detoured: Vec<Option<u32>>,
-    /// What stalled agents remember of agents at rest (for `DetourRule::memory`).
-    resting: Option<Resting>,
     /// The goals before the last step, and which of them it changed.
     last_goals: Vec<Pos>,
     new_goal: Vec<bool>,
-    /// With [`Shield::Pibt`]: the shield, and each agent's ranking of its actions.
-    pibt: Option<Pibt>,
-    rankings: Vec<Ranking>,
+    /// What the levers leave each step: ways read, returns-to-go to set.
+    ways: Vec<Option<u32>>,
+    returns: Vec<Option<f32>>,
+    /// The levers that are on, in the list's order.
+    levers: Vec<Box<dyn Lever>>,
 }
 
-impl Play<'_> {
+impl<'a> Play<'a> {
+    fn new(
+        index: usize,
+        instance: &'a Instance,
+        acting: &Acting,
+        observation: ObsKind,
+        obs_size: usize,
+    ) -> Result<Play<'a>, String> {
+        let n = instance.agents();
+        Ok(Play {
+            index,
+            instance,
+            world: World::new(instance, OnTarget::Nothing),
+            observer: Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?,
+            obs: Observations::new(n, obs_size),
+            heuristic: match observation {
+                ObsKind::Paper => Vec::new(),
+                ObsKind::Heuristic => vec![0; n * HEURISTIC_PLANES * obs_size],
+            },
+            descents: HashMap::new(),
+            events: vec![StepEvent::default(); n],
+            joint: vec![Action::Wait; n],
+            actions: Vec::with_capacity(n * instance.max_steps() as usize),
+            collisions: vec![0; n],
+            fields: Fields::default(),
+            rng: ChaCha8Rng::seed_from_u64(acting.seed.wrapping_add(index as u64)),
+            llm: Tally::default(),
+            steered: Vec::new(),
+            best: vec![u32::MAX; n],
+            stalled: vec![0; n],
+            last_goals: instance.goals().to_vec(),
+            new_goal: vec![false; n],
+            ways: vec![None; n],
+            returns: vec![None; n],
+            levers: acting.levers(instance),
+        })
+    }
+
+    /// Each agent's starting return-to-go.
+    fn begin(&mut self) -> Vec<f32> {
+        let mut returns = vec![0.0; self.instance.agents()];
+        for l in &mut self.levers {
+            l.begin(self.instance, &mut returns);
+        }
+        returns
+    }
+
+    /// Observes, writes the heuristic planes, and lets the levers prepare the model's
+    /// inputs; leaves in `returns` the returns-to-go they set.
+    fn prepare(&mut self, obs_size: usize) {
+        self.observer.observe_all(&self.world, &mut self.obs);
+        if !self.heuristic.is_empty() {
+            self.write_heuristic(obs_size);
+        }
+        self.ways.fill(None);
+        self.returns.fill(None);
+        let scene = scene(self.instance, &self.world, &self.stalled);
+        let mut ctx = Prepare {
+            scene,
+            fields: &mut self.fields,
+            obs_size,
+            heuristic: &mut self.heuristic,
+            ways: &mut self.ways,
+        };
+        for l in &mut self.levers {
+            l.prepare(&mut ctx);
+        }
+        let mut ctx = Aim {
+            scene,
+            fields: &mut self.fields,
+            ways: &self.ways,
+            returns: &mut self.returns,
+        };
+        for l in &mut self.levers {
+            l.aim(&mut ctx);
+        }
+    }
+
+    /// Every agent's action from its logits (`logits[i * ACTIONS..]`), as the levers say.
+    fn choose(&mut self, logits: &[f32]) {
+        let (grid, positions, goals) = (
+            self.instance.grid(),
+            self.world.positions(),
+            self.world.goals(),
+        );
+        for i in 0..self.instance.agents() {
+            let mut turn = Turn {
+                agent: i,
+                logits: &logits[i * ACTIONS..(i + 1) * ACTIONS],
+                view: self.obs.agent(i),
+                pick: Pick::default(),
+                stalled: self.stalled[i],
+                rng: &mut self.rng,
+                grid,
+                at: positions[i],
+                goal: goals[i],
+                fields: &mut self.fields,
+            };
+            for l in &self.levers {
+                l.shape(&mut turn);
+            }
+            for l in &mut self.levers {
+                l.observe(&turn);
+            }
+            let decided = self.levers.iter_mut().find_map(|l| l.decide(&mut turn));
+            let action =
+                decided.unwrap_or_else(|| turn.pick.pick(turn.logits, &turn.view, turn.rng));
+            for l in &mut self.levers {
+                l.chosen(&mut turn, action);
+            }
+            self.joint[i] = action;
+        }
+    }
+
+    /// Whether the episode's steerer chooses this step's actions.
+    fn wants_steer(&mut self) -> bool {
+        let scene = scene(self.instance, &self.world, &self.stalled);
+        let mut wants = false;
+        for l in &mut self.levers {
+            wants |= l.steer(&scene);
+        }
+        wants
+    }
+
+    /// The levers' last word on the joint action.
+    fn resolve(&mut self) {
+        let steered = self.steered.last() == Some(&self.world.steps());
+        let scene = scene(self.instance, &self.world, &self.stalled);
+        let mut ctx = Resolve {
+            scene,
+            fields: &self.fields,
+            joint: &mut self.joint,
+            steered,
+        };
+        for l in &mut self.levers {
+            l.resolve(&mut ctx);
+        }
+    }
+
+    /// Plays the joint action; whether the episode is over.
+    fn step(&mut self) -> Result<bool, String> {
+        let over = self
+            .world
+            .step(&self.joint, &mut self.events)
+            .map_err(|e| e.to_string())?;
+        self.actions.extend(self.joint.iter().map(|a| a.index()));
+        for (c, e) in self.collisions.iter_mut().zip(&self.events) {
+            *c += u32::from(e.cancel().is_some_and(crate::env::Cancel::is_collision));
+        }
+        for i in 0..self.instance.agents() {
+            let goal = self.world.goals()[i];
+            self.new_goal[i] = goal != self.last_goals[i];
+            self.last_goals[i] = goal;
+        }
+        self.track_progress();
+        Ok(over)
+    }
+
+    /// After the step (and the policy's rewards): the levers' turn; leaves in `returns`
+    /// the returns-to-go they set.
+    fn stepped(&mut self) {
+        self.returns.fill(None);
+        let scene = scene(self.instance, &self.world, &self.stalled);
+        let mut ctx = Stepped {
+            scene,
+            fields: &mut self.fields,
+            new_goal: &self.new_goal,
+            returns: &mut self.returns,
+        };
+        for l in &mut self.levers {
+            l.stepped(&mut ctx);
+        }
+    }
+
     /// Updates each agent's stall count after a step.
     fn track_progress(&mut self) {
+        let grid = self.instance.grid();
         for i in 0..self.instance.agents() {
             let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
-            let d = self.distance(g, p).unwrap_or(u32::MAX);
+            let d = self.fields.distance(grid, g, p).unwrap_or(u32::MAX);
             if self.new_goal[i] || d < self.best[i] || d == 0 {
                 self.best[i] = d;
                 self.stalled[i] = 0;
-                if let Some(r) = self.resting.as_mut() {
-                    r.forget(i);
-                }
             } else {
                 self.stalled[i] += 1;
             }
@@ -201,79 +286,18 @@ impl Play<'_> {
         for i in 0..self.instance.agents() {
             let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
             if !self.descents.contains_key(&g) {
-                let field = self
-                    .fields
-                    .entry(g)
-                    .or_insert_with(|| DistanceField::new(grid, g));
+                let field = self.fields.of(grid, g);
                 self.descents.insert(g, Descent::from_field(grid, field));
             }
             self.descents[&g].write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
         }
     }
 
-    /// For each agent off its goal that has not come closer to it for `after` steps:
-    /// its cheapest way with the agents it sees (and remembers, [`Resting`]) in the way
-    /// ([`Detour`]) into its heuristic planes (where the model reads them) and its
-    /// cost into `detoured`.
-    fn write_detours(&mut self, size: usize, after: u32) {
-        let h = HEURISTIC_PLANES * size;
-        self.detoured.fill(None);
-        let Some(detour) = self.detour.as_mut() else {
-            return;
-        };
-        let positions = self.world.positions();
-        for i in 0..self.instance.agents() {
-            let (p, g) = (positions[i], self.world.goals()[i]);
-            if p == g || self.stalled[i] < after {
-                continue;
-            }
-            let remembered = match self.resting.as_mut() {
-                Some(r) => {
-                    r.look(i, positions, size);
-                    r.cells(i)
-                }
-                None => &[],
-            };
-            let Some(d) = detour.plan(g, p, positions, remembered, size) else {
-                continue;
-            };
-            if !self.heuristic.is_empty() {
-                detour.write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
-            }
-            self.detoured[i] = Some(d);
-        }
-    }
-
-    /// Agent i's ranking of its actions for the shield, from its logits `l` and the
-    /// action it chose as `ranked` says.
-    fn rank(&mut self, i: usize, l: &[f32], ranked: Ranked) -> Ranking {
-        let (at, goal) = (self.world.positions()[i], self.world.goals()[i]);
-        self.distance(goal, at);
-        let field = &self.fields[&goal];
-        let dist = |c: Pos| field.get(c).unwrap_or(u32::MAX / 2);
-        let grid = self.instance.grid();
-        match ranked {
-            Ranked::Policy => ranking(self.joint[i], l),
-            Ranked::Distance => {
-                let noise = std::array::from_fn(|_| self.rng.random::<f32>());
-                distance_ranking(grid, at, dist, noise)
-            }
-            Ranked::Blend(w) => blended_ranking(grid, at, dist, l, w),
-        }
-    }
-
-    fn distance(&mut self, goal: Pos, from: Pos) -> Option<u32> {
-        let grid = self.instance.grid();
-        self.fields
-            .entry(goal)
-            .or_insert_with(|| DistanceField::new(grid, goal))
-            .get(from)
-    }
-
     fn finish(mut self) -> Episode {
         let metrics = self.world.metrics();
         let n = self.instance.agents();
         let ep_length = u64::from(metrics.ep_length);
+        let grid = self.instance.grid();
         let outcomes = (0..n)
             .map(|i| {
                 let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
@@ -283,8 +307,8 @@ impl Play<'_> {
                 AgentOutcome {
                     solved: p == g,
                     solve_time,
-                    start_distance: self.distance(first_goal, start),
-                    final_distance: self.distance(g, p),
+                    start_distance: self.fields.distance(grid, first_goal, start),
+                    final_distance: self.fields.distance(grid, g, p),
                     collisions: self.collisions[i],
                 }
             })
@@ -303,101 +327,30 @@ impl Play<'_> {
 }
 
 /// Plays `wave` (indices into the suite and their instances, all of one agent count
-/// for a full batch, though any mix works) to the end with `policy`, and `steer` taking
-/// over when `acting.takeover` says.
+/// for a full batch, though any mix works) to the end with `policy`, the levers of
+/// `acting` around it, and `steer` taking over when the take-over lever says.
 pub fn play_wave(
     wave: &[(usize, &Instance)],
     policy: &mut DtPolicy,
-    acting: &Rules,
+    acting: &Acting,
     obs_size: usize,
     steer: Option<&dyn Steer>,
 ) -> Result<Vec<Episode>, String> {
     let mut plays = Vec::with_capacity(wave.len());
     let mut targets = Vec::new();
     for &(index, instance) in wave {
-        let n = instance.agents();
-        let observer = Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?;
-        targets.extend(acting.target.for_instance(instance, acting.target_offset));
-        plays.push(Play {
-            index,
-            instance,
-            world: World::new(instance, OnTarget::Nothing),
-            observer,
-            obs: Observations::new(n, obs_size),
-            heuristic: match policy.observation() {
-                ObsKind::Paper => Vec::new(),
-                ObsKind::Heuristic => vec![0; n * HEURISTIC_PLANES * obs_size],
-            },
-            descents: HashMap::new(),
-            events: vec![StepEvent::default(); n],
-            joint: vec![Action::Wait; n],
-            actions: Vec::with_capacity(n * instance.max_steps() as usize),
-            collisions: vec![0; n],
-            fields: HashMap::new(),
-            rng: ChaCha8Rng::seed_from_u64(acting.seed.wrapping_add(index as u64)),
-            steer_left: 0,
-            took_over: false,
-            llm: Tally::default(),
-            steered: Vec::new(),
-            best: vec![u32::MAX; n],
-            stalled: vec![0; n],
-            crowded: vec![0; n],
-            blocked: vec![0; n],
-            detour: acting
-                .choice
-                .detour
-                .map(|d| Detour::new(instance.grid(), d.penalty, d.narrow)),
-            detoured: vec![None; n],
-            resting: acting
-                .choice
-                .detour
-                .and_then(|d| d.memory)
-                .map(|k| Resting::new(instance.starts(), k)),
-            last_goals: instance.goals().to_vec(),
-            new_goal: vec![false; n],
-            pibt: match acting.shield {
-                Shield::None => None,
-                Shield::Pibt { swap, away } => Some(Pibt::new(instance.grid(), n, swap, away)),
-            },
-            rankings: vec![Action::ALL; n],
-        });
+        let mut play = Play::new(index, instance, acting, policy.observation(), obs_size)?;
+        targets.extend(play.begin());
+        plays.push(play);
     }
     policy.reset(&targets);
     let mut done = Vec::with_capacity(wave.len());
     let mut events = Vec::new();
     while !plays.is_empty() {
-        if acting.target == Target::Replan {
-            let mut lane = 0;
-            for p in &mut plays {
-                for i in 0..p.instance.agents() {
-                    let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
-                    policy.set_return(
-                        lane,
-                        shortest_path_target(p.distance(goal, pos), acting.target_offset),
-                    );
-                    lane += 1;
-                }
-            }
-        }
         let mut lane = 0;
         for p in &mut plays {
-            p.observer.observe_all(&p.world, &mut p.obs);
-            if !p.heuristic.is_empty() {
-                p.write_heuristic(obs_size);
-            }
-            if let Some(rule) = acting.choice.detour {
-                p.write_detours(obs_size, rule.after);
-                if acting.target == Target::Replan {
-                    for (i, d) in p.detoured.iter().enumerate() {
-                        if let Some(d) = *d {
-                            policy.set_return(
-                                lane + i,
-                                shortest_path_target(Some(d), acting.target_offset),
-                            );
-                        }
-                    }
-                }
-            }
+            p.prepare(obs_size);
+            set_returns(policy, lane, &p.returns);
             lane += p.instance.agents();
         }
         let views: Vec<Seen<'_>> = plays
@@ -409,117 +362,33 @@ pub fn play_wave(
             .collect();
         let logits = policy.logits(&views);
         let mut lane = 0;
-        let mut joint = Vec::with_capacity(policy.lanes());
         for p in &mut plays {
-            for i in 0..p.instance.agents() {
-                let l = &logits[lane * ACTIONS..(lane + 1) * ACTIONS];
-                let view = p.obs.agent(i);
-                if acting.choice.yield_after.is_some() {
-                    p.crowded[i] = if is_crowded(&view) {
-                        p.crowded[i] + 1
-                    } else {
-                        0
-                    };
-                }
-                if acting.choice.back_off_after.is_some() {
-                    p.blocked[i] = if acting.choice.is_blocked(l, &view) {
-                        p.blocked[i] + 1
-                    } else {
-                        0
-                    };
-                }
-                p.joint[i] = if acting.choice.yields(p.crowded[i]) {
-                    p.crowded[i] = 0;
-                    acting.choice.pick_aside(l, &view, &mut p.rng)
-                } else if acting.choice.backs_off(p.blocked[i]) && p.rng.random::<bool>() {
-                    p.blocked[i] = 0;
-                    acting.choice.pick_aside(l, &view, &mut p.rng)
-                } else {
-                    acting
-                        .choice
-                        .for_stalled(p.stalled[i])
-                        .pick(l, &view, &mut p.rng)
-                };
-                if p.pibt.is_some() {
-                    p.rankings[i] = p.rank(i, l, acting.shield_ranking);
-                }
-                lane += 1;
-            }
+            let n = p.instance.agents();
+            p.choose(&logits[lane * ACTIONS..(lane + n) * ACTIONS]);
+            lane += n;
         }
         if let Some(steer) = steer {
-            take_over(&mut plays, steer, &acting.takeover)?;
+            take_over(&mut plays, steer)?;
         }
+        let mut joint = Vec::with_capacity(policy.lanes());
         for p in &mut plays {
-            // The steerer's steps are played as it chose them.
-            let steered = p.steered.last() == Some(&p.world.steps());
-            if p.pibt.is_none() || steered {
-                continue;
-            }
-            // `Play::rank` made every agent's goal field this step.
-            let (fields, goals) = (&p.fields, p.world.goals());
-            let dist = |i: usize, c: Pos| fields[&goals[i]].get(c).unwrap_or(u32::MAX / 2);
-            if let Some(pibt) = p.pibt.as_mut() {
-                pibt.resolve(
-                    p.instance.grid(),
-                    p.world.positions(),
-                    goals,
-                    &p.rankings,
-                    &dist,
-                    &mut p.joint,
-                );
-            }
-        }
-        for p in &plays {
+            p.resolve();
             joint.extend_from_slice(&p.joint);
         }
         policy.record(&joint);
         events.clear();
         let mut keep = Vec::with_capacity(policy.lanes());
-        let mut new_goals = Vec::new();
-        let mut lane = 0;
         for p in &mut plays {
-            let n = p.instance.agents();
-            let over = p
-                .world
-                .step(&p.joint, &mut p.events)
-                .map_err(|e| e.to_string())?;
-            p.actions.extend(p.joint.iter().map(|a| a.index()));
-            for (c, e) in p.collisions.iter_mut().zip(&p.events) {
-                *c += u32::from(e.cancel().is_some_and(crate::env::Cancel::is_collision));
-            }
+            let over = p.step()?;
             events.extend_from_slice(&p.events);
-            keep.extend(std::iter::repeat_n(!over, n));
-            let mut changed = false;
-            for i in 0..n {
-                let (pos, goal) = (p.world.positions()[i], p.world.goals()[i]);
-                p.new_goal[i] = goal != p.last_goals[i];
-                if p.new_goal[i] {
-                    p.last_goals[i] = goal;
-                    changed = true;
-                    new_goals.push((
-                        lane + i,
-                        shortest_path_target(p.distance(goal, pos), acting.target_offset),
-                    ));
-                }
-            }
-            if acting.choice.unstick_after.is_some() || acting.choice.detour.is_some() {
-                p.track_progress();
-            }
-            if let Some(r) = p.resting.as_mut() {
-                r.track(p.world.positions());
-            }
-            // Dynamic mode: the steerer acts from each goal change.
-            if changed && steer.is_some() {
-                p.steer_left = acting.takeover.steps;
-            }
-            lane += n;
+            keep.extend(std::iter::repeat_n(!over, p.instance.agents()));
         }
         policy.observe(&events);
-        // A new goal: a shortest-path target restarts at what the new path earns.
-        if acting.target == Target::ShortestPath {
-            for (lane, value) in new_goals {
-                policy.set_return(lane, value);
-            }
+        let mut lane = 0;
+        for p in &mut plays {
+            p.stepped();
+            set_returns(policy, lane, &p.returns);
+            lane += p.instance.agents();
         }
         policy.retain(&keep);
         let (running, over): (Vec<_>, Vec<_>) = plays.into_iter().partition(|p| !p.world.is_done());
@@ -530,27 +399,31 @@ pub fn play_wave(
     Ok(done)
 }
 
-/// Lets `steer` choose the joint actions of the episodes whose turn it is (the DT's
-/// stand where it gives none).
-fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer, takeover: &Takeover) -> Result<(), String> {
-    for p in plays.iter_mut() {
-        let static_episode = p.instance.goal_changes().is_empty();
-        let at = takeover.static_step(p.instance.max_steps());
-        if static_episode && !p.took_over && p.world.steps() == at {
-            p.took_over = true;
-            let off_goal = p
-                .world
-                .positions()
-                .iter()
-                .zip(p.world.goals())
-                .any(|(a, b)| a != b);
-            if off_goal {
-                p.steer_left = takeover.steps;
-            }
+/// An episode at a step, as the levers read it.
+fn scene<'s>(instance: &'s Instance, world: &'s World, stalled: &'s [u32]) -> Scene<'s> {
+    Scene {
+        grid: instance.grid(),
+        positions: world.positions(),
+        goals: world.goals(),
+        step: world.steps(),
+        stalled,
+    }
+}
+
+/// Sets the returns-to-go a play's levers asked for, its agents from `lane` on.
+fn set_returns(policy: &mut DtPolicy, lane: usize, returns: &[Option<f32>]) {
+    for (i, r) in returns.iter().enumerate() {
+        if let Some(v) = *r {
+            policy.set_return(lane + i, v);
         }
     }
+}
+
+/// Lets `steer` choose the joint actions of the episodes whose take-over lever asks
+/// for it this step, in one batch (the DT's stand where it gives none).
+fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer) -> Result<(), String> {
     let asking: Vec<usize> = (0..plays.len())
-        .filter(|&i| plays[i].steer_left > 0)
+        .filter(|&i| plays[i].wants_steer())
         .collect();
     if asking.is_empty() {
         return Ok(());
@@ -574,12 +447,11 @@ fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer, takeover: &Takeover) -> 
         }
         p.llm.add(&answer.tally);
         p.steered.push(p.world.steps());
-        p.steer_left -= 1;
     }
     Ok(())
 }
 
-/// Plays the instances of `suite` at `todo` (indices): waves of `acting.wave` episodes
+/// Plays the instances of `suite` at `todo` (indices): waves of `wave` episodes
 /// of one agent count, one worker per core (rayon's thread count) taking the longest
 /// waves first, each worker with its own copy of the model; `on_wave` gets each wave's
 /// episodes as it ends (to store them). The result is in suite order and does not
@@ -592,7 +464,8 @@ pub fn evaluate(
     device: &Device,
     config: &ModelConfig,
     scheme: RewardScheme,
-    acting: &Rules,
+    acting: &Acting,
+    wave: usize,
     steer: Option<&dyn Steer>,
     on_wave: &(dyn Fn(&[Episode]) -> Result<(), String> + Sync),
 ) -> Result<Vec<Episode>, String> {
@@ -607,7 +480,7 @@ pub fn evaluate(
     while let Some(&(_, first)) = rest.first() {
         let same = rest
             .iter()
-            .take(acting.wave.max(1))
+            .take(wave.max(1))
             .take_while(|(_, i)| i.agents() == first.agents())
             .count();
         let (wave, tail) = rest.split_at(same);
@@ -632,8 +505,8 @@ pub fn evaluate(
         for _ in 0..workers {
             scope.spawn(|_| {
                 let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
-                    .with_window(acting.window)
-                    .with_clock(acting.clock);
+                    .with_window(acting.history.window)
+                    .with_clock(acting.history.clock);
                 // After Ctrl-C no new wave starts; the ones in flight end and are stored.
                 while !crate::interrupt::requested() {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -667,6 +540,7 @@ pub fn evaluate(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::acting::{After, Clock, Ranked, Shield, Target, shortest_path_target};
     use dtzoo_mapf::format::json::parse_instance;
 
     #[test]
@@ -715,28 +589,19 @@ mod tests {
             })
             .collect();
         let run = |wave, shield, shield_ranking| {
-            let acting = Rules {
-                wave,
-                shield,
-                shield_ranking,
-                choice: Choice {
-                    temperature: Some(1.0),
-                    unstick_after: Some(3),
-                    unstick_temperature: 2.0,
-                    yield_after: Some(2),
-                    back_off_after: Some(2),
-                    detour: Some(crate::eval::DetourRule {
-                        after: 2,
-                        penalty: 8,
-                        narrow: Some(2),
-                        memory: Some(2),
-                    }),
-                    ..Choice::default()
-                },
-                clock: Clock::History,
-                seed: 3,
-                ..Rules::default()
-            };
+            let mut acting = Acting::default();
+            acting.shield.shield = shield;
+            acting.shield.shield_ranking = shield_ranking;
+            acting.sample.sample = true;
+            acting.unstick.unstick_after = After::steps(3);
+            acting.unstick.unstick_temperature = 2.0;
+            acting.yielding.yield_after = After::steps(2);
+            acting.back_off.back_off_after = After::steps(2);
+            acting.detour.detour_after = After::steps(2);
+            acting.detour.detour_narrow = After::steps(2);
+            acting.detour.detour_memory = After::steps(2);
+            acting.history.clock = Clock::History;
+            acting.seed = 3;
             let todo: Vec<usize> = (0..suite.len()).collect();
             evaluate(
                 &suite,
@@ -746,6 +611,7 @@ mod tests {
                 &config,
                 RewardScheme::Standard,
                 &acting,
+                wave,
                 None,
                 &|_| Ok(()),
             )

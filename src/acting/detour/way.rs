@@ -15,8 +15,7 @@
 //! cells it remembers agents resting on ([`super::Resting`]), seen or not. One scratch
 //! space serves every call: planning allocates nothing once warm.
 
-use super::heuristic::write_window;
-use super::observation::in_window;
+use crate::env::{in_window, write_window};
 use dtzoo_mapf::{Action, Grid, Pos};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;

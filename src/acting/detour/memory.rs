@@ -9,7 +9,7 @@
 //! agent saw: positions in its window, and how long each has stood still, which its
 //! own last steps' windows show.
 
-use super::observation::in_window;
+use crate::env::in_window;
 use dtzoo_mapf::Pos;
 
 /// Per agent: the cells it remembers agents resting on.

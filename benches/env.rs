@@ -3,8 +3,8 @@
 //! the way round the agents each one sees (`eval --detour-after`, penalty 8), per agent.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use dtzoo::env::bench::{BenchSpec, instance, record_actions};
 use dtzoo::acting::Detour;
+use dtzoo::env::bench::{BenchSpec, instance, record_actions};
 use dtzoo::env::{HEURISTIC_PLANES, Observations, Observer, OnTarget, StepEvent, World};
 use std::hint::black_box;
 

@@ -69,7 +69,7 @@ fn acting(c: &mut Criterion) {
 /// The collision shield alone: 64 agents on a 20×20 random map ranking their actions
 /// by distance, 128 steps through `pibt+swap+away`, in agent-steps per second.
 fn shield(c: &mut Criterion) {
-    use dtzoo::eval::shield::{Pibt, distance_ranking};
+    use dtzoo::acting::shield::{Pibt, distance_ranking};
     use dtzoo_mapf::{Action, DistanceField, Pos};
     let instance = suite(64, 1, 128).remove(0);
     let grid = instance.grid();

@@ -334,3 +334,47 @@ fn the_list_as_people_read_it() {
         .success();
     insta::assert_snapshot!(String::from_utf8(out.get_output().stdout.clone()).unwrap());
 }
+
+/// LaCAM's first plans, pinned: on generated random and maze maps with 8 to 64 agents,
+/// each plan's cost and a digest of its paths. PIBT, which LaCAM and the collision
+/// shield share, must not change one move unnoticed.
+#[test]
+fn lacams_first_plans_are_as_pinned() {
+    use sha2::{Digest, Sha256};
+    let dir = TempDir::new().unwrap();
+    let mut pinned = String::new();
+    for (kind, size, agents, seed) in [
+        ("random", "20", "16", "1"),
+        ("random", "24", "48", "2"),
+        ("random", "32", "64", "3"),
+        ("maze", "20", "8", "4"),
+        ("maze", "24", "32", "5"),
+    ] {
+        let file = dir.path().join(format!("{kind}-{agents}.json"));
+        dtzoo()
+            .args([
+                "map", "gen", "--kind", kind, "--size", size, "--agents", agents,
+            ])
+            .args(["--seed", seed, "--out"])
+            .arg(&file)
+            .assert()
+            .success();
+        let out = dir.path().join(format!("{kind}-{agents}.plan.json"));
+        dtzoo()
+            .args(["expert", "solve", "--expert", "lacam-first", "--instance"])
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let plan = json(&fs::read(&out).unwrap());
+        let paths = plan["paths"].to_string();
+        pinned += &format!(
+            "{kind} {size} a{agents}: SoC {} makespan {} | {}\n",
+            plan["soc"],
+            plan["makespan"],
+            &format!("{:x}", Sha256::digest(paths.as_bytes()))[..12]
+        );
+    }
+    insta::assert_snapshot!("lacam-first-plans", pinned);
+}

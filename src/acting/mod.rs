@@ -16,7 +16,7 @@ mod overrides;
 pub mod pick;
 mod preset;
 mod sample;
-mod shield;
+pub mod shield;
 mod takeover;
 mod target;
 mod unstick;

@@ -8,12 +8,10 @@ pub mod render;
 pub mod report;
 mod rollout;
 pub mod runs;
-pub mod shield;
 pub mod steps;
 pub mod suite;
 
 pub use policy::{DtPolicy, Seen};
 pub use rollout::{AgentOutcome, Episode, evaluate, play_wave};
 pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
-pub use shield::{Ranked, Shield};
 pub use suite::Suite;

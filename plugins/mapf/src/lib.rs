@@ -22,6 +22,7 @@ pub mod graph;
 pub mod grid;
 pub mod hash;
 pub mod instance;
+pub mod pibt;
 pub mod pos;
 pub mod solution;
 pub mod validate;

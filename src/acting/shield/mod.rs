@@ -1,14 +1,16 @@
 //! Lever: what the agents' chosen actions pass through before they are played
 //! (`--shield`), and where a shielded agent's ranking of its actions comes from
-//! (`--shield-ranking`). The shield itself is [`crate::eval::shield::Pibt`].
+//! (`--shield-ranking`). The shield itself is [`Pibt`].
 
 use super::lever::{Lever, Resolve, Turn};
 use super::value::text_serde;
 use super::{Acting, LeverOptions};
-use crate::eval::shield::{Pibt, Ranking, blended_ranking, distance_ranking, ranking};
+mod pibt;
+
 use clap::Args;
 use dtzoo_mapf::Instance;
 use dtzoo_mapf::{Action, Pos};
+pub use pibt::{Pibt, Ranking, blended_ranking, distance_ranking, ranking};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -41,7 +43,7 @@ pub enum Shield {
     /// The chosen actions are played as they are (the paper's).
     #[default]
     None,
-    /// PIBT over each agent's ranking ([`crate::eval::shield::Pibt`]): `pibt`, with `+swap` and `+away` as
+    /// PIBT over each agent's ranking ([`Pibt`]): `pibt`, with `+swap` and `+away` as
     /// written.
     Pibt {
         /// LaCAM3's swap operation: an agent that can only get past another in a
@@ -109,7 +111,7 @@ pub enum Ranked {
     Distance,
     /// Each action's logit less this weight times the steps it adds to the agent's
     /// distance from its goal (−1, 0 or +1): the DT's preferences, bent towards the
-    /// shortest path ([`crate::eval::shield::blended_ranking`]).
+    /// shortest path ([`blended_ranking`]).
     Blend(f32),
 }
 

@@ -2,7 +2,7 @@
 //! PIBT (priority inheritance with backtracking, Okumura et al., 2022) before it is
 //! played, as CS-PIBT (Veerapaneni et al., ICAPS 2024) does for learnt policies.
 //!
-//! Each agent ranks its five actions ([`Ranked`]): the one it chose first, then the
+//! Each agent ranks its five actions ([`super::Ranked`]): the one it chose first, then the
 //! others by its logits (CS-PIBT's); or by its logits bent towards its shortest path;
 //! or by that path alone, without the model (the ablation). Agents decide in priority order, the longest off their goals first (an agent
 //! on its goal has the lowest). An agent that wants a cell where another stands lends
@@ -15,10 +15,8 @@
 //! of messages between neighbours: shielded agents communicate (as SCRIMP's do), which
 //! the paper's decentralised agents do not. Runs with the shield are labelled so.
 
-pub use crate::acting::{Ranked, Shield};
-use dtzoo_mapf::{Action, Grid, Pos};
-
-const NONE: u32 = u32::MAX;
+use dtzoo_mapf::pibt::{self, Ask, Preferences};
+use dtzoo_mapf::{Action, CellGraph, Grid, Pos};
 
 /// One agent's actions, best first.
 pub type Ranking = [Action; 5];
@@ -80,33 +78,28 @@ pub fn blended_ranking(
 /// step.
 #[derive(Debug, Clone)]
 pub struct Pibt {
-    /// Per cell: the agent standing there now, the agent that will stand there next.
-    now: Vec<u32>,
-    next_at: Vec<u32>,
-    /// Per agent: the cell it will stand on next.
-    next: Vec<u32>,
-    /// Per agent: its priority (its steps off its goal, plus a tie-break below 1).
+    graph: CellGraph,
+    step: pibt::Pibt,
+    /// Per agent: its cell now, its priority (its steps off its goal, plus a tie-break
+    /// below 1).
+    from: Vec<u32>,
     priority: Vec<f32>,
     order: Vec<u32>,
-    /// Cells written in this step, to clear `now` and `next_at` cheaply.
-    touched: Vec<u32>,
-    swap: bool,
     away: bool,
 }
 
 impl Pibt {
     /// The shield for `agents` agents on `grid`, with the swap operation and
-    /// out-of-the-way pushes as `swap` and `away` say ([`Shield::Pibt`]).
+    /// out-of-the-way pushes as `swap` and `away` say ([`super::Shield::Pibt`]).
     pub fn new(grid: &Grid, agents: usize, swap: bool, away: bool) -> Pibt {
+        let graph = CellGraph::new(grid);
         Pibt {
-            swap,
-            away,
-            now: vec![NONE; grid.cells()],
-            next_at: vec![NONE; grid.cells()],
-            next: vec![NONE; agents],
+            step: pibt::Pibt::new(graph.len(), agents, swap),
+            graph,
+            from: vec![0; agents],
             priority: (0..agents).map(|i| tie_break(i, agents)).collect(),
             order: (0..agents as u32).collect(),
-            touched: Vec::with_capacity(2 * agents),
+            away,
         }
     }
 
@@ -130,205 +123,80 @@ impl Pibt {
             } else {
                 self.priority[i] + 1.0
             };
+            // Agents stand on free cells, every one of which is in the graph.
+            self.from[i] = self.graph.id(positions[i]).unwrap_or(0);
         }
-        for &c in &self.touched {
-            self.now[c as usize] = NONE;
-            self.next_at[c as usize] = NONE;
-        }
-        self.touched.clear();
-        for (i, &p) in positions.iter().enumerate() {
-            let c = grid.index(p) as u32;
-            self.now[c as usize] = i as u32;
-            self.touched.push(c);
-        }
-        self.next.fill(NONE);
         let priority = &self.priority;
         // Priorities are distinct (their fractions are), so an unstable sort is
         // deterministic, and it allocates nothing.
         self.order
             .sort_unstable_by(|&a, &b| priority[b as usize].total_cmp(&priority[a as usize]));
-        let view = View {
+        self.step.begin(&self.from);
+        let mut prefs = ByRanking {
             grid,
-            positions,
+            graph: &self.graph,
             goals,
             rankings,
             dist,
+            away: self.away,
         };
         for k in 0..n {
             let i = self.order[k];
-            if self.next[i as usize] == NONE {
-                self.plan(i, None, &view);
+            if !self.step.is_decided(i) {
+                self.step.plan(&self.graph, i, &self.from, &mut prefs);
             }
         }
         for i in 0..n {
-            let to = grid.pos(self.next[i] as usize);
+            let to = self.graph.pos(self.step.next()[i]);
             joint[i] = positions[i].action_to(to).unwrap_or(Action::Wait);
         }
     }
-
-    fn reserve(&mut self, agent: u32, cell: u32) {
-        self.next[agent as usize] = cell;
-        self.next_at[cell as usize] = agent;
-        self.touched.push(cell);
-    }
-
-    /// Agent `i` (pushed by `pusher`, if any) takes the best cell it can; false when it
-    /// has to stay where it is.
-    fn plan<D: Fn(usize, Pos) -> u32>(
-        &mut self,
-        i: u32,
-        pusher: Option<u32>,
-        v: &View<'_, D>,
-    ) -> bool {
-        let here_pos = v.positions[i as usize];
-        let here = v.grid.index(here_pos) as u32;
-        let mut cells = [here_pos; 5];
-        let mut k = 0;
-        for a in v.rankings[i as usize] {
-            if let Some(to) = v.grid.step(here_pos, a) {
-                cells[k] = to;
-                k += 1;
-            }
-        }
-        let cells = &mut cells[..k];
-        // Pushed: out of the pusher's way first (cells no closer to its goal).
-        if let (Some(p), true) = (pusher, self.away) {
-            let d = |c: Pos| (v.dist)(p as usize, c);
-            let base = d(here_pos);
-            cells.sort_by_key(|&c| d(c) < base);
-        }
-        let swapper = if self.swap {
-            self.swap_partner(i, cells[0], v)
-        } else {
-            NONE
-        };
-        if swapper != NONE {
-            // Back off, the farthest from the goal first, and pull the partner along.
-            cells.sort_by_key(|&c| std::cmp::Reverse((v.dist)(i as usize, c)));
-        }
-        for (idx, &to) in cells.iter().enumerate() {
-            let u = v.grid.index(to) as u32;
-            if self.next_at[u as usize] != NONE {
-                continue; // taken for the next step
-            }
-            let j = self.now[u as usize];
-            if j != NONE && j != i && self.next[j as usize] == here {
-                continue; // a swap with j
-            }
-            self.reserve(i, u);
-            // j stands where i goes and has not decided: it moves first, or i tries on.
-            if j != NONE && j != i && self.next[j as usize] == NONE && !self.plan(j, Some(i), v) {
-                continue;
-            }
-            if idx == 0
-                && swapper != NONE
-                && self.next[swapper as usize] == NONE
-                && self.next_at[here as usize] == NONE
-            {
-                self.reserve(swapper, here);
-            }
-            return true;
-        }
-        // Nothing left: i stays (a pusher that reserved this cell tries on).
-        self.reserve(i, here);
-        false
-    }
-
-    /// The agent that `i` should swap with (LaCAM3's swap operation), if a swap is
-    /// both needed and possible, when `i` wants `best`.
-    fn swap_partner<D: Fn(usize, Pos) -> u32>(&self, i: u32, best: Pos, v: &View<'_, D>) -> u32 {
-        let here = v.positions[i as usize];
-        if best == here {
-            return NONE;
-        }
-        let j = self.now[v.grid.index(best)];
-        if j != NONE
-            && self.next[j as usize] == NONE
-            && self.swap_required(i, j, here, best, v)
-            && self.swap_possible(best, here, v)
-        {
-            return j;
-        }
-        // i is in the way of a neighbour that wants to come through: clear it.
-        for u in v.grid.neighbours(here) {
-            let k = self.now[v.grid.index(u)];
-            if k == NONE || best == v.positions[k as usize] {
-                continue;
-            }
-            if self.swap_required(k, i, here, best, v) && self.swap_possible(best, here, v) {
-                return k;
-            }
-        }
-        NONE
-    }
-
-    /// The one way on from `at` coming from `prev` in a corridor, not counting dead ends
-    /// held by agents resting on their goals: `Ok(next)` if there is exactly one,
-    /// `Err(count)` otherwise.
-    fn corridor_exit<D>(&self, at: Pos, prev: Pos, v: &View<'_, D>) -> Result<Pos, usize> {
-        let mut count = 0;
-        let mut exit = at;
-        for u in v.grid.neighbours(at) {
-            let a = self.now[v.grid.index(u)];
-            let parked = a != NONE && v.goals[a as usize] == u && v.grid.neighbours(u).count() == 1;
-            if u != prev && !parked {
-                count += 1;
-                exit = u;
-            }
-        }
-        if count == 1 { Ok(exit) } else { Err(count) }
-    }
-
-    /// Pushing `puller` (at `v_puller`) ahead of `pusher` (at `v_pusher`) down the
-    /// corridor never lets the pusher through: they must swap.
-    fn swap_required<D: Fn(usize, Pos) -> u32>(
-        &self,
-        pusher: u32,
-        puller: u32,
-        v_pusher: Pos,
-        v_puller: Pos,
-        v: &View<'_, D>,
-    ) -> bool {
-        let d = |agent: u32, c: Pos| (v.dist)(agent as usize, c);
-        let (mut a, mut b) = (v_pusher, v_puller);
-        while d(pusher, b) < d(pusher, a) {
-            match self.corridor_exit(b, a, v) {
-                Ok(next) => {
-                    a = b;
-                    b = next;
-                }
-                Err(0) => break,
-                Err(_) => return false,
-            }
-        }
-        d(puller, a) < d(puller, b) && (d(pusher, a) == 0 || d(pusher, b) < d(pusher, a))
-    }
-
-    /// Somewhere down the corridor from `v_puller` away from `v_pusher` there is room to
-    /// turn round.
-    fn swap_possible<D>(&self, v_pusher: Pos, v_puller: Pos, v: &View<'_, D>) -> bool {
-        let (start, mut a, mut b) = (v_pusher, v_pusher, v_puller);
-        while b != start {
-            match self.corridor_exit(b, a, v) {
-                Ok(next) => {
-                    a = b;
-                    b = next;
-                }
-                Err(0) => return false,
-                Err(_) => return true,
-            }
-        }
-        false
-    }
 }
 
-/// What one step's decisions read.
-struct View<'a, D> {
+/// The shield's preferences: each agent's ranking of its actions; a pushed agent out
+/// of its pusher's way first (`away`); backing off, the farthest from its goal first.
+struct ByRanking<'a, D> {
     grid: &'a Grid,
-    positions: &'a [Pos],
+    graph: &'a CellGraph,
     goals: &'a [Pos],
     rankings: &'a [Ranking],
     dist: &'a D,
+    away: bool,
+}
+
+impl<D: Fn(usize, Pos) -> u32> Preferences for ByRanking<'_, D> {
+    #[inline]
+    fn candidates(&mut self, graph: &CellGraph, ask: Ask, out: &mut [u32; 5]) -> usize {
+        let (i, here) = (ask.agent, ask.here);
+        let at = graph.pos(here);
+        let mut k = 0;
+        for a in self.rankings[i as usize] {
+            if let Some(c) = self.grid.step(at, a).and_then(|to| graph.id(to)) {
+                out[k] = c;
+                k += 1;
+            }
+        }
+        if let (Some(p), true) = (ask.pusher, self.away) {
+            let base = self.dist(p, here);
+            out[..k].sort_by_key(|&c| self.dist(p, c) < base);
+        }
+        k
+    }
+
+    #[inline]
+    fn back_off(&self, i: u32, candidates: &mut [u32]) {
+        candidates.sort_by_key(|&c| std::cmp::Reverse(self.dist(i, c)));
+    }
+
+    #[inline]
+    fn dist(&self, i: u32, cell: u32) -> u32 {
+        (self.dist)(i as usize, self.graph.pos(cell))
+    }
+
+    #[inline]
+    fn goal(&self, i: u32) -> u32 {
+        self.graph.id(self.goals[i as usize]).unwrap_or(u32::MAX)
+    }
 }
 
 /// Agent i's priority on its goal: distinct, below 1, the lower index higher.
@@ -339,6 +207,7 @@ fn tie_break(i: usize, agents: usize) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::acting::{Ranked, Shield};
     use dtzoo_mapf::DistanceField;
 
     fn grid(rows: &[&str]) -> Grid {

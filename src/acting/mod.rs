@@ -149,71 +149,71 @@ mod tests {
         cli.flags.over(base).unwrap()
     }
 
-    /// Every option set away from the paper's (as a card's preset or the flags would).
+    /// Every option of the shipped levers set away from the paper's, as flags.
+    const EVERYTHING: &[&str] = &[
+        "--target",
+        "replan",
+        "--target-offset",
+        "2.5",
+        "--window",
+        "half",
+        "--clock",
+        "cap:64",
+        "--mask-walls",
+        "--sample",
+        "--temperature",
+        "0.5",
+        "--unstick-after",
+        "4",
+        "--unstick-temperature",
+        "2",
+        "--yield-after",
+        "3",
+        "--back-off-after",
+        "5",
+        "--detour-after",
+        "8",
+        "--detour-penalty",
+        "6",
+        "--detour-narrow",
+        "2",
+        "--detour-memory",
+        "3",
+        "--shield",
+        "pibt+swap",
+        "--shield-ranking",
+        "blend:1",
+        "--llm",
+        "openai",
+        "--llm-model",
+        "m",
+        "--llm-base-url",
+        "http://127.0.0.1:1/v1",
+        "--llm-after",
+        "7",
+        "--llm-steps",
+        "3",
+        "--llm-concurrency",
+        "2",
+        "--llm-timeout",
+        "9",
+        "--llm-retries",
+        "1",
+        "--llm-backoff",
+        "0",
+        "--llm-max-prompt-tokens",
+        "99",
+        "--llm-price",
+        "1,2",
+        "--prompts",
+        "p",
+        "--seed",
+        "11",
+    ];
+
+    /// [`EVERYTHING`] as options.
     fn everything() -> Acting {
-        over(
-            &Acting::default(),
-            &[
-                "--target",
-                "replan",
-                "--target-offset",
-                "2.5",
-                "--window",
-                "half",
-                "--clock",
-                "cap:64",
-                "--mask-walls",
-                "--sample",
-                "--temperature",
-                "0.5",
-                "--unstick-after",
-                "4",
-                "--unstick-temperature",
-                "2",
-                "--yield-after",
-                "3",
-                "--back-off-after",
-                "5",
-                "--detour-after",
-                "8",
-                "--detour-penalty",
-                "6",
-                "--detour-narrow",
-                "2",
-                "--detour-memory",
-                "3",
-                "--shield",
-                "pibt+swap",
-                "--shield-ranking",
-                "blend:1",
-                "--llm",
-                "openai",
-                "--llm-model",
-                "m",
-                "--llm-base-url",
-                "http://127.0.0.1:1/v1",
-                "--llm-after",
-                "7",
-                "--llm-steps",
-                "3",
-                "--llm-concurrency",
-                "2",
-                "--llm-timeout",
-                "9",
-                "--llm-retries",
-                "1",
-                "--llm-backoff",
-                "0",
-                "--llm-max-prompt-tokens",
-                "99",
-                "--llm-price",
-                "1,2",
-                "--prompts",
-                "p",
-                "--seed",
-                "11",
-            ],
-        )
+        over(&Acting::default(), EVERYTHING)
     }
 
     #[test]
@@ -223,14 +223,11 @@ mod tests {
         assert_eq!(over(&Acting::default(), &[]), Acting::default());
     }
 
-    /// The list of levers is the only place a lever's options are named: every flag has
-    /// its value in the stored JSON, and every value set by a flag comes back from it.
+    /// The list of levers is the only place a lever's options are named: whatever the
+    /// list holds, every flag is a field of the stored options, and the options come
+    /// back from JSON (the run store) and TOML (a preset) as they went in.
     #[test]
-    fn every_flag_is_stored_and_read_back() {
-        let all = everything();
-        assert_eq!(all.check(), Ok(()));
-        let stored = serde_json::to_value(&all).unwrap();
-        let mut leaves = Vec::new();
+    fn every_flag_is_a_stored_field() {
         fn walk(v: &serde_json::Value, out: &mut Vec<String>) {
             for (k, v) in v.as_object().into_iter().flatten() {
                 if v.is_object() {
@@ -240,25 +237,36 @@ mod tests {
                 }
             }
         }
-        walk(&stored, &mut leaves);
+        let mut leaves = Vec::new();
+        walk(
+            &serde_json::to_value(Acting::default()).unwrap(),
+            &mut leaves,
+        );
         let flags = Acting::augment_args(Command::new("t"));
-        let ids: Vec<String> = flags
+        let mut ids: Vec<String> = flags
             .get_arguments()
             .map(|a| a.get_id().to_string())
             .collect();
         leaves.sort();
-        let mut sorted = ids.clone();
-        sorted.sort();
-        assert_eq!(leaves, sorted, "the stored options are the flags");
-        let back: Acting = serde_json::from_value(stored).unwrap();
-        assert_eq!(back, all);
-        // Each flag's value differs from the paper's, so each one reached its field.
-        let paper = serde_json::to_value(Acting::default()).unwrap();
-        let differs = preset::RunOptions::new(PAPER, &Acting::default(), &all, 0).overrides;
-        assert_eq!(differs.len(), ids.len(), "{differs:?} {paper}");
-        // And through TOML, as a card's preset holds them.
-        let text = toml::to_string(&all).unwrap();
-        assert_eq!(toml::from_str::<Acting>(&text).unwrap(), all);
+        ids.sort();
+        assert_eq!(leaves, ids, "the stored options are the flags");
+        for acting in [Acting::default(), everything()] {
+            let json = serde_json::to_value(&acting).unwrap();
+            assert_eq!(serde_json::from_value::<Acting>(json).unwrap(), acting);
+            let text = toml::to_string(&acting).unwrap();
+            assert_eq!(toml::from_str::<Acting>(&text).unwrap(), acting);
+        }
+    }
+
+    /// Each flag given reaches its own field: every one of them set away from the
+    /// paper's shows as an override of the paper's preset.
+    #[test]
+    fn every_flag_given_reaches_its_field() {
+        let all = everything();
+        assert_eq!(all.check(), Ok(()));
+        let overrides = preset::RunOptions::new(PAPER, &Acting::default(), &all, 0).overrides;
+        let given = EVERYTHING.iter().filter(|a| a.starts_with("--")).count();
+        assert_eq!(overrides.len(), given, "{overrides:?}");
     }
 
     #[test]

@@ -5,7 +5,7 @@ use super::events::StepEvent;
 use std::fmt;
 use std::str::FromStr;
 
-/// The paper's schemes (DESIGN.md).
+/// The paper's schemes (the contract: book/src/architecture.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RewardScheme {

@@ -1,4 +1,4 @@
-//! POGEMA's `soft` collision system (DESIGN.md), exactly, without allocating per step.
+//! POGEMA's `soft` collision system (the contract: book/src/architecture.md), exactly, without allocating per step.
 //!
 //! Every agent claims the cell it aims at; the lower index of a swapping pair is put
 //! back first; then, from the highest index down, an agent whose cell is claimed twice

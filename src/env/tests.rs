@@ -1,4 +1,4 @@
-//! Simulator tests: hand-made collision cases, a literal reference of DESIGN.md's soft
+//! Simulator tests: hand-made collision cases, a literal reference of the contract's soft
 //! procedure to compare against on random cases, observations drawn by hand, metrics.
 
 use super::*;
@@ -134,7 +134,7 @@ fn off_the_map_is_blocked() {
     assert_eq!(RewardScheme::Standard.step_reward(e[0]), -5.0);
 }
 
-/// DESIGN.md's procedure, transcribed with maps and lists, for comparison.
+/// the contract's procedure, transcribed with maps and lists, for comparison.
 fn reference_step(grid: &Grid, positions: &[Pos], actions: &[Action]) -> Vec<Pos> {
     type Cell = (i32, i32);
     let n = positions.len();

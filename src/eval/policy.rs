@@ -2,7 +2,7 @@
 //! keeps its own history of at most K steps (observation, return-to-go, action,
 //! timestep); the agents of one or several episodes are one batch per step; each
 //! return-to-go starts at a target and is lowered by every reward the agent receives
-//! (DESIGN.md). A key/value cache makes a step cost its new tokens only.
+//! (the contract: book/src/architecture.md). A key/value cache makes a step cost its new tokens only.
 
 use crate::acting::{Clock, Window};
 use crate::env::{

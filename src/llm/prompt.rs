@@ -163,7 +163,7 @@ impl Prompts {
         .join("\n\n"))
     }
 
-    /// The whole conversation for a state (DESIGN.md's order): the system message, then
+    /// The whole conversation for a state (the contract's order): the system message, then
     /// problem, environment, constraints, task, the examples, the query.
     pub fn messages(&self, s: &State<'_>) -> Result<Messages, PromptError> {
         let ctx = Self::context(s);

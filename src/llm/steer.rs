@@ -13,7 +13,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use thiserror::Error;
 
-/// When the LLM acts (DESIGN.md): in episodes without goal changes, for `steps` steps
+/// When the LLM acts (the contract: book/src/architecture.md): in episodes without goal changes, for `steps` steps
 /// from step `after` if any agent is off its goal then (`after` = None: half the
 /// episode's budget); in episodes with goal changes, for `steps` steps from each change.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

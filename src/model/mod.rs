@@ -1,4 +1,4 @@
-//! The Decision Transformer (DESIGN.md): return-to-go, observation and action tokens,
+//! The Decision Transformer (the contract: book/src/architecture.md): return-to-go, observation and action tokens,
 //! a causal transformer, the action read from the observation token.
 
 mod config;

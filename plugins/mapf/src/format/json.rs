@@ -1,4 +1,4 @@
-//! dtzoo's JSON files (DESIGN.md): instances, joint actions, solutions.
+//! dtzoo's JSON files (the contract: book/src/architecture.md): instances, joint actions, solutions.
 
 use super::{FileError, FormatError, read_text, write_text};
 use crate::grid::Grid;
@@ -258,7 +258,7 @@ pub fn read_solution(path: &Path) -> Result<Solution, FileError> {
     parse_solution(&text).map_err(|e| FileError::new(path, e))
 }
 
-/// The solution as a JSON value (DESIGN.md's Solution JSON).
+/// The solution as a JSON value (the contract's Solution JSON).
 pub fn solution_value(solution: &Solution) -> serde_json::Value {
     serde_json::json!({
         "expert": solution.expert,

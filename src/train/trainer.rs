@@ -22,7 +22,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -140,6 +140,28 @@ struct Window {
     steps: usize,
     /// Optimiser steps.
     n: usize,
+}
+
+impl Window {
+    /// One optimiser step's loss, correct predictions and real steps.
+    fn add(&mut self, loss: f64, correct: i64, steps: usize) {
+        self.loss += loss;
+        self.correct += correct;
+        self.steps += steps;
+        self.n += 1;
+    }
+
+    /// The log's training line for the window that ends at `step` and lasted `took`.
+    fn line(&self, step: usize, lr: f64, batch: usize, took: Duration, seconds: f64) -> LogLine {
+        LogLine::Train {
+            step,
+            loss: self.loss / self.n as f64,
+            accuracy: self.correct as f64 / self.steps.max(1) as f64,
+            lr,
+            samples_per_s: (self.n * batch) as f64 / took.as_secs_f64().max(1e-9),
+            seconds,
+        }
+    }
 }
 
 /// One line of log.jsonl.
@@ -317,71 +339,92 @@ fn same_window(store: &TrajectoryStore, db: &Path, v: &Variant) -> Result<(), Tr
     )))
 }
 
-/// Trains `opts.variant` on `opts.db`; returns the summary and leaves the final model
-/// in `RUN/final` (and the best by validation loss in `RUN/best`).
-pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
-    let v = &opts.variant;
-    let read = |split| ReadOptions {
-        context: Some(v.model.context),
-        scheme: v.reward,
-        split,
-        observation: v.model.observation,
-    };
-    let train_store = TrajectoryStore::open(
-        &opts.db,
-        read(Split::Train {
-            validation: v.validation,
-        }),
-    )?;
-    let val_store = TrajectoryStore::open(
-        &opts.db,
-        read(Split::Validation {
-            validation: v.validation,
-        }),
-    )?;
-    if train_store.is_empty() {
-        return Err(TrainError::Input(format!(
-            "{}: no training chunks (is it empty?)",
-            opts.db.display()
-        )));
-    }
-    same_window(&train_store, &opts.db, v)?;
-    let fingerprint = store_fingerprint(&opts.db)?;
-    let mix = match &opts.mix {
-        None => None,
-        Some(m) => {
-            if !(m.ratio > 0.0 && m.ratio < 1.0) {
-                return Err(TrainError::Input(format!(
-                    "a mix ratio of {} is outside (0, 1)",
-                    m.ratio
-                )));
-            }
-            let store = TrajectoryStore::open(&m.db, read(Split::All))?;
-            if store.is_empty() {
-                return Err(TrainError::Input(format!(
-                    "{}: no chunks to mix in (is it empty?)",
-                    m.db.display()
-                )));
-            }
-            same_window(&store, &m.db, v)?;
-            let card = MixCard {
-                store: m.db.display().to_string(),
-                store_fingerprint: store_fingerprint(&m.db)?,
-                ratio: m.ratio,
-            };
-            Some((store, card, m.take(v.batch_size)))
-        }
-    };
-    let mix_card = mix.as_ref().map(|(_, c, _)| c.clone());
-    let init = opts.init.as_ref().map(|p| p.display().to_string());
-    let plain = opts.backend.device().map_err(TrainError::Input)?;
-    let device = plain.clone().autodiff();
-    let ckpt_dir = opts.run_dir.join("checkpoint");
-    let log_path = opts.run_dir.join("log.jsonl");
+/// The stores a run reads: training and validation chunks, and the mixed-in store.
+struct Data {
+    train: TrajectoryStore,
+    val: TrajectoryStore,
+    fingerprint: String,
+    mix: Option<Mixed>,
+}
 
-    let snapshots = Snapshots::new(ckpt_dir.clone());
+/// The store mixed into every batch, its card, and the chunks it gives each batch.
+struct Mixed {
+    store: TrajectoryStore,
+    card: MixCard,
+    take: usize,
+}
+
+impl Data {
+    fn open(opts: &TrainOptions) -> Result<Data, TrainError> {
+        let v = &opts.variant;
+        let read = |split| ReadOptions {
+            context: Some(v.model.context),
+            scheme: v.reward,
+            split,
+            observation: v.model.observation,
+        };
+        let validation = v.validation;
+        let train = TrajectoryStore::open(&opts.db, read(Split::Train { validation }))?;
+        let val = TrajectoryStore::open(&opts.db, read(Split::Validation { validation }))?;
+        if train.is_empty() {
+            return Err(TrainError::Input(format!(
+                "{}: no training chunks (is it empty?)",
+                opts.db.display()
+            )));
+        }
+        same_window(&train, &opts.db, v)?;
+        let mix = match &opts.mix {
+            None => None,
+            Some(m) => Some(Mixed::open(m, read(Split::All), v)?),
+        };
+        Ok(Data {
+            train,
+            val,
+            fingerprint: store_fingerprint(&opts.db)?,
+            mix,
+        })
+    }
+}
+
+impl Mixed {
+    fn open(m: &Mix, read: ReadOptions, v: &Variant) -> Result<Mixed, TrainError> {
+        if !(m.ratio > 0.0 && m.ratio < 1.0) {
+            return Err(TrainError::Input(format!(
+                "a mix ratio of {} is outside (0, 1)",
+                m.ratio
+            )));
+        }
+        let store = TrajectoryStore::open(&m.db, read)?;
+        if store.is_empty() {
+            return Err(TrainError::Input(format!(
+                "{}: no chunks to mix in (is it empty?)",
+                m.db.display()
+            )));
+        }
+        same_window(&store, &m.db, v)?;
+        let card = MixCard {
+            store: m.db.display().to_string(),
+            store_fingerprint: store_fingerprint(&m.db)?,
+            ratio: m.ratio,
+        };
+        Ok(Mixed {
+            store,
+            card,
+            take: m.take(v.batch_size),
+        })
+    }
+}
+
+/// Makes the run's folder ready: the checkpoint `--resume` continues from, or a fresh
+/// folder (an earlier run removed with `--force`, or one that stopped before its
+/// first checkpoint).
+fn prepare_run_dir(
+    opts: &TrainOptions,
+    snapshots: &Snapshots,
+) -> Result<Option<PathBuf>, TrainError> {
+    let ckpt_dir = opts.run_dir.join("checkpoint");
     if opts.run_dir.exists() && !opts.resume {
-        let resumable = resumable(&snapshots, &ckpt_dir)?.is_some();
+        let resumable = resumable(snapshots, &ckpt_dir)?.is_some();
         if !opts.force && resumable {
             return Err(TrainError::Input(format!(
                 "{} holds a run already: `--resume` to continue it, `--force` to start again",
@@ -397,7 +440,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         std::fs::remove_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
     }
     let from = if opts.resume {
-        match resumable(&snapshots, &ckpt_dir)? {
+        match resumable(snapshots, &ckpt_dir)? {
             Some(dir) => Some(dir),
             None => {
                 return Err(TrainError::Input(format!(
@@ -410,73 +453,90 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         None
     };
     std::fs::create_dir_all(&opts.run_dir).map_err(|e| io(&opts.run_dir, e))?;
+    Ok(from)
+}
 
-    device.seed(v.seed);
-    let (mut model, mut optim, mut state) = if let Some(ckpt) = &from {
-        let (model, card) = checkpoint::load(ckpt, Some(v), &device)?;
-        if card.variant != *v {
-            return Err(TrainError::Input(format!(
-                "{}: the run was started with another `{}` variant; `--force` to start again",
-                ckpt.display(),
-                v.name
-            )));
-        }
-        if card.store_fingerprint != fingerprint {
-            return Err(TrainError::Input(format!(
-                "{}: the run was trained on another store ({}); `--force` to start again",
-                ckpt.display(),
-                card.store
-            )));
-        }
-        if card.mix != mix_card || card.init != init {
-            return Err(TrainError::Input(format!(
-                "{}: the run was started with another --mix or --init; `--force` to start again",
-                ckpt.display()
-            )));
-        }
-        // A damaged file of the checkpoint is bad input (exit 2), named.
-        let damaged = |path: &Path, e: &dyn std::fmt::Display| CheckpointError {
-            path: path.to_path_buf(),
-            problem: format!("cannot be resumed from: {e}"),
-        };
-        let optim_path = ckpt.join("optim.bpk");
-        let optim = optimizer(v)
-            .load(&optim_path)
-            .map_err(|e| damaged(&optim_path, &e))?;
-        let state_path = ckpt.join("state.json");
-        let text = std::fs::read_to_string(&state_path).map_err(|e| damaged(&state_path, &e))?;
-        let state: RunState = serde_json::from_str(&text).map_err(|e| damaged(&state_path, &e))?;
-        (model, optim, state)
-    } else {
+/// The model, the optimiser and the run's state at its start: from the checkpoint
+/// `from` (which must be of this variant, store, mix and init), from `--init`'s
+/// weights, or new.
+fn start(
+    opts: &TrainOptions,
+    data: &Data,
+    from: Option<&Path>,
+    device: &Device,
+) -> Result<(DecisionTransformer, ModuleOptimizer, RunState), TrainError> {
+    let v = &opts.variant;
+    let Some(ckpt) = from else {
         let model = match &opts.init {
-            None => DecisionTransformer::new(&v.model, &device),
-            Some(dir) => checkpoint::load(dir, Some(v), &device)?.0,
+            None => DecisionTransformer::new(&v.model, device),
+            Some(dir) => checkpoint::load(dir, Some(v), device)?.0,
         };
-        (model, optimizer(v), RunState::default())
+        return Ok((model, optimizer(v), RunState::default()));
     };
-    // The log keeps exactly the lines of the steps the checkpoint holds.
-    let mut log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .map_err(|e| io(&log_path, e))?;
-    log.set_len(state.log_bytes).map_err(|e| io(&log_path, e))?;
+    let (model, card) = checkpoint::load(ckpt, Some(v), device)?;
+    let other = |what: &str| {
+        Err(TrainError::Input(format!(
+            "{}: the run was {what}; `--force` to start again",
+            ckpt.display()
+        )))
+    };
+    if card.variant != *v {
+        return other(&format!("started with another `{}` variant", v.name));
+    }
+    if card.store_fingerprint != data.fingerprint {
+        return other(&format!("trained on another store ({})", card.store));
+    }
+    let init = opts.init.as_ref().map(|p| p.display().to_string());
+    if card.mix != data.mix.as_ref().map(|m| m.card.clone()) || card.init != init {
+        return other("started with another --mix or --init");
+    }
+    // A damaged file of the checkpoint is bad input (exit 2), named.
+    let damaged = |path: &Path, e: &dyn std::fmt::Display| CheckpointError {
+        path: path.to_path_buf(),
+        problem: format!("cannot be resumed from: {e}"),
+    };
+    let optim_path = ckpt.join("optim.bpk");
+    let optim = optimizer(v)
+        .load(&optim_path)
+        .map_err(|e| damaged(&optim_path, &e))?;
+    let state_path = ckpt.join("state.json");
+    let text = std::fs::read_to_string(&state_path).map_err(|e| damaged(&state_path, &e))?;
+    let state: RunState = serde_json::from_str(&text).map_err(|e| damaged(&state_path, &e))?;
+    Ok((model, optim, state))
+}
 
-    let params = model.num_params();
-    let card = |step: usize| Card {
-        format: CARD_FORMAT.into(),
-        version: CARD_VERSION,
-        variant: v.clone(),
-        params,
-        step,
-        store: opts.db.display().to_string(),
-        store_fingerprint: fingerprint.clone(),
-        mix: mix_card.clone(),
-        init: init.clone(),
-    };
-    let total = v.steps;
-    let start_step = state.step;
-    let bar = if opts.progress {
+/// The run's JSON-lines log, cut to the lines of the steps its checkpoint holds.
+struct Log {
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl Log {
+    fn open(path: PathBuf, state: &RunState) -> Result<Log, TrainError> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .map_err(|e| io(&path, e))?;
+        file.set_len(state.log_bytes).map_err(|e| io(&path, e))?;
+        Ok(Log { file, path })
+    }
+
+    /// Appends `line`; the log's length after it.
+    fn write(&mut self, line: &LogLine) -> Result<u64, TrainError> {
+        let text = serde_json::to_string(line).map_err(|e| io(&self.path, e))?;
+        writeln!(self.file, "{text}").map_err(|e| io(&self.path, e))?;
+        self.file.flush().map_err(|e| io(&self.path, e))?;
+        self.file
+            .metadata()
+            .map(|m| m.len())
+            .map_err(|e| io(&self.path, e))
+    }
+}
+
+/// The progress bar of a run of `total` steps, at `at`.
+fn progress(show: bool, total: usize, at: usize) -> ProgressBar {
+    let bar = if show {
         ProgressBar::new(total as u64)
     } else {
         ProgressBar::hidden()
@@ -485,31 +545,174 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         ProgressStyle::with_template("{spinner} train {bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_position(start_step as u64);
-    let mut perm = (0, usize::MAX, Vec::new());
-    let mut mix_perm = (0, usize::MAX, Vec::new());
-    let main_per_batch = v.batch_size - mix.as_ref().map_or(0, |m| m.2);
-    let started = Instant::now();
-    let seconds_before = state.seconds;
-    let mut window_start = Instant::now();
-    const LOG_EVERY: usize = 10;
-    let write_line = |log: &mut std::fs::File, line: &LogLine| -> Result<u64, TrainError> {
-        let text = serde_json::to_string(line).map_err(|e| io(&log_path, e))?;
-        writeln!(log, "{text}").map_err(|e| io(&log_path, e))?;
-        log.flush().map_err(|e| io(&log_path, e))?;
-        log.metadata()
-            .map(|m| m.len())
-            .map_err(|e| io(&log_path, e))
-    };
+    bar.set_position(at as u64);
+    bar
+}
 
-    for step in start_step..total {
-        let indices = batch_indices(v.seed, train_store.len(), main_per_batch, step, &mut perm);
-        let mut chunks = read_chunks(&train_store, &indices)?;
-        if let Some((store, _, take)) = &mix {
-            let seed = v.seed ^ 0x6d69_7865_645f_696e; // its own order
-            let indices = batch_indices(seed, store.len(), *take, step, &mut mix_perm);
-            chunks.extend(read_chunks(store, &indices)?);
+/// Where each store's shuffled order stands (see [`batch_indices`]).
+struct Orders {
+    main: (u64, usize, Vec<usize>),
+    mix: (u64, usize, Vec<usize>),
+}
+
+impl Orders {
+    fn new() -> Orders {
+        Orders {
+            main: (0, usize::MAX, Vec::new()),
+            mix: (0, usize::MAX, Vec::new()),
         }
+    }
+}
+
+/// Step `step`'s batch: the main store's chunks and the mixed-in store's.
+fn batch(
+    data: &Data,
+    v: &Variant,
+    step: usize,
+    orders: &mut Orders,
+) -> Result<Vec<Chunk>, TrainError> {
+    let main = v.batch_size - data.mix.as_ref().map_or(0, |m| m.take);
+    let indices = batch_indices(v.seed, data.train.len(), main, step, &mut orders.main);
+    let mut chunks = read_chunks(&data.train, &indices)?;
+    if let Some(m) = &data.mix {
+        let seed = v.seed ^ 0x6d69_7865_645f_696e; // its own order
+        let indices = batch_indices(seed, m.store.len(), m.take, step, &mut orders.mix);
+        chunks.extend(read_chunks(&m.store, &indices)?);
+    }
+    Ok(chunks)
+}
+
+/// A run in progress: what it reads, where it writes, where it stands.
+struct Session<'a> {
+    opts: &'a TrainOptions,
+    data: &'a Data,
+    snapshots: Snapshots,
+    log: Log,
+    state: RunState,
+    params: usize,
+    /// The device without autodiff, for validation.
+    plain: Device,
+    bar: ProgressBar,
+    started: Instant,
+    seconds_before: f64,
+    window_start: Instant,
+}
+
+impl Session<'_> {
+    /// The card of the model at `step`.
+    fn card(&self, step: usize) -> Card {
+        Card {
+            format: CARD_FORMAT.into(),
+            version: CARD_VERSION,
+            variant: self.opts.variant.clone(),
+            params: self.params,
+            step,
+            store: self.opts.db.display().to_string(),
+            store_fingerprint: self.data.fingerprint.clone(),
+            mix: self.data.mix.as_ref().map(|m| m.card.clone()),
+            init: self.opts.init.as_ref().map(|p| p.display().to_string()),
+        }
+    }
+
+    /// Seconds trained, this invocation's and the ones before.
+    fn seconds(&self) -> f64 {
+        self.seconds_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Logs the window of training steps that ends at `done`.
+    fn log_window(&mut self, done: usize, lr: f64) -> Result<(), TrainError> {
+        let w = std::mem::take(&mut self.state.window);
+        let took = self.window_start.elapsed();
+        let line = w.line(done, lr, self.opts.variant.batch_size, took, self.seconds());
+        if let LogLine::Train {
+            loss,
+            samples_per_s,
+            ..
+        } = &line
+        {
+            self.state.last_loss = Some(*loss);
+            self.bar
+                .set_message(format!("loss {loss:.4}  {samples_per_s:.0} samples/s"));
+        }
+        self.state.log_bytes = self.log.write(&line)?;
+        self.window_start = Instant::now();
+        Ok(())
+    }
+
+    /// Validates the model at `done`, and keeps it in `RUN/best` if it is the best yet.
+    fn validate(&mut self, model: &DecisionTransformer, done: usize) -> Result<(), TrainError> {
+        let v = &self.opts.variant;
+        let plain_model = model.valid();
+        let (loss, accuracy) = evaluate(
+            &plain_model,
+            &self.data.val,
+            v.batch_size,
+            v.eval_chunks,
+            &self.plain,
+        )?;
+        self.state.last_val = Some((loss, accuracy));
+        let line = LogLine::Validation {
+            step: done,
+            loss,
+            accuracy,
+            seconds: self.seconds(),
+        };
+        self.state.log_bytes = self.log.write(&line)?;
+        if self.state.best_val_loss.is_none_or(|b| loss < b) {
+            self.state.best_val_loss = Some(loss);
+            self.state.best_step = Some(done);
+            let best = self.opts.run_dir.join("best");
+            checkpoint::save(&best, &plain_model, &self.card(done))?;
+        }
+        self.window_start = Instant::now();
+        Ok(())
+    }
+
+    /// Checkpoints the run at `done` (a new generation: see [`checkpoint_all`]).
+    fn checkpoint(
+        &mut self,
+        model: &DecisionTransformer,
+        optim: &ModuleOptimizer,
+        done: usize,
+    ) -> Result<(), TrainError> {
+        self.state.step = done;
+        self.state.seconds = self.seconds();
+        let card = self.card(done);
+        checkpoint_all(&self.snapshots, model, optim, &card, &self.state)?;
+        self.window_start = Instant::now();
+        Ok(())
+    }
+}
+
+/// Trains `opts.variant` on `opts.db`; returns the summary and leaves the final model
+/// in `RUN/final` (and the best by validation loss in `RUN/best`).
+pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
+    let v = &opts.variant;
+    let data = Data::open(opts)?;
+    let plain = opts.backend.device().map_err(TrainError::Input)?;
+    let device = plain.clone().autodiff();
+    let snapshots = Snapshots::new(opts.run_dir.join("checkpoint"));
+    let from = prepare_run_dir(opts, &snapshots)?;
+    device.seed(v.seed);
+    let (mut model, mut optim, state) = start(opts, &data, from.as_deref(), &device)?;
+    let (total, start_step) = (v.steps, state.step);
+    let mut s = Session {
+        opts,
+        data: &data,
+        snapshots,
+        log: Log::open(opts.run_dir.join("log.jsonl"), &state)?,
+        params: model.num_params(),
+        plain,
+        bar: progress(opts.progress, total, start_step),
+        started: Instant::now(),
+        seconds_before: state.seconds,
+        window_start: Instant::now(),
+        state,
+    };
+    let mut orders = Orders::new();
+    const LOG_EVERY: usize = 10;
+    for step in start_step..total {
+        let chunks = batch(&data, v, step, &mut orders)?;
         let real = real_steps(&chunks);
         let (inp, mask) = input(DtBatcher.batch(chunks, &device));
         let (loss, correct) = model.loss(inp, mask);
@@ -517,89 +720,53 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         let grads = GradientsParams::from_grads(loss.backward(), &model);
         let lr = v.optim.lr_at(step, total);
         model = optim.step(lr, model, grads);
-        if state.initial_loss.is_none() {
-            state.initial_loss = Some(loss_value);
-        }
-        let w = &mut state.window;
-        w.loss += loss_value;
-        w.correct += correct.into_scalar::<i64>();
-        w.steps += real;
-        w.n += 1;
+        s.state.initial_loss.get_or_insert(loss_value);
+        let correct = correct.into_scalar::<i64>();
+        s.state.window.add(loss_value, correct, real);
         let done = step + 1;
-        bar.set_position(done as u64);
-
+        s.bar.set_position(done as u64);
         if done % LOG_EVERY == 0 || done == total {
-            let secs = window_start.elapsed().as_secs_f64();
-            let w = std::mem::take(&mut state.window);
-            let rate = (w.n * v.batch_size) as f64 / secs.max(1e-9);
-            let mean = w.loss / w.n as f64;
-            state.last_loss = Some(mean);
-            state.log_bytes = write_line(
-                &mut log,
-                &LogLine::Train {
-                    step: done,
-                    loss: mean,
-                    accuracy: w.correct as f64 / w.steps.max(1) as f64,
-                    lr,
-                    samples_per_s: rate,
-                    seconds: seconds_before + started.elapsed().as_secs_f64(),
-                },
-            )?;
-            bar.set_message(format!("loss {mean:.4}  {rate:.0} samples/s"));
-            window_start = Instant::now();
+            s.log_window(done, lr)?;
         }
-        if (done % v.eval_every == 0 || done == total) && !val_store.is_empty() {
-            let plain_model = model.valid();
-            let (val_loss, val_acc) = evaluate(
-                &plain_model,
-                &val_store,
-                v.batch_size,
-                v.eval_chunks,
-                &plain,
-            )?;
-            state.last_val = Some((val_loss, val_acc));
-            state.log_bytes = write_line(
-                &mut log,
-                &LogLine::Validation {
-                    step: done,
-                    loss: val_loss,
-                    accuracy: val_acc,
-                    seconds: seconds_before + started.elapsed().as_secs_f64(),
-                },
-            )?;
-            if state.best_val_loss.is_none_or(|b| val_loss < b) {
-                state.best_val_loss = Some(val_loss);
-                state.best_step = Some(done);
-                checkpoint::save(&opts.run_dir.join("best"), &plain_model, &card(done))?;
-            }
-            window_start = Instant::now();
+        if (done % v.eval_every == 0 || done == total) && !data.val.is_empty() {
+            s.validate(&model, done)?;
         }
         let stop = interrupt::requested();
         if done % v.checkpoint_every == 0 || done == total || stop {
-            state.step = done;
-            state.seconds = seconds_before + started.elapsed().as_secs_f64();
-            checkpoint_all(&snapshots, &model, &optim, &card(done), &state)?;
-            window_start = Instant::now();
+            s.checkpoint(&model, &optim, done)?;
         }
         if stop && done < total {
-            bar.finish_and_clear();
+            s.bar.finish_and_clear();
             return Err(TrainError::Interrupted { step: done });
         }
         fault::point("train:step");
     }
-    bar.finish_and_clear();
+    s.bar.finish_and_clear();
     let final_dir = opts.run_dir.join("final");
-    checkpoint::save(&final_dir, &model.valid(), &card(total))?;
-    let run_seconds = started.elapsed().as_secs_f64();
+    checkpoint::save(&final_dir, &model.valid(), &s.card(total))?;
+    let run_seconds = s.started.elapsed().as_secs_f64();
+    let timing = (run_seconds, s.seconds_before + run_seconds);
     let steps_run = total - start_step;
-    Ok(TrainSummary {
+    Ok(summary(&s, steps_run, timing, final_dir))
+}
+
+/// What the run did.
+fn summary(
+    s: &Session<'_>,
+    steps_run: usize,
+    (run_seconds, seconds): (f64, f64),
+    checkpoint: PathBuf,
+) -> TrainSummary {
+    let (opts, data, state, params) = (s.opts, s.data, &s.state, s.params);
+    let v = &opts.variant;
+    TrainSummary {
         model: opts
             .run_dir
             .file_name()
             .map_or_else(|| v.name.clone(), |n| n.to_string_lossy().into_owned()),
         variant: v.name.clone(),
         backend: opts.backend.to_string(),
-        steps: total,
+        steps: v.steps,
         steps_run,
         batch_size: v.batch_size,
         params,
@@ -610,16 +777,16 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         best_val_loss: state.best_val_loss,
         best_step: state.best_step,
         samples_per_s: (steps_run * v.batch_size) as f64 / run_seconds.max(1e-9),
-        seconds: seconds_before + run_seconds,
-        train_chunks: train_store.len(),
-        val_chunks: val_store.len(),
-        mix_chunks: mix.as_ref().map(|m| m.0.len()),
-        mix_per_batch: mix.as_ref().map(|m| m.2),
+        seconds,
+        train_chunks: data.train.len(),
+        val_chunks: data.val.len(),
+        mix_chunks: data.mix.as_ref().map(|m| m.store.len()),
+        mix_per_batch: data.mix.as_ref().map(|m| m.take),
         peak_rss_mb: peak_rss_mb(),
-        checkpoint: final_dir,
+        checkpoint,
         store: opts.db.clone(),
-        store_fingerprint: fingerprint,
-    })
+        store_fingerprint: data.fingerprint.clone(),
+    }
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ pub mod interrupt;
 pub mod llm;
 pub mod mine;
 pub mod model;
+pub mod runs;
 pub mod sqlite;
 pub mod store;
 pub mod toml_error;

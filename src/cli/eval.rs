@@ -3,11 +3,12 @@
 use super::{Failure, Output, input, output};
 use crate::acting::{Acting, Llm, Overrides, PAPER, Preset, RunOptions, TakeoverOptions};
 use crate::eval::report::{self, Row};
-use crate::eval::runs::{NewRun, RunInfo};
-use crate::eval::{RunStore, evaluate, suite};
+use crate::eval::{evaluate, suite};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
-use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer, Tally};
+use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer};
+use crate::runs::Tally;
+use crate::runs::{NewRun, RunInfo, RunStore};
 use crate::train::{Backend, checkpoint};
 use crate::zoo::Registry;
 use anyhow::anyhow;
@@ -291,7 +292,7 @@ pub(crate) fn evaluate_model(
     let config = card.variant.model.clone();
     let instances = suite.instances.clone();
     let store_lock = Mutex::new(&mut store);
-    let on_wave = |episodes: &[crate::eval::Episode]| -> Result<(), String> {
+    let on_wave = |episodes: &[crate::runs::Episode]| -> Result<(), String> {
         let mut s = store_lock
             .lock()
             .map_err(|_| "run store lock".to_string())?;

@@ -2,7 +2,8 @@
 
 use super::eval::run_store;
 use super::{Failure, Output, input, output};
-use crate::eval::{RunStore, render, steps};
+use crate::eval::{render, steps};
+use crate::runs::RunStore;
 use anyhow::anyhow;
 use clap::Args;
 use serde_json::json;

@@ -7,11 +7,9 @@ mod policy;
 pub mod render;
 pub mod report;
 mod rollout;
-pub mod runs;
 pub mod steps;
 pub mod suite;
 
 pub use policy::{DtPolicy, Seen};
-pub use rollout::{AgentOutcome, Episode, evaluate, play_wave};
-pub use runs::{ReplayState, RunInfo, RunStore, RunsError, replay_states};
+pub use rollout::{evaluate, play_wave};
 pub use suite::Suite;

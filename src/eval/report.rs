@@ -2,7 +2,7 @@
 //! the dynamic protocol's table, POGEMA's published baselines, and tables of several
 //! runs side by side (terminal or Markdown).
 
-use super::runs::EpisodeRow;
+use crate::runs::EpisodeRow;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -415,7 +415,7 @@ mod tests {
             height: 20,
             density: 0.1,
             changed,
-            llm: crate::llm::Tally::default(),
+            llm: crate::runs::Tally::default(),
             metrics: EpisodeMetrics::new(
                 if success { agents } else { agents - 1 },
                 agents,

@@ -6,55 +6,17 @@ use crate::acting::Acting;
 use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped, Turn};
 use crate::acting::pick::Pick;
 use crate::env::{
-    Descent, EpisodeMetrics, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget,
-    RewardScheme, StepEvent, World,
+    Descent, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget, RewardScheme, StepEvent,
+    World,
 };
-use crate::llm::{Query, Steer, Tally};
+use crate::llm::{Query, Steer};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
+use crate::runs::{AgentOutcome, Episode, Tally};
 use burn::tensor::Device;
 use dtzoo_mapf::{Action, Instance, Pos};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
 use std::collections::HashMap;
-
-/// One agent at the end of an episode.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct AgentOutcome {
-    /// On its goal at the end.
-    pub solved: bool,
-    /// The step (counting the first as 1) from which it stayed on its goal, or the
-    /// episode's length.
-    pub solve_time: u64,
-    /// Shortest-path distance from its start to its (first) goal.
-    pub start_distance: Option<u32>,
-    /// Shortest-path distance from where it ended to its (last) goal.
-    pub final_distance: Option<u32>,
-    /// Its moves cancelled by other agents.
-    pub collisions: u32,
-}
-
-/// One played episode: its metrics, each agent's outcome and every joint action.
-#[derive(Debug, Clone, Serialize)]
-pub struct Episode {
-    /// The instance's index in the suite.
-    pub index: usize,
-    pub instance: String,
-    pub agents: usize,
-    #[serde(flatten)]
-    pub metrics: EpisodeMetrics,
-    #[serde(skip)]
-    pub outcomes: Vec<AgentOutcome>,
-    /// `actions[t * agents + i]`: agent i's action index at step t.
-    #[serde(skip)]
-    pub actions: Vec<u8>,
-    /// The LLM's part (zero without one).
-    #[serde(skip)]
-    pub llm: Tally,
-    /// Steps at which the LLM (or the oracle) chose the actions.
-    #[serde(skip)]
-    pub steered: Vec<u32>,
-}
 
 /// One running episode of a wave.
 struct Play<'a> {

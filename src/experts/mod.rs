@@ -7,9 +7,11 @@ pub use external::{External, Manifest};
 
 use dtzoo_cbs::Cbs;
 use dtzoo_lacam::{Lacam, LacamConfig};
-use dtzoo_mapf::{Budget, Expert, Instance, Solution, SolveError, validate};
+use dtzoo_mapf::options::configure;
+use dtzoo_mapf::{
+    Budget, Configure, Expert, Instance, OptionError, Solution, SolveError, validate,
+};
 use dtzoo_odrmstar::OdrMstar;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use thiserror::Error;
@@ -26,138 +28,61 @@ pub enum RegistryError {
     Command { path: PathBuf, problem: String },
 }
 
-/// Options after the name: `lacam:seed=3,anytime=false`.
-type Options = BTreeMap<String, String>;
-
-fn parse_options(name: &str, text: &str) -> Result<Options, RegistryError> {
-    let mut options = Options::new();
-    for item in text.split(',').filter(|s| !s.is_empty()) {
-        let (k, v) = item
-            .split_once('=')
-            .ok_or_else(|| RegistryError::BadOption {
-                name: name.to_string(),
-                problem: format!("{item:?} is not key=value"),
-            })?;
-        options.insert(k.trim().to_string(), v.trim().to_string());
-    }
-    Ok(options)
-}
-
-fn take<T: std::str::FromStr>(
-    name: &str,
-    options: &mut Options,
-    key: &str,
-) -> Result<Option<T>, RegistryError> {
-    match options.remove(key) {
-        None => Ok(None),
-        Some(v) => v.parse().map(Some).map_err(|_| RegistryError::BadOption {
-            name: name.to_string(),
-            problem: format!("{key}={v} is not a valid value"),
-        }),
-    }
-}
-
-fn no_more(name: &str, options: &Options) -> Result<(), RegistryError> {
-    match options.keys().next() {
-        None => Ok(()),
-        Some(k) => Err(RegistryError::BadOption {
-            name: name.to_string(),
-            problem: format!("unknown option {k:?}"),
-        }),
-    }
-}
-
-/// Makes a built-in expert from its options (taking the ones it knows).
-type Make = fn(&str, &mut Options) -> Result<Arc<dyn Expert>, RegistryError>;
-
-/// A built-in expert: its name, what its options are, and how to make it.
+/// A built-in expert: its name and how to make it with the options after its name
+/// (`lacam:seed=3,swap=false`), which the expert's own crate reads ([`Configure`]).
 struct Builtin {
     name: &'static str,
-    options: &'static str,
-    make: Make,
+    make: fn(&str) -> Made,
 }
 
-fn make_lacam(
-    name: &str,
-    o: &mut Options,
-    anytime: bool,
-) -> Result<Arc<dyn Expert>, RegistryError> {
-    let mut config = LacamConfig {
-        anytime,
-        ..LacamConfig::default()
-    };
-    if let Some(seed) = take(name, o, "seed")? {
-        config.seed = seed;
-    }
-    if let Some(swap) = take(name, o, "swap")? {
-        config.swap = swap;
-    }
-    if let Some(rate) = take(name, o, "restart")? {
-        config.restart_rate = rate;
-    }
-    if let Some(lns) = take(name, o, "lns")? {
-        config.lns = lns;
-    }
-    if let Some(share) = take(name, o, "lacam_share")? {
-        config.lacam_share = share;
-    }
-    if let Some(size) = take(name, o, "neighbourhood")? {
-        config.neighbourhood = size;
-    }
-    Ok(Arc::new(Lacam::new(config)))
+/// A built-in expert as its options made it, and its option keys.
+type Made = Result<(Arc<dyn Expert>, &'static str), OptionError>;
+
+/// `config` with `options` set, as an expert made by `make`, and its option keys.
+fn built<C: Configure>(config: C, options: &str, make: impl FnOnce(C) -> Arc<dyn Expert>) -> Made {
+    let config = configure(config, options)?;
+    let keys = config.keys();
+    Ok((make(config), keys))
 }
 
-fn make_cbs(name: &str, o: &mut Options) -> Result<Arc<dyn Expert>, RegistryError> {
-    let mut cbs = Cbs::default();
-    if let Some(v) = take(name, o, "cardinal")? {
-        cbs.options.cardinal_first = v;
+/// What an external command takes after its name: nothing.
+struct NoOptions;
+
+impl Configure for NoOptions {
+    fn keys(&self) -> &'static str {
+        ""
     }
-    if let Some(v) = take(name, o, "bypass")? {
-        cbs.options.bypass = v;
+    fn set(&mut self, key: &str, _: &str) -> Result<(), OptionError> {
+        Err(OptionError::Unknown(key.to_string()))
     }
-    if let Some(v) = take(name, o, "heuristic")? {
-        cbs.options.heuristic = v;
-    }
-    Ok(Arc::new(cbs))
 }
 
-fn make_odrmstar(name: &str, o: &mut Options) -> Result<Arc<dyn Expert>, RegistryError> {
-    let mut e = OdrMstar::default();
-    if let Some(eps) = take::<f64>(name, o, "eps")? {
-        if eps.is_nan() || eps < 1.0 {
-            return Err(RegistryError::BadOption {
-                name: name.to_string(),
-                problem: format!("eps={eps} must be at least 1"),
-            });
-        }
-        e.epsilon = eps;
-    }
-    if let Some(mode) = take(name, o, "mode")? {
-        e.mode = mode;
-    }
-    Ok(Arc::new(e))
-}
-
+/// The built-in experts, one line each.
 const BUILTINS: &[Builtin] = &[
     Builtin {
         name: "lacam",
-        options: "seed=N, swap=BOOL, restart=P, lns=BOOL, lacam_share=F, neighbourhood=N",
-        make: |n, o| make_lacam(n, o, true),
+        make: |o| built(LacamConfig::default(), o, |c| Arc::new(Lacam::new(c))),
     },
     Builtin {
         name: "lacam-first",
-        options: "seed=N, swap=BOOL, restart=P",
-        make: |n, o| make_lacam(n, o, false),
+        make: |o| {
+            built(
+                LacamConfig {
+                    anytime: false,
+                    ..LacamConfig::default()
+                },
+                o,
+                |c| Arc::new(Lacam::new(c)),
+            )
+        },
     },
     Builtin {
         name: "cbs",
-        options: "cardinal=BOOL, bypass=BOOL, heuristic=BOOL",
-        make: make_cbs,
+        make: |o| built(Cbs::default(), o, |c| Arc::new(c)),
     },
     Builtin {
         name: "odrmstar",
-        options: "eps=F (at least 1; 1 is optimal), mode=portfolio|recursive|flat",
-        make: make_odrmstar,
+        make: |o| built(OdrMstar::default(), o, |c| Arc::new(c)),
     },
 ];
 
@@ -216,14 +141,13 @@ impl Registry {
     pub fn entries(&self) -> Vec<ExpertEntry> {
         let mut out = Vec::new();
         for b in BUILTINS {
-            let mut none = Options::new();
-            if let Ok(e) = (b.make)(b.name, &mut none) {
+            if let Ok((e, keys)) = (b.make)("") {
                 out.push(ExpertEntry {
                     name: b.name.to_string(),
                     description: e.description(),
                     guarantee: e.guarantee().to_string(),
                     kind: "builtin",
-                    options: b.options.to_string(),
+                    options: keys.to_string(),
                 });
             }
         }
@@ -253,13 +177,18 @@ impl Registry {
         }
         let (name, options) = spec.split_once(':').unwrap_or((spec, ""));
         if let Some(b) = BUILTINS.iter().find(|b| b.name == name) {
-            let mut options = parse_options(name, options)?;
-            let expert = (b.make)(name, &mut options)?;
-            no_more(name, &options)?;
+            let (expert, _) = (b.make)(options).map_err(|e| RegistryError::BadOption {
+                name: name.to_string(),
+                problem: e.to_string(),
+            })?;
             return Ok(expert);
         }
         if let Some(e) = self.external.iter().find(|e| e.name() == name) {
-            no_more(name, &parse_options(name, options)?)?;
+            // External commands take no options.
+            configure(NoOptions, options).map_err(|e| RegistryError::BadOption {
+                name: name.to_string(),
+                problem: e.to_string(),
+            })?;
             return Ok(e.clone());
         }
         let known: Vec<String> = self.entries().into_iter().map(|e| e.name).collect();

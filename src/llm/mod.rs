@@ -11,4 +11,4 @@ mod retry;
 pub mod steer;
 
 pub use client::{ApiKey, ChatClient, ClientConfig, LlmError};
-pub use steer::{Answer, LlmSteer, OracleSteer, Query, Steer, SteerError, Takeover, Tally};
+pub use steer::{Answer, LlmSteer, OracleSteer, Query, Steer, SteerError, Takeover};

@@ -6,9 +6,10 @@ use super::cache::ResponseCache;
 use super::client::{ChatClient, LlmError};
 use super::parse::parse_answer;
 use super::prompt::{Prompts, State};
+use crate::runs::Tally;
 use dtzoo_mapf::expert::{Budget, Expert};
 use dtzoo_mapf::{Action, Grid, Instance, Pos};
-use serde::Serialize;
+
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use thiserror::Error;
@@ -45,37 +46,6 @@ pub struct Query<'a> {
 pub struct Answer {
     pub actions: Vec<Option<Action>>,
     pub tally: Tally,
-}
-
-/// Counts of a run's (or an episode's) LLM use.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
-pub struct Tally {
-    /// Queries asked (one per steered step of an episode).
-    pub llm_calls: u64,
-    /// Of those, answered from the cache (nothing sent).
-    pub llm_cached: u64,
-    /// Agent actions that fell back to the DT's (unknown agent, illegal action, no
-    /// answer, an error).
-    pub llm_fallbacks: u64,
-    /// Queries that failed (after retries) and fell back entirely.
-    pub llm_errors: u64,
-    pub llm_prompt_tokens: u64,
-    pub llm_completion_tokens: u64,
-}
-
-impl Tally {
-    pub fn add(&mut self, o: &Tally) {
-        self.llm_calls += o.llm_calls;
-        self.llm_cached += o.llm_cached;
-        self.llm_fallbacks += o.llm_fallbacks;
-        self.llm_errors += o.llm_errors;
-        self.llm_prompt_tokens += o.llm_prompt_tokens;
-        self.llm_completion_tokens += o.llm_completion_tokens;
-    }
-
-    pub fn tokens(&self) -> u64 {
-        self.llm_prompt_tokens + self.llm_completion_tokens
-    }
 }
 
 #[derive(Debug, Clone, Error, PartialEq)]

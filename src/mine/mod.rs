@@ -9,9 +9,9 @@
 //! their shortest distances left / 10; the *simple* example is the lowest score, the
 //! *challenging* one the highest (another episode).
 
-use crate::eval::RunStore;
 use crate::llm::prompt::{Example, Prompts, State};
 use crate::llm::steer::plan_next;
+use crate::runs::RunStore;
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::expert::Expert;
 use dtzoo_mapf::{Action, Grid, Pos};
@@ -53,11 +53,11 @@ pub fn candidates(
                 .unwrap_or(instance.max_steps() / 2)
                 .min(instance.max_steps().saturating_sub(1)),
         };
-        let Some(crate::eval::ReplayState {
+        let Some(crate::runs::ReplayState {
             step,
             positions,
             goals,
-        }) = crate::eval::replay_states(&instance, &actions, &[at]).pop()
+        }) = crate::runs::replay_states(&instance, &actions, &[at]).pop()
         else {
             continue;
         };

@@ -18,8 +18,8 @@
 use super::collect::{Outcome, first_line, solve_all, stored_keys};
 use super::record::record;
 use super::schema::{self, Context, StoreError};
-use crate::eval::{RunStore, replay_states};
 use crate::experts::solve_checked;
+use crate::runs::{RunStore, replay_states};
 use dtzoo_mapf::format::json::instance_to_string;
 use dtzoo_mapf::{Budget, Expert, Instance, Solution};
 use rusqlite::Connection;
@@ -152,7 +152,7 @@ fn choose(
     runs: &RunStore,
     opts: &RelabelOptions,
 ) -> Result<(Vec<State>, usize, usize), StoreError> {
-    let bad = |e: crate::eval::RunsError| StoreError::bad(&opts.db, e.to_string());
+    let bad = |e: crate::runs::RunsError| StoreError::bad(&opts.db, e.to_string());
     let mut rows = runs.episodes(opts.run).map_err(bad)?;
     let episodes = rows.len();
     rows.sort_by_key(|r| (r.metrics.success(), r.episode));
@@ -203,7 +203,7 @@ fn choose_own(
     runs: &RunStore,
     opts: &RelabelOptions,
 ) -> Result<(Vec<State>, usize, usize), StoreError> {
-    let bad = |e: crate::eval::RunsError| StoreError::bad(&opts.db, e.to_string());
+    let bad = |e: crate::runs::RunsError| StoreError::bad(&opts.db, e.to_string());
     let rows = runs.episodes(opts.run).map_err(bad)?;
     let failed = rows.iter().filter(|r| !r.metrics.success()).count();
     let mut states = Vec::new();

@@ -20,12 +20,29 @@ mod search;
 pub use search::Options;
 
 use dtzoo_mapf::expert::require_static;
+use dtzoo_mapf::options::{Configure, OptionError, parse};
 use dtzoo_mapf::{Budget, Expert, Guarantee, Instance, Problem, Solution, SolveError};
 use search::Search;
 
 #[derive(Debug, Clone)]
 pub struct Cbs {
     pub options: Options,
+}
+
+impl Configure for Cbs {
+    fn keys(&self) -> &'static str {
+        "cardinal=BOOL, bypass=BOOL, heuristic=BOOL"
+    }
+
+    fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
+        match key {
+            "cardinal" => self.options.cardinal_first = parse(key, value)?,
+            "bypass" => self.options.bypass = parse(key, value)?,
+            "heuristic" => self.options.heuristic = parse(key, value)?,
+            _ => return Err(OptionError::Unknown(key.to_string())),
+        }
+        Ok(())
+    }
 }
 
 impl Default for Cbs {

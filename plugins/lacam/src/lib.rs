@@ -12,6 +12,7 @@ use dtzoo_mapf::Clock;
 use dtzoo_mapf::expert::require_static;
 use dtzoo_mapf::generate::rng;
 use dtzoo_mapf::graph::trim_trailing_waits;
+use dtzoo_mapf::options::{Configure, OptionError, parse};
 use dtzoo_mapf::rand_chacha::ChaCha8Rng;
 use dtzoo_mapf::{
     Budget, CellGraph, Components, Expert, Guarantee, Instance, Pos, Problem, Solution, SolveError,
@@ -59,6 +60,30 @@ impl Default for LacamConfig {
 #[derive(Debug, Clone, Default)]
 pub struct Lacam {
     pub config: LacamConfig,
+}
+
+impl Configure for LacamConfig {
+    fn keys(&self) -> &'static str {
+        if self.anytime {
+            "seed=N, swap=BOOL, restart=P, lns=BOOL, lacam_share=F, neighbourhood=N"
+        } else {
+            "seed=N, swap=BOOL, restart=P"
+        }
+    }
+
+    fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
+        match key {
+            "seed" => self.seed = parse(key, value)?,
+            "swap" => self.swap = parse(key, value)?,
+            "restart" => self.restart_rate = parse(key, value)?,
+            // What LaCAM* does after its first plan: for the anytime expert only.
+            "lns" if self.anytime => self.lns = parse(key, value)?,
+            "lacam_share" if self.anytime => self.lacam_share = parse(key, value)?,
+            "neighbourhood" if self.anytime => self.neighbourhood = parse(key, value)?,
+            _ => return Err(OptionError::Unknown(key.to_string())),
+        }
+        Ok(())
+    }
 }
 
 impl Lacam {

@@ -12,6 +12,7 @@ mod joint;
 mod mstar;
 
 use dtzoo_mapf::expert::require_static;
+use dtzoo_mapf::options::{Configure, OptionError, parse};
 use dtzoo_mapf::{Budget, Expert, Guarantee, Instance, Problem, Solution, SolveError};
 use joint::Joint;
 use mstar::Context;
@@ -44,6 +45,31 @@ impl std::str::FromStr for Mode {
             "portfolio" => Ok(Mode::Portfolio),
             _ => Err(format!("unknown mode {s:?} (recursive, flat, portfolio)")),
         }
+    }
+}
+
+impl Configure for OdrMstar {
+    fn keys(&self) -> &'static str {
+        "eps=F (at least 1; 1 is optimal), mode=portfolio|recursive|flat"
+    }
+
+    fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
+        match key {
+            "eps" => {
+                let eps: f64 = parse(key, value)?;
+                if eps.is_nan() || eps < 1.0 {
+                    return Err(OptionError::Bad {
+                        key: key.to_string(),
+                        value: value.to_string(),
+                        why: "must be at least 1".into(),
+                    });
+                }
+                self.epsilon = eps;
+            }
+            "mode" => self.mode = parse(key, value)?,
+            _ => return Err(OptionError::Unknown(key.to_string())),
+        }
+        Ok(())
     }
 }
 

@@ -11,10 +11,9 @@
 //! - `agents`: (run, episode, agent) → solved, solve_time, start/final distance,
 //!   collisions.
 
-use super::rollout::{AgentOutcome, Episode};
+use super::episode::{AgentOutcome, Episode, Tally};
 use crate::env::EpisodeMetrics;
 use crate::env::{OnTarget, StepEvent, World};
-use crate::llm::Tally;
 use dtzoo_mapf::format::json::{instance_to_string, parse_instance};
 use dtzoo_mapf::{Action, Instance, Pos};
 use rusqlite::{Connection, OptionalExtension, params};

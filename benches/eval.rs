@@ -9,7 +9,7 @@ use dtzoo::acting::{Acting, Target, Window};
 use dtzoo::env::RewardScheme;
 use dtzoo::eval::{DtPolicy, play_wave};
 use dtzoo::model::DecisionTransformer;
-use dtzoo::train::Variant;
+use dtzoo::zoo::Variant;
 use dtzoo_mapf::Instance;
 use dtzoo_mapf::generate::{GenSpec, MapKind};
 use std::path::Path;

@@ -4,8 +4,8 @@
 
 use assert_cmd::Command;
 use dtzoo::store::Recipe;
-use dtzoo::train::{Variant, checkpoint};
 use dtzoo::zoo::Registry;
+use dtzoo::zoo::{Variant, checkpoint};
 use proptest::prelude::*;
 use rusqlite::Connection;
 use std::collections::BTreeMap;

@@ -4,7 +4,8 @@
 use assert_cmd::Command;
 use burn::tensor::Device;
 use dtzoo::store::{ReadOptions, Split, TrajectoryStore};
-use dtzoo::train::{Variant, checkpoint, evaluate};
+use dtzoo::train::evaluate;
+use dtzoo::zoo::{Variant, checkpoint};
 use predicates::prelude::*;
 use serde_json::Value;
 use std::fs;

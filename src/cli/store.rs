@@ -216,8 +216,7 @@ fn relabel(a: CollectArgs, run: i64, data_dir: &Path) -> Result<Output, Failure>
     let runs = super::eval::run_store(data_dir)?;
     let info = runs.run(run).map_err(input)?;
     // The run's model gives the window and, by default, the spacing of the states.
-    let (obs_size, context) = match crate::train::checkpoint::read_card(Path::new(&info.checkpoint))
-    {
+    let (obs_size, context) = match crate::zoo::checkpoint::read_card(Path::new(&info.checkpoint)) {
         Ok(c) => (c.variant.model.obs_size, c.variant.model.context),
         Err(e) => {
             let size = crate::env::DEFAULT_SIZE;

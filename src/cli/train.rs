@@ -1,8 +1,9 @@
 //! `dtzoo train`
 
 use super::{Failure, Output, input, output};
-use crate::train::{self, Backend, TrainError, TrainOptions, Variant};
-use crate::zoo::{Entry, Registry};
+use crate::train::{self, Backend, TrainError, TrainOptions};
+use crate::zoo::Registry;
+use crate::zoo::{Variant, checkpoint};
 use anyhow::anyhow;
 use clap::Args;
 use std::io::IsTerminal;
@@ -151,9 +152,8 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
         progress: std::io::stderr().is_terminal(),
     };
     let summary = train::train(&opts).map_err(train_failure)?;
-    let card =
-        train::checkpoint::read_card(&summary.checkpoint).map_err(|e| Failure::Work(e.into()))?;
-    let mut entry = Entry::from_training(&name, &summary, &card);
+    let card = checkpoint::read_card(&summary.checkpoint).map_err(|e| Failure::Work(e.into()))?;
+    let mut entry = summary.zoo_entry(&name, &card);
     if let Some(other) = &presets {
         entry.take_presets(other);
     }

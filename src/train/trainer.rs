@@ -2,13 +2,13 @@
 //! validation on held-out instances, resumable checkpoints and a JSON-lines log.
 
 use super::backend::Backend;
-use super::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
 use super::snapshot::{CommitError, Snapshots};
-use super::variant::Variant;
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{
     self, Chunk, DtBatch, DtBatcher, ReadOptions, Split, StoreError, TrajectoryStore,
 };
+use crate::zoo::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
+use crate::zoo::{Entry, Variant};
 use crate::{fault, interrupt};
 use burn::data::dataloader::batcher::Batcher;
 use burn::grad_clipping::GradientClippingConfig;
@@ -20,6 +20,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -337,6 +338,48 @@ fn same_window(store: &TrajectoryStore, db: &Path, v: &Variant) -> Result<(), Tr
         v.name,
         v.model.obs_size
     )))
+}
+
+impl TrainSummary {
+    /// The zoo's entry for this finished run, registered as `name`.
+    pub fn zoo_entry(&self, name: &str, card: &Card) -> Entry {
+        let summary = self;
+        let mut training = BTreeMap::new();
+        let mut put = |k: &str, v: toml::Value| {
+            training.insert(k.to_string(), v);
+        };
+        put("steps", toml::Value::Integer(summary.steps as i64));
+        put(
+            "batch_size",
+            toml::Value::Integer(summary.batch_size as i64),
+        );
+        put("backend", toml::Value::String(summary.backend.clone()));
+        put("initial_loss", toml::Value::Float(summary.initial_loss));
+        put("final_loss", toml::Value::Float(summary.final_loss));
+        if let Some(x) = summary.final_val_loss {
+            put("final_val_loss", toml::Value::Float(x));
+        }
+        if let Some(x) = summary.final_val_accuracy {
+            put("final_val_accuracy", toml::Value::Float(x));
+        }
+        if let Some(x) = summary.best_val_loss {
+            put("best_val_loss", toml::Value::Float(x));
+        }
+        put("samples_per_s", toml::Value::Float(summary.samples_per_s));
+        put("seconds", toml::Value::Float(summary.seconds));
+        Entry {
+            name: name.to_string(),
+            variant: card.variant.name.clone(),
+            path: summary.checkpoint.clone(),
+            shipped: false,
+            params: card.params,
+            store: card.store.clone(),
+            store_fingerprint: card.store_fingerprint.clone(),
+            training,
+            recommended: None,
+            acting: BTreeMap::new(),
+        }
+    }
 }
 
 /// The stores a run reads: training and validation chunks, and the mixed-in store.

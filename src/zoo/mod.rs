@@ -2,6 +2,10 @@
 //! in the repository (the shipped models, read-only) and `DATA/zoo/registry.toml` (what
 //! `dtzoo train` registers). A name is unique across both.
 
+pub mod checkpoint;
 mod registry;
+mod variant;
 
+pub use checkpoint::{Card, CheckpointError};
 pub use registry::{Entry, Registry, ZooError};
+pub use variant::{OptimConfig, Variant, VariantError};

@@ -1,7 +1,6 @@
 //! Reading, merging and writing the two registry files.
 
 use crate::acting::{PAPER, Preset};
-use crate::train::{Card, TrainSummary};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -58,45 +57,6 @@ pub struct Entry {
 }
 
 impl Entry {
-    /// The entry for a finished training run.
-    pub fn from_training(name: &str, summary: &TrainSummary, card: &Card) -> Entry {
-        let mut training = BTreeMap::new();
-        let mut put = |k: &str, v: toml::Value| {
-            training.insert(k.to_string(), v);
-        };
-        put("steps", toml::Value::Integer(summary.steps as i64));
-        put(
-            "batch_size",
-            toml::Value::Integer(summary.batch_size as i64),
-        );
-        put("backend", toml::Value::String(summary.backend.clone()));
-        put("initial_loss", toml::Value::Float(summary.initial_loss));
-        put("final_loss", toml::Value::Float(summary.final_loss));
-        if let Some(x) = summary.final_val_loss {
-            put("final_val_loss", toml::Value::Float(x));
-        }
-        if let Some(x) = summary.final_val_accuracy {
-            put("final_val_accuracy", toml::Value::Float(x));
-        }
-        if let Some(x) = summary.best_val_loss {
-            put("best_val_loss", toml::Value::Float(x));
-        }
-        put("samples_per_s", toml::Value::Float(summary.samples_per_s));
-        put("seconds", toml::Value::Float(summary.seconds));
-        Entry {
-            name: name.to_string(),
-            variant: card.variant.name.clone(),
-            path: summary.checkpoint.clone(),
-            shipped: false,
-            params: card.params,
-            store: card.store.clone(),
-            store_fingerprint: card.store_fingerprint.clone(),
-            training,
-            recommended: None,
-            acting: BTreeMap::new(),
-        }
-    }
-
     /// The name of the preset played with no `--acting`.
     pub fn default_preset(&self) -> &str {
         self.recommended.as_deref().unwrap_or(PAPER)

@@ -129,7 +129,7 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         split: Split::Validation {
             validation: variant.validation,
         },
-        observation: variant.model.observation,
+        observation: variant.observation(),
     };
     let val = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
     let (loss, acc) = evaluate(
@@ -306,7 +306,7 @@ fn figures(data: &Path, variant: &Path, name: &str) -> (f64, f64) {
         context: Some(v.model.context),
         scheme: v.reward,
         split: Split::All,
-        observation: v.model.observation,
+        observation: v.observation(),
     };
     let store = TrajectoryStore::open(&data.join("stores/tiny.db"), read).unwrap();
     let (model, _) = checkpoint::load(

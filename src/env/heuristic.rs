@@ -34,6 +34,13 @@ impl ObsKind {
         }
     }
 
+    /// The kind with `planes` planes per step.
+    pub fn of_planes(planes: usize) -> Option<ObsKind> {
+        [ObsKind::Paper, ObsKind::Heuristic]
+            .into_iter()
+            .find(|k| k.planes() == planes)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             ObsKind::Paper => "paper",

@@ -67,8 +67,9 @@ impl DtPolicy {
             model,
             device,
             context: config.context,
-            observation: config.observation,
-            obs_len: config.observation.planes() * config.obs_size * config.obs_size,
+            // A config's plane count is one of the kinds' (its file names the kind).
+            observation: ObsKind::of_planes(config.planes).unwrap_or_default(),
+            obs_len: config.planes * config.obs_size * config.obs_size,
             max_timestep: config.max_timestep,
             scheme,
             window: Window::default(),

@@ -1,6 +1,5 @@
 //! What a model is made of: the `[model]` table of a variant.
 
-use crate::env::ObsKind;
 use serde::{Deserialize, Serialize};
 
 /// How one step's (P, F, F) observation becomes a token.
@@ -31,9 +30,15 @@ pub struct ModelConfig {
     /// Observation window (F).
     #[serde(default = "default_obs_size")]
     pub obs_size: usize,
-    /// The paper's four planes, or those and the four shortest-path heuristic planes.
-    #[serde(default, skip_serializing_if = "is_paper")]
-    pub observation: ObsKind,
+    /// Planes per step: the paper's four, or those and the four shortest-path heuristic
+    /// planes (a variant names them `observation = "paper"` or `"heuristic"`).
+    #[serde(
+        rename = "observation",
+        default = "default_planes",
+        with = "plane_names",
+        skip_serializing_if = "is_paper"
+    )]
+    pub planes: usize,
     /// Timesteps with their own embedding; later steps share the last one.
     #[serde(default = "default_max_timestep")]
     pub max_timestep: usize,
@@ -44,8 +49,40 @@ pub struct ModelConfig {
     pub rtg_scale: f64,
 }
 
-fn is_paper(kind: &ObsKind) -> bool {
-    *kind == ObsKind::Paper
+/// The paper's planes per step (agents, own goal, other goals, obstacles).
+pub const PAPER_PLANES: usize = 4;
+/// With the four heuristic planes.
+pub const HEURISTIC_PLANES: usize = 8;
+
+fn is_paper(planes: &usize) -> bool {
+    *planes == PAPER_PLANES
+}
+fn default_planes() -> usize {
+    PAPER_PLANES
+}
+
+/// A variant's names for its plane counts.
+mod plane_names {
+    use super::{HEURISTIC_PLANES, PAPER_PLANES};
+    use serde::{Deserialize, Deserializer, Serializer, de::Error};
+
+    pub fn serialize<S: Serializer>(planes: &usize, s: S) -> Result<S::Ok, S::Error> {
+        match *planes {
+            PAPER_PLANES => s.serialize_str("paper"),
+            HEURISTIC_PLANES => s.serialize_str("heuristic"),
+            n => s.serialize_u64(n as u64),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+        match String::deserialize(d)?.as_str() {
+            "paper" => Ok(PAPER_PLANES),
+            "heuristic" => Ok(HEURISTIC_PLANES),
+            other => Err(D::Error::custom(format!(
+                "unknown observation `{other}` (paper, heuristic)"
+            ))),
+        }
+    }
 }
 fn default_encoder() -> Encoder {
     Encoder::Conv
@@ -82,7 +119,7 @@ impl Default for ModelConfig {
             heads: default_heads(),
             context: default_context(),
             obs_size: default_obs_size(),
-            observation: ObsKind::Paper,
+            planes: PAPER_PLANES,
             max_timestep: default_max_timestep(),
             dropout: 0.0,
             rtg_scale: default_rtg_scale(),

@@ -26,7 +26,7 @@ pub struct ObsEncoder {
 
 impl ObsEncoder {
     pub fn new(config: &ModelConfig, device: &Device) -> ObsEncoder {
-        let (f, planes) = (config.obs_size, config.observation.planes());
+        let (f, planes) = (config.obs_size, config.planes);
         match config.encoder {
             Encoder::Conv => {
                 let reduced = (f - 1) / 2 + 1;
@@ -513,11 +513,7 @@ mod tests {
     fn input(c: &ModelConfig, seed: u64, device: &Device) -> Input {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let (b, k, n) = (
-            3,
-            c.context,
-            c.observation.planes() * c.obs_size * c.obs_size,
-        );
+        let (b, k, n) = (3, c.context, c.planes * c.obs_size * c.obs_size);
         let obs: Vec<f32> = (0..b * k * n)
             .map(|_| f32::from(rng.random_bool(0.3)))
             .collect();

@@ -404,7 +404,7 @@ impl Data {
             context: Some(v.model.context),
             scheme: v.reward,
             split,
-            observation: v.model.observation,
+            observation: v.observation(),
         };
         let validation = v.validation;
         let train = TrajectoryStore::open(&opts.db, read(Split::Train { validation }))?;

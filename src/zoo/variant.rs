@@ -1,7 +1,7 @@
 //! Variants (`zoo/variants/NAME.toml`): everything that makes one trained model differ
 //! from another — encoder, reward scheme, context, size, optimiser, schedule, seed.
 
-use crate::env::RewardScheme;
+use crate::env::{ObsKind, RewardScheme};
 use crate::model::ModelConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -131,6 +131,11 @@ fn default_checkpoint_every() -> usize {
 }
 
 impl Variant {
+    /// What its agents observe: the paper's planes, or those and the heuristic ones.
+    pub fn observation(&self) -> ObsKind {
+        ObsKind::of_planes(self.model.planes).unwrap_or_default()
+    }
+
     /// Reads `DIR/NAME.toml`, or the file itself when `name` is a path to one.
     pub fn find(dir: &Path, name: &str) -> Result<Variant, VariantError> {
         let path = if name.ends_with(".toml") {
@@ -179,6 +184,9 @@ impl Variant {
 
     pub fn check(&self) -> Result<(), String> {
         self.model.check()?;
+        if ObsKind::of_planes(self.model.planes).is_none() {
+            return Err(format!("no observation has {} planes", self.model.planes));
+        }
         let o = &self.optim;
         let lr_ok = o.lr > 0.0 && o.lr.is_finite() && (0.0..=1.0).contains(&o.min_lr_ratio);
         if !lr_ok || o.weight_decay < 0.0 || o.grad_clip <= 0.0 {
@@ -207,6 +215,15 @@ impl Variant {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The model's plane counts are the simulator's kinds of observation.
+    #[test]
+    fn the_models_plane_counts_are_the_simulators_observations() {
+        use crate::model::{HEURISTIC_PLANES, PAPER_PLANES};
+        assert_eq!(ObsKind::Paper.planes(), PAPER_PLANES);
+        assert_eq!(ObsKind::Heuristic.planes(), HEURISTIC_PLANES);
+        assert_eq!(ObsKind::of_planes(7), None);
+    }
 
     #[test]
     fn the_schedule_warms_up_then_decays_to_its_floor() {

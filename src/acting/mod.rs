@@ -3,25 +3,16 @@
 //! and the run store keeps and `--resume` reads back (JSON), with no hand mapping
 //! between them. A new lever is a file with its options (an `Args` + serde struct that
 //! implements [`LeverOptions`]) and its rule (a [`Lever`]), and one line in the
-//! `levers!` list below: the list gives the flags, the stored field and the order in
-//! which the rollout calls the rules.
+//! `levers!` list below (its module and its options' type): the list declares the
+//! module and gives the flags, the stored field and the order in which the rollout
+//! calls the rules.
 
-mod back_off;
-mod detour;
-mod history;
 mod legacy;
 pub mod lever;
-mod masks;
 mod overrides;
 pub mod pick;
 mod preset;
-mod sample;
-pub mod shield;
-mod takeover;
-mod target;
-mod unstick;
 pub mod value;
-mod yielding;
 
 pub use back_off::BackOffOptions;
 pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, Detour, DetourOptions, Resting};
@@ -65,7 +56,10 @@ pub trait LeverOptions: Clone + Default {
 
 /// The acting options: one field per lever, in the order the rollout applies them.
 macro_rules! levers {
-    ($($field:ident: $options:ty,)*) => {
+    ($($field:ident: $options:ident,)*) => {
+        // Each lever is the module of its name (`src/acting/NAME.rs` or `NAME/mod.rs`).
+        $( pub mod $field; )*
+
         /// How the agents act: each lever's options, and the seed they draw from.
         /// Missing values (in a preset, a stored run) are the paper's.
         #[derive(Debug, Clone, PartialEq, Default, clap::Args, serde::Serialize, serde::Deserialize)]
@@ -73,7 +67,7 @@ macro_rules! levers {
         pub struct Acting {
             $(
                 #[command(flatten)]
-                pub $field: $options,
+                pub $field: $field::$options,
             )*
             /// Seed of every lever that draws (episode i uses seed + i) [paper: 0].
             #[arg(long, required = false)]

@@ -21,15 +21,16 @@ fn json(out: &[u8]) -> Value {
 }
 
 fn eval(data: &Path, args: &[&str]) -> Value {
-    let out = dtzoo(data)
-        .args(["eval", "--model", "small", "--acting", "paper", "--json"])
-        .args(args)
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    json(&out)
+    succeeds(
+        dtzoo(data)
+            .args(["eval", "--model", "small", "--acting", "paper", "--json"])
+            .args(args),
+    )
+}
+
+/// What a command that must succeed prints, as JSON.
+fn succeeds(cmd: &mut Command) -> Value {
+    json(&cmd.assert().success().get_output().stdout)
 }
 
 /// What must repeat: everything but the run's id and wall time.
@@ -730,24 +731,16 @@ fn actions(data: &Path, run: &Value) -> Vec<Vec<u8>> {
 fn a_model_plays_its_cards_preset_unless_told_otherwise() {
     let data = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {
-        let out = dtzoo(data.path())
-            .args([
-                "eval",
-                "--model",
-                "small",
-                "--suite",
-                "random-10",
-                "--limit",
-                "12",
-            ])
-            .args(args)
-            .arg("--json")
-            .assert()
-            .success()
-            .get_output()
-            .stdout
-            .clone();
-        json(&out)
+        let eval = [
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-10",
+            "--limit",
+            "12",
+        ];
+        succeeds(dtzoo(data.path()).args(eval).args(args).arg("--json"))
     };
     let card = run(&[]);
     assert_eq!(card["options"]["preset"], "decentralised");
@@ -790,14 +783,9 @@ fn a_model_plays_its_cards_preset_unless_told_otherwise() {
         changed["options"]["overrides"],
         json!(["--mask-walls false", "--yield-after off"])
     );
-    let out = dtzoo(data.path())
-        .args(["compare", &changed["run"].to_string(), "--json"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let label = json(&out)["columns"][0]["label"]
+    let compared =
+        succeeds(dtzoo(data.path()).args(["compare", &changed["run"].to_string(), "--json"]));
+    let label = compared["columns"][0]["label"]
         .as_str()
         .unwrap()
         .to_string();
@@ -850,15 +838,8 @@ fn the_agents_play_as_pinned() {
     }
     let suite = suite.to_str().unwrap();
     let play = |model: &str, args: &[&str]| {
-        let out = dtzoo(data.path())
-            .args(["eval", "--model", model, "--suite", suite, "--json"])
-            .args(args)
-            .assert()
-            .success()
-            .get_output()
-            .stdout
-            .clone();
-        let run = json(&out);
+        let eval = ["eval", "--model", model, "--suite", suite, "--json"];
+        let run = succeeds(dtzoo(data.path()).args(eval).args(args));
         let digests: Vec<String> = actions(data.path(), &run["run"])
             .iter()
             .map(|a| format!("{:x}", Sha256::digest(a))[..10].to_string())

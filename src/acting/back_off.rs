@@ -1,7 +1,7 @@
 //! Lever: an agent whose most likely move keeps leading into another agent backs off
 //! (`--back-off-after`).
 
-use super::lever::{Lever, Turn};
+use super::lever::{Lever, Streak, Turn};
 use super::pick::aside;
 use super::value::After;
 use super::{Acting, LeverOptions};
@@ -22,13 +22,12 @@ pub struct BackOffOptions {
     pub back_off_after: After,
 }
 
-/// The rule: per agent, the steps in a row its most likely move has led into another
-/// agent; after `after` of them it backs off with probability ½ (a move sampled at
+/// The rule: an agent whose most likely move has led into another agent for
+/// `back_off_after` steps in a row backs off with probability ½ (a move sampled at
 /// `aside`): a head-on in a corridor ends when one of the two gives way.
 pub struct BackingOff {
-    after: u32,
+    blocked: Streak,
     aside: f32,
-    blocked: Vec<u32>,
 }
 
 impl LeverOptions for BackOffOptions {
@@ -41,33 +40,26 @@ impl LeverOptions for BackOffOptions {
     }
 
     fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let (agents, aside) = (instance.agents(), acting.unstick.unstick_temperature);
-
         let after = self.back_off_after.get()?;
         Some(Box::new(BackingOff {
-            after,
-            aside,
-            blocked: vec![0; agents],
+            blocked: Streak::new(after, instance.agents()),
+            aside: acting.unstick.unstick_temperature,
         }))
     }
 }
 
 impl Lever for BackingOff {
     fn observe(&mut self, turn: &Turn<'_>) {
-        let b = &mut self.blocked[turn.agent];
-        *b = if turn.pick.is_blocked(turn.logits, &turn.view) {
-            *b + 1
-        } else {
-            0
-        };
+        let blocked = turn.pick.is_blocked(turn.logits, &turn.view);
+        self.blocked.track(turn.agent, blocked);
     }
 
     fn decide(&mut self, turn: &mut Turn<'_>) -> Option<Action> {
-        let b = &mut self.blocked[turn.agent];
-        if *b < self.after || !turn.rng.random::<bool>() {
+        // The coin is drawn only once the streak is long enough.
+        if !self.blocked.reached(turn.agent) || !turn.rng.random::<bool>() {
             return None;
         }
-        *b = 0;
+        self.blocked.reset(turn.agent);
         Some(aside(turn.logits, &turn.view, self.aside, turn.rng))
     }
 }

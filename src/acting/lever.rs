@@ -35,6 +35,39 @@ impl Fields {
     }
 }
 
+/// Per agent, the steps in a row something has held (crowded, blocked); a rule acts
+/// once it has held `after` steps.
+#[derive(Debug, Clone)]
+pub struct Streak {
+    after: u32,
+    counts: Vec<u32>,
+}
+
+impl Streak {
+    pub fn new(after: u32, agents: usize) -> Streak {
+        Streak {
+            after,
+            counts: vec![0; agents],
+        }
+    }
+
+    /// One more step of agent `i`'s streak where `holds`, else it starts again.
+    pub fn track(&mut self, i: usize, holds: bool) {
+        let c = &mut self.counts[i];
+        *c = if holds { *c + 1 } else { 0 };
+    }
+
+    /// Whether agent `i`'s streak is long enough to act on.
+    pub fn reached(&self, i: usize) -> bool {
+        self.counts[i] >= self.after
+    }
+
+    /// Agent `i` acted: its streak starts again.
+    pub fn reset(&mut self, i: usize) {
+        self.counts[i] = 0;
+    }
+}
+
 /// An episode at a step, as every lever may read it.
 #[derive(Debug, Clone, Copy)]
 pub struct Scene<'a> {

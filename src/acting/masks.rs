@@ -20,8 +20,7 @@ pub struct MaskOptions {
 pub struct MaskWalls;
 
 impl LeverOptions for MaskOptions {
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = (acting, instance);
+    fn lever(&self, _: &Acting, _: &Instance) -> Option<Box<dyn Lever>> {
 
         self.mask_walls
             .then(|| Box::new(MaskWalls) as Box<dyn Lever>)

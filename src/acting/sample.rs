@@ -48,8 +48,7 @@ impl LeverOptions for SampleOptions {
         if self.sample { *self } else { Self::default() }
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = (acting, instance);
+    fn lever(&self, _: &Acting, _: &Instance) -> Option<Box<dyn Lever>> {
 
         self.sample
             .then(|| Box::new(Sampling(self.temperature)) as Box<dyn Lever>)

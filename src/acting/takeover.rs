@@ -160,8 +160,7 @@ impl LeverOptions for TakeoverOptions {
         }
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = acting;
+    fn lever(&self, _: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
 
         if self.llm == Llm::None {
             return None;

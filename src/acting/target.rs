@@ -119,8 +119,7 @@ impl LeverOptions for TargetOptions {
         Ok(())
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = (acting, instance);
+    fn lever(&self, _: &Acting, _: &Instance) -> Option<Box<dyn Lever>> {
 
         Some(Box::new(Aiming {
             target: self.target,

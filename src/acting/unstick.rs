@@ -47,8 +47,7 @@ impl LeverOptions for UnstickOptions {
         self.unstick_after.is_on()
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = (acting, instance);
+    fn lever(&self, _: &Acting, _: &Instance) -> Option<Box<dyn Lever>> {
 
         let after = self.unstick_after.get()?;
         Some(Box::new(Unstick {

@@ -1,7 +1,7 @@
 //! Lever: an agent resting on its goal beside an agent that is off its own steps aside
 //! (`--yield-after`).
 
-use super::lever::{Lever, Turn};
+use super::lever::{Lever, Streak, Turn};
 use super::pick::{aside, is_crowded};
 use super::value::After;
 use super::{Acting, LeverOptions};
@@ -20,12 +20,11 @@ pub struct YieldOptions {
     pub yield_after: After,
 }
 
-/// The rule: per agent, the steps in a row it has been crowded on its goal; after
-/// `after` of them it steps aside (a move sampled at `aside`).
+/// The rule: an agent crowded on its goal for `yield_after` steps in a row steps aside
+/// (a move sampled at `aside`).
 pub struct Yielding {
-    after: u32,
+    crowded: Streak,
     aside: f32,
-    crowded: Vec<u32>,
 }
 
 impl LeverOptions for YieldOptions {
@@ -38,29 +37,24 @@ impl LeverOptions for YieldOptions {
     }
 
     fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let (agents, aside) = (instance.agents(), acting.unstick.unstick_temperature);
-
         let after = self.yield_after.get()?;
         Some(Box::new(Yielding {
-            after,
-            aside,
-            crowded: vec![0; agents],
+            crowded: Streak::new(after, instance.agents()),
+            aside: acting.unstick.unstick_temperature,
         }))
     }
 }
 
 impl Lever for Yielding {
     fn observe(&mut self, turn: &Turn<'_>) {
-        let c = &mut self.crowded[turn.agent];
-        *c = if is_crowded(&turn.view) { *c + 1 } else { 0 };
+        self.crowded.track(turn.agent, is_crowded(&turn.view));
     }
 
     fn decide(&mut self, turn: &mut Turn<'_>) -> Option<Action> {
-        let c = &mut self.crowded[turn.agent];
-        if *c < self.after {
+        if !self.crowded.reached(turn.agent) {
             return None;
         }
-        *c = 0;
+        self.crowded.reset(turn.agent);
         Some(aside(turn.logits, &turn.view, self.aside, turn.rng))
     }
 }

@@ -10,8 +10,8 @@ use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer};
 use crate::runs::Tally;
 use crate::runs::{NewRun, RunInfo, RunStore};
 use crate::train::Backend;
-use crate::zoo::Registry;
 use crate::zoo::checkpoint;
+use crate::zoo::{Entry, Registry};
 use anyhow::anyhow;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -53,12 +53,7 @@ impl ActingArgs {
     /// How `model` acts: its preset (`--acting`, else its card's recommended one) with
     /// the flags given over it.
     pub(crate) fn run_options(&self, model: &str, data_dir: &Path) -> Result<RunOptions, Failure> {
-        let entry = if Path::new(model).join(checkpoint::CARD_FILE).is_file() {
-            None
-        } else {
-            let registry = Registry::open(&self.zoo, data_dir).map_err(input)?;
-            Some(registry.get(model).map_err(input)?.clone())
-        };
+        let entry = self.zoo_entry(model, data_dir)?;
         let name = match (&self.acting, &entry) {
             (Some(name), _) => name.clone(),
             (None, Some(e)) => e.default_preset().to_string(),
@@ -76,6 +71,15 @@ impl ActingArgs {
         let acting = self.flags.over(&preset.options).map_err(input)?;
         acting.check().map_err(|e| input(anyhow!(e)))?;
         Ok(RunOptions::new(&name, &preset.options, &acting, self.limit))
+    }
+
+    /// `model`'s zoo entry; none where it names a checkpoint folder.
+    fn zoo_entry(&self, model: &str, data_dir: &Path) -> Result<Option<Entry>, Failure> {
+        if Path::new(model).join(checkpoint::CARD_FILE).is_file() {
+            return Ok(None);
+        }
+        let registry = Registry::open(&self.zoo, data_dir).map_err(input)?;
+        Ok(Some(registry.get(model).map_err(input)?.clone()))
     }
 
     /// The acting flags given (refused with `--resume`, which plays the run's own).
@@ -235,12 +239,9 @@ pub(crate) fn evaluate_model(
     data_dir: &Path,
     quiet: bool,
 ) -> Result<i64, Failure> {
-    let path = Path::new(model_name);
-    let checkpoint_dir = if path.join(checkpoint::CARD_FILE).is_file() {
-        path.to_path_buf()
-    } else {
-        let registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
-        registry.get(model_name).map_err(input)?.path.clone()
+    let checkpoint_dir = match args.zoo_entry(model_name, data_dir)? {
+        Some(entry) => entry.path,
+        None => PathBuf::from(model_name),
     };
     let backend: Backend = args
         .backend

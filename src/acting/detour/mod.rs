@@ -75,8 +75,7 @@ impl LeverOptions for DetourOptions {
         }
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = acting;
+    fn lever(&self, _: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
 
         let after = self.detour_after.get()?;
         Some(Box::new(Detouring {

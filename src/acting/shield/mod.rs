@@ -170,8 +170,7 @@ impl LeverOptions for ShieldOptions {
         self.shield_ranking == Ranked::Distance
     }
 
-    fn lever(&self, acting: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
-        let _ = acting;
+    fn lever(&self, _: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {
 
         let Shield::Pibt { swap, away } = self.shield else {
             return None;

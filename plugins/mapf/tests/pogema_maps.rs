@@ -1,27 +1,17 @@
-//! POGEMA's benchmark maps (in ../shared, which the project may not ship) read as POGEMA
+//! POGEMA's benchmark maps (shipped in the repository's datasets/pogema) read as POGEMA
 //! reads them: 128 Random and 128 Mazes maps, every one a valid grid.
 
 use dtzoo_mapf::format::pogema;
 use std::path::PathBuf;
 
-fn shared() -> Option<PathBuf> {
-    let dir = std::env::var_os("DTZOO_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared"));
-    dir.join("benchmarks/pogema").is_dir().then_some(dir)
-}
-
 #[test]
 fn reads_the_pogema_benchmark_maps() {
-    let Some(dir) = shared() else {
-        eprintln!("skipped: no shared/benchmarks/pogema here (set DTZOO_SHARED)");
-        return;
-    };
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../datasets/pogema");
     for (file, prefix) in [
         ("random-maps.yaml", "validation-random-seed-"),
         ("mazes-maps.yaml", "validation-mazes-seed-"),
     ] {
-        let maps = pogema::read_maps(&dir.join("benchmarks/pogema").join(file)).unwrap();
+        let maps = pogema::read_maps(&dir.join(file)).unwrap();
         assert_eq!(maps.len(), 128, "{file}");
         assert!(maps.iter().all(|m| m.name.starts_with(prefix)), "{file}");
         assert!(

@@ -5,6 +5,7 @@ mod error;
 pub mod json;
 pub mod movingai;
 pub mod pogema;
+pub mod scenarios;
 
 pub use error::{FileError, FormatError};
 

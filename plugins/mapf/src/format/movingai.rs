@@ -11,6 +11,8 @@ use std::path::Path;
 /// One line of a `.scen` file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScenEntry {
+    /// Its line in the file (from 1), for errors.
+    pub line: usize,
     pub bucket: u32,
     pub map: String,
     pub width: u16,
@@ -99,50 +101,95 @@ pub fn map_to_string(grid: &Grid) -> String {
     out
 }
 
-/// Parses a `.scen` file (version 1).
+/// Parses a `.scen` file: a `version 1` line, then one line per agent.
 pub fn parse_scen(text: &str) -> Result<Vec<ScenEntry>, FormatError> {
-    let mut entries = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() || line.starts_with("version") {
-            continue;
-        }
-        let at = format!("line {}", n + 1);
-        let f: Vec<&str> = line.split_whitespace().collect();
-        if f.len() != 9 {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    match lines.next() {
+        Some((_, l))
+            if matches!(
+                l.split_whitespace().collect::<Vec<_>>()[..],
+                ["version", "1" | "1.0"]
+            ) => {}
+        Some((n, l)) => {
             return Err(FormatError::bad(
-                at,
-                format_args!("{} fields, a scenario line has 9", f.len()),
+                format_args!("line {}", n + 1),
+                format_args!("expected the header `version 1`, found {:?}", l.trim()),
             ));
         }
-        let num = |i: usize, what: &str| -> Result<u16, FormatError> {
-            f[i].parse().map_err(|_| {
-                FormatError::bad(
-                    &at,
-                    format_args!("{what} {:?} is not a cell coordinate", f[i]),
-                )
-            })
-        };
-        let bucket = f[0].parse().map_err(|_| {
-            FormatError::bad(&at, format_args!("bucket {:?} is not a number", f[0]))
-        })?;
-        let optimal_length = f[8].parse().map_err(|_| {
+        None => return Err(FormatError::bad("line 1", "empty: no `version 1` header")),
+    }
+    lines.map(|(n, l)| scen_line(n + 1, l.trim())).collect()
+}
+
+/// One agent's line: bucket, map, width, height, start x, start y, goal x, goal y,
+/// optimal length.
+fn scen_line(line: usize, text: &str) -> Result<ScenEntry, FormatError> {
+    let at = format!("line {line}");
+    let f: Vec<&str> = text.split_whitespace().collect();
+    if f.len() != 9 {
+        return Err(FormatError::bad(
+            at,
+            format_args!("{} fields, a scenario line has 9", f.len()),
+        ));
+    }
+    let num = |i: usize, what: &str| -> Result<u16, FormatError> {
+        f[i].parse().map_err(|_| {
             FormatError::bad(
                 &at,
-                format_args!("optimal length {:?} is not a number", f[8]),
+                format_args!("{what} {:?} is not a cell coordinate", f[i]),
             )
-        })?;
-        entries.push(ScenEntry {
-            bucket,
-            map: f[1].to_string(),
-            width: num(2, "width")?,
-            height: num(3, "height")?,
-            start: Pos::new(num(5, "start y")?, num(4, "start x")?),
-            goal: Pos::new(num(7, "goal y")?, num(6, "goal x")?),
-            optimal_length,
-        });
+        })
+    };
+    let bucket = f[0]
+        .parse()
+        .map_err(|_| FormatError::bad(&at, format_args!("bucket {:?} is not a number", f[0])))?;
+    let optimal_length = f[8].parse().map_err(|_| {
+        FormatError::bad(
+            &at,
+            format_args!("optimal length {:?} is not a number", f[8]),
+        )
+    })?;
+    Ok(ScenEntry {
+        line,
+        bucket,
+        map: f[1].to_string(),
+        width: num(2, "width")?,
+        height: num(3, "height")?,
+        start: Pos::new(num(5, "start y")?, num(4, "start x")?),
+        goal: Pos::new(num(7, "goal y")?, num(6, "goal x")?),
+        optimal_length,
+    })
+}
+
+/// Whether every line fits `grid`: its size, and free cells for start and goal.
+pub fn check_scen(grid: &Grid, entries: &[ScenEntry]) -> Result<(), FormatError> {
+    for e in entries {
+        let at = format!("line {}", e.line);
+        if e.width != grid.width() || e.height != grid.height() {
+            return Err(FormatError::bad(
+                at,
+                format_args!(
+                    "for a {}x{} map, the map is {}x{}",
+                    e.width,
+                    e.height,
+                    grid.width(),
+                    grid.height()
+                ),
+            ));
+        }
+        for (what, p) in [("start", e.start), ("goal", e.goal)] {
+            if !grid.is_free(p) {
+                return Err(FormatError::bad(
+                    &at,
+                    format_args!("the {what} (x {}, y {}) is an obstacle", p.col, p.row),
+                ));
+            }
+        }
     }
-    Ok(entries)
+    Ok(())
 }
 
 pub fn read_scen(path: &Path) -> Result<Vec<ScenEntry>, FileError> {
@@ -184,21 +231,7 @@ pub fn instance_from_scen(
             format_args!("{n} agents asked, {} lines", entries.len()),
         ));
     }
-    if let Some(e) = entries
-        .iter()
-        .find(|e| e.width != grid.width() || e.height != grid.height())
-    {
-        return Err(FormatError::bad(
-            "scenario",
-            format_args!(
-                "a line is for a {}x{} map, the map is {}x{}",
-                e.width,
-                e.height,
-                grid.width(),
-                grid.height()
-            ),
-        ));
-    }
+    check_scen(&grid, &entries[..n])?;
     let starts = entries[..n].iter().map(|e| e.start).collect();
     let goals = entries[..n].iter().map(|e| e.goal).collect();
     Ok(Instance::new(name, grid, starts, goals, max_steps)?)

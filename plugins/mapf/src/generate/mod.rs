@@ -1,11 +1,14 @@
 //! Map and instance generators, deterministic for a seed on every platform (ChaCha8).
 
 mod maze;
+pub mod numpy;
 mod placement;
+mod pogema;
 mod random;
 
 pub use maze::maze_grid;
 pub use placement::{PlacementError, place_agents};
+pub use pogema::pogema_placement;
 pub use random::random_grid;
 
 use crate::grid::Grid;

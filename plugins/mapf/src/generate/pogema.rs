@@ -1,0 +1,124 @@
+//! POGEMA 1.4's own placement of starts and goals on a given map for a seed (its
+//! `generate_positions_and_targets_fast`), so that POGEMA's benchmark instances can be
+//! made without POGEMA: the free cells in row order, shuffled by numpy's `default_rng`,
+//! then walked once. A cell becomes a start while its component has two unclaimed
+//! cells left; the next cell of that component in the walk is the goal of the most
+//! recent start still waiting there.
+
+use super::numpy::Pcg64;
+use super::placement::PlacementError;
+use crate::distance::Components;
+use crate::grid::Grid;
+use crate::pos::Pos;
+
+/// Starts and goals for `agents` agents on `grid`, exactly where POGEMA puts them with
+/// `GridConfig(map=…, num_agents=agents, seed=seed)`.
+pub fn pogema_placement(
+    grid: &Grid,
+    agents: usize,
+    seed: u64,
+) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
+    let components = Components::new(grid);
+    let mut unclaimed: Vec<usize> = (0..components.count() as u32)
+        .map(|c| components.size(c))
+        .collect();
+    let mut order: Vec<Pos> = grid.free_cells().collect();
+    Pcg64::from_seed(seed).shuffle(&mut order);
+
+    let mut waiting: Vec<Vec<usize>> = vec![Vec::new(); unclaimed.len()];
+    let mut starts = Vec::with_capacity(agents);
+    let mut goals: Vec<Option<Pos>> = vec![None; agents];
+    let mut done = 0;
+    for p in order {
+        let Some(c) = components.of(p).map(|c| c as usize) else {
+            continue;
+        };
+        if let Some(agent) = waiting[c].pop() {
+            goals[agent] = Some(p);
+            done += 1;
+            continue;
+        }
+        if starts.len() >= agents {
+            if done >= agents {
+                break;
+            }
+            continue;
+        }
+        if unclaimed[c] >= 2 {
+            unclaimed[c] -= 2;
+            waiting[c].push(starts.len());
+            starts.push(p);
+        }
+    }
+    let goals: Option<Vec<Pos>> = goals.into_iter().collect();
+    match goals {
+        Some(goals) if agents > 0 && starts.len() == agents => Ok((starts, goals)),
+        _ => Err(PlacementError::TooManyAgents {
+            agents,
+            placed: starts.len(),
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::distance::Components;
+
+    /// POGEMA 1.4 (`pogema_v0(GridConfig(map=…, num_agents=4, seed=s, …))`, then
+    /// `get_agents_xy` / `get_targets_xy` with `ignore_borders=True`) on this map.
+    const MAP: [&str; 5] = ["..#..", ".#...", "...#.", "#....", "..#.."];
+
+    #[test]
+    fn places_as_pogema_does() {
+        let grid = Grid::from_rows(&MAP).unwrap();
+        for (seed, starts, goals) in POGEMA {
+            let (s, g) = pogema_placement(&grid, 4, seed).unwrap();
+            let cells = |v: &[Pos]| v.iter().map(|p| (p.row, p.col)).collect::<Vec<_>>();
+            assert_eq!(cells(&s), starts, "starts, seed {seed}");
+            assert_eq!(cells(&g), goals, "goals, seed {seed}");
+        }
+    }
+
+    #[test]
+    fn starts_and_goals_are_distinct_and_connected() {
+        let grid = Grid::from_rows(&["...#....", ".#.#.##.", "...#....", "####.#.."]).unwrap();
+        let comps = Components::new(&grid);
+        for seed in 0..50 {
+            let (s, g) = pogema_placement(&grid, 6, seed).unwrap();
+            let mut all: Vec<Pos> = s.iter().chain(&g).copied().collect();
+            all.sort_unstable();
+            all.dedup();
+            assert_eq!(all.len(), 12, "seed {seed}");
+            assert!(s.iter().zip(&g).all(|(&a, &b)| comps.connected(a, b)));
+        }
+        assert!(matches!(
+            pogema_placement(&grid, 12, 0),
+            Err(PlacementError::TooManyAgents { agents: 12, .. })
+        ));
+    }
+
+    type Cells = [(u16, u16); 4];
+    const POGEMA: [(u64, Cells, Cells); 4] = [
+        (
+            0,
+            [(1, 0), (1, 3), (3, 2), (0, 4)],
+            [(4, 4), (0, 3), (4, 0), (2, 4)],
+        ),
+        (
+            1,
+            [(0, 1), (4, 3), (1, 4), (3, 1)],
+            [(2, 2), (4, 0), (2, 4), (4, 1)],
+        ),
+        (
+            7,
+            [(0, 4), (3, 1), (3, 3), (2, 2)],
+            [(2, 0), (3, 2), (4, 0), (3, 4)],
+        ),
+        (
+            42,
+            [(3, 4), (3, 3), (3, 1), (1, 3)],
+            [(2, 1), (1, 4), (2, 2), (4, 4)],
+        ),
+    ];
+}

@@ -17,6 +17,7 @@ pub mod llm;
 pub mod mine;
 pub mod model;
 pub mod runs;
+pub mod shipped;
 pub mod sqlite;
 pub mod store;
 pub mod toml_error;

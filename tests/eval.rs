@@ -237,11 +237,15 @@ fn a_run_is_stored_reproducible_and_reported() {
         .code(2)
         .stderr(predicate::str::contains("unknown suite"));
     dtzoo(data.path())
-        .env_remove("DTZOO_POGEMA")
-        .args(["eval", "--model", "small", "--suite", "pogema-random"])
+        .args(["eval", "--model", "small", "--suite", "pogema-random:a9"])
         .assert()
         .code(2)
-        .stderr(predicate::str::contains("pogema_export.py"));
+        .stderr(predicate::str::contains("[8, 16, 24, 32, 48, 64] agents"));
+    dtzoo(data.path())
+        .args(["eval", "--model", "small", "--suite", "pogema-random:0"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("a part is `N` (maps)"));
     // The message names the bad value, or for a rule that fires after 0 steps (for every
     // agent at every step) the flag.
     for (flag, bad, named) in [

@@ -7,6 +7,7 @@ use super::eval::{ActingArgs, evaluate_model, report_of, run_store, stored_optio
 use super::{Failure, Output, input, output};
 use crate::eval::plot;
 use crate::eval::report::{self, Column};
+use crate::eval::suite::SuiteSpec;
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
@@ -23,7 +24,7 @@ pub struct CompareArgs {
     variants: Vec<String>,
     /// The suite for --variants.
     #[arg(long)]
-    suite: Option<String>,
+    suite: Option<SuiteSpec>,
     /// More published rows for POGEMA suites, beside the shipped ones (LaCAM, SCRIMP,
     /// DCC, MAMBA): a CSV of suite,algorithm,num_agents,maps,CSR,SoC,makespan.
     #[arg(long, env = "DTZOO_BASELINES", hide_env_values = true)]
@@ -67,13 +68,16 @@ fn model_of(registry: &Registry, variant: &str) -> Result<String, Failure> {
 pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     let mut ids = args.runs.clone();
     if !args.variants.is_empty() {
-        let suite = args.suite.clone().unwrap_or_default();
-        let registry = Registry::open(&args.acting.zoo, data_dir).map_err(input)?;
+        let suite = args
+            .suite
+            .clone()
+            .ok_or_else(|| input(anyhow!("give --suite")))?;
+        let registry = Registry::open(&args.acting.zoo.dir(data_dir)?, data_dir).map_err(input)?;
         for v in &args.variants {
             let model = model_of(&registry, v)?;
             let options = args.acting.run_options(&model, data_dir)?;
             let found = run_store(data_dir)?
-                .latest(&model, &suite, &options.to_json())
+                .latest(&model, &suite.to_string(), &options.to_json())
                 .map_err(input)?;
             let id = match found {
                 Some(id) => id,

@@ -1,9 +1,11 @@
 //! `dtzoo eval`: a zoo model's agents on a suite, every episode into the run store.
 
+use super::zoo::ZooFolder;
 use super::{Failure, Output, input, output};
 use crate::acting::{Acting, Llm, Overrides, PAPER, Preset, RunOptions, TakeoverOptions};
+use crate::eval::evaluate;
 use crate::eval::report::{self, Row};
-use crate::eval::{evaluate, suite};
+use crate::eval::suite::{self, SuiteSpec};
 use crate::llm::cache::ResponseCache;
 use crate::llm::prompt::Prompts;
 use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer};
@@ -37,16 +39,11 @@ pub struct ActingArgs {
     /// At most this many instances of the suite (in order; 0: all).
     #[arg(long, default_value_t = 0)]
     limit: usize,
-    /// The folder holding POGEMA's benchmark instances, `random/` and `mazes/` (for
-    /// `pogema-random`, `pogema-mazes`).
-    #[arg(long, env = "DTZOO_POGEMA", hide_env_values = true)]
-    pub(crate) pogema: Option<PathBuf>,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
     backend: String,
-    /// The repository's zoo folder.
-    #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
-    pub(crate) zoo: PathBuf,
+    #[command(flatten)]
+    pub(crate) zoo: ZooFolder,
 }
 
 impl ActingArgs {
@@ -78,7 +75,7 @@ impl ActingArgs {
         if Path::new(model).join(checkpoint::CARD_FILE).is_file() {
             return Ok(None);
         }
-        let registry = Registry::open(&self.zoo, data_dir).map_err(input)?;
+        let registry = Registry::open(&self.zoo.dir(data_dir)?, data_dir).map_err(input)?;
         Ok(Some(registry.get(model).map_err(input)?.clone()))
     }
 
@@ -139,11 +136,12 @@ pub struct EvalArgs {
     /// A model of the zoo (`dtzoo zoo list`), or a checkpoint folder (RUN/best, ...).
     #[arg(long, required_unless_present = "resume")]
     model: Option<String>,
-    /// A folder of instance files (*.json), or a built-in: random-N, maze-N (N×N maps,
-    /// 4 to 32 agents), dynamic (the paper's goal changes), pogema-random, pogema-mazes
-    /// (with --pogema).
-    #[arg(long, required_unless_present = "resume")]
-    suite: Option<String>,
+    /// A built-in: pogema-random, pogema-mazes (POGEMA's benchmark), dynamic (the
+    /// paper's goal changes), random-N, maze-N (N×N maps, 4 to 32 agents); or a folder
+    /// of instance files (*.json) or MovingAI maps and scenarios (*.map, *.scen). `:N`
+    /// keeps N maps per combination, `:aN,M` these agent counts (pogema-random:a32).
+    #[arg(long, required_unless_present = "resume", value_name = "SUITE")]
+    suite: Option<SuiteSpec>,
     /// Continue an interrupted run: its model, suite and options, the missing episodes.
     #[arg(long, conflicts_with_all = ["model", "suite"])]
     resume: Option<i64>,
@@ -232,7 +230,7 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
 /// options they are), storing every episode; returns the run's id.
 pub(crate) fn evaluate_model(
     model_name: &str,
-    suite_name: &str,
+    suite_spec: &SuiteSpec,
     options: &RunOptions,
     resume: Option<i64>,
     args: &ActingArgs,
@@ -249,7 +247,7 @@ pub(crate) fn evaluate_model(
         .map_err(|e: String| input(anyhow!(e)))?;
     let device = backend.device().map_err(|e| input(anyhow!(e)))?;
     let (model, card) = checkpoint::load(&checkpoint_dir, None, &device).map_err(input)?;
-    let mut suite = suite::resolve(suite_name, args.pogema.as_deref()).map_err(input)?;
+    let mut suite = suite::resolve(suite_spec).map_err(input)?;
     if options.limit > 0 {
         suite.instances.truncate(options.limit);
     }
@@ -269,7 +267,7 @@ pub(crate) fn evaluate_model(
                     model: model_name,
                     checkpoint: &checkpoint_dir.display().to_string(),
                     variant: &card.variant.name,
-                    suite: suite_name,
+                    suite: &suite.name,
                     pogema: suite.pogema.as_deref(),
                     options: &options.to_json(),
                     episodes: suite.instances.len(),
@@ -289,7 +287,7 @@ pub(crate) fn evaluate_model(
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(format!("run {run}: {model_name} on {suite_name}"));
+    bar.set_prefix(format!("run {run}: {model_name} on {suite_spec}"));
     let started = std::time::Instant::now();
     let config = card.variant.model.clone();
     let instances = suite.instances.clone();
@@ -405,12 +403,20 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
             }
             let info = run_store(data_dir)?.run(id).map_err(input)?;
             let options = stored_options(&info)?;
-            (info.model, info.suite, options)
+            let suite: SuiteSpec = info
+                .suite
+                .parse()
+                .map_err(|e: String| input(anyhow!("run {id}: {e}")))?;
+            (info.model, suite, options)
         }
         None => {
             let model = args.model.clone().unwrap_or_default();
             let options = args.acting.run_options(&model, data_dir)?;
-            (model, args.suite.clone().unwrap_or_default(), options)
+            let suite = args
+                .suite
+                .clone()
+                .ok_or_else(|| input(anyhow!("give --suite")))?;
+            (model, suite, options)
         }
     };
     let id = evaluate_model(

@@ -10,6 +10,7 @@ mod mine;
 mod quickstart;
 mod runs;
 mod store;
+mod suite;
 mod train;
 mod zoo;
 
@@ -56,6 +57,9 @@ pub enum Command {
     /// A zoo model's agents on a suite: every episode into the run store, CSR, ISR, SoC,
     /// makespan, CR by agent count.
     Eval(eval::EvalArgs),
+    /// Suites as files: `dtzoo suite export pogema-random --out DIR`.
+    #[command(subcommand)]
+    Suite(suite::SuiteCommand),
     /// Runs side by side (with POGEMA's published baselines and plots); --variants A,B
     /// evaluates what is missing.
     Compare(compare::CompareArgs),
@@ -162,6 +166,7 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
         Command::Zoo(args) => zoo::run(args, &cli.data_dir),
         Command::Eval(args) => eval::run(args, &cli.data_dir),
         Command::Compare(args) => compare::run(args, &cli.data_dir),
+        Command::Suite(cmd) => suite::run(cmd),
         Command::Runs(args) => runs::list(args, &cli.data_dir),
         Command::Render(args) => runs::render(args, &cli.data_dir),
         Command::Mine(args) => mine::run(args, &cli.data_dir),

@@ -3,22 +3,19 @@
 //! `tiny` variant, evaluate it and the shipped model (its card's presets: the paper's
 //! agents, the recommended one, and shielded) on a built-in suite, compare.
 
+use super::zoo::ZooFolder;
 use super::{Cli, Failure, Output, input, run as run_command};
 use anyhow::anyhow;
 use clap::{Args, Parser};
-use std::path::{Path, PathBuf};
-
-/// The recipe, should `datasets/` not be at hand (the quickstart run elsewhere).
-const TINY_RECIPE: &str = include_str!("../../datasets/tiny.toml");
+use std::path::Path;
 
 #[derive(Debug, Args)]
 pub struct QuickstartArgs {
     /// The suite both models play.
     #[arg(long, default_value = "random-10")]
     suite: String,
-    /// The repository's zoo folder (the `tiny` variant, the shipped model).
-    #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
-    zoo: PathBuf,
+    #[command(flatten)]
+    zoo: ZooFolder,
     /// Print one JSON document (the comparison's).
     #[arg(long)]
     json: bool,
@@ -47,23 +44,20 @@ fn run_id(out: &Output) -> Result<String, Failure> {
 
 pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
     let started = std::time::Instant::now();
-    let recipe = if Path::new("datasets/tiny.toml").is_file() {
-        PathBuf::from("datasets/tiny.toml")
-    } else {
-        let p = data_dir.join("quickstart").join("tiny.toml");
-        std::fs::create_dir_all(data_dir.join("quickstart"))
-            .and_then(|_| std::fs::write(&p, TINY_RECIPE))
-            .map_err(|e| Failure::Work(anyhow!("{}: {e}", p.display())))?;
-        p
+    // The zoo folder only where one was given: the children read the shipped one too.
+    let zoo: Vec<String> = match args.zoo.given() {
+        Some(dir) => vec!["--zoo".into(), dir.to_string_lossy().into_owned()],
+        None => Vec::new(),
     };
-    let zoo = args.zoo.to_string_lossy().to_string();
-    let recipe = recipe.to_string_lossy().to_string();
+    let zoo: Vec<&str> = zoo.iter().map(String::as_str).collect();
+    // The shipped recipe, from any folder (collect falls back to it).
+    let recipe = "datasets/tiny.toml";
     let db = data_dir.join("stores").join("tiny.db");
     let db = db.to_string_lossy().to_string();
     let collected = step(
         data_dir,
         &[
-            "collect", "--recipe", &recipe, "--expert", "lacam", "--db", &db,
+            "collect", "--recipe", recipe, "--expert", "lacam", "--db", &db,
         ],
     )?;
     eprintln!("{collected}");
@@ -78,9 +72,10 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
             "--name",
             "quickstart-tiny",
             "--force",
-            "--zoo",
-            &zoo,
-        ],
+        ]
+        .into_iter()
+        .chain(zoo.iter().copied())
+        .collect::<Vec<_>>(),
     )?;
     eprintln!("{trained}");
     let mut runs = Vec::new();
@@ -92,22 +87,14 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
         ("small", &[][..]),
         ("small", &["--acting", "shielded"][..]),
     ] {
-        let mut eval = vec![
-            "eval",
-            "--model",
-            model,
-            "--suite",
-            &args.suite,
-            "--zoo",
-            &zoo,
-            "--json",
-        ];
+        let mut eval = vec!["eval", "--model", model, "--suite", &args.suite, "--json"];
+        eval.extend_from_slice(&zoo);
         eval.extend_from_slice(acting);
         runs.push(run_id(&step(data_dir, &eval)?)?);
     }
     let mut compare = vec!["compare"];
     compare.extend(runs.iter().map(String::as_str));
-    compare.extend(["--zoo", &zoo]);
+    compare.extend_from_slice(&zoo);
     if args.json {
         compare.push("--json");
     }

@@ -10,7 +10,8 @@ use std::sync::Arc;
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    /// Recipe file (datasets/*.toml).
+    /// A recipe file, or a shipped recipe by name or path (paper, datasets/small.toml;
+    /// found from any folder).
     #[arg(
         long,
         required_unless_present = "from_run",
@@ -167,7 +168,9 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
     let Some(recipe_path) = &a.recipe else {
         return Err(input(anyhow!("give --recipe FILE or --from-run RUN")));
     };
-    let recipe = Recipe::read(recipe_path).map_err(input)?;
+    let recipe_path = crate::shipped::resolve(recipe_path, data_dir, "datasets", "toml")
+        .map_err(|e| Failure::Work(anyhow!("unpacking the shipped recipes: {e}")))?;
+    let recipe = Recipe::read(&recipe_path).map_err(input)?;
     let shard = a.shard.as_deref().map(parse_shard).transpose()?;
     let db =
         a.db.unwrap_or_else(|| data_dir.join("stores").join(format!("{}.db", recipe.name)));

@@ -1,5 +1,6 @@
 //! `dtzoo train`
 
+use super::zoo::ZooFolder;
 use super::{Failure, Output, input, output};
 use crate::train::{self, Backend, TrainError, TrainOptions};
 use crate::zoo::Registry;
@@ -47,8 +48,8 @@ pub struct TrainArgs {
     #[arg(long, value_name = "MODEL")]
     acting_from: Option<String>,
     /// Folder of variants.
-    #[arg(long, env = "DTZOO_ZOO", hide_env_values = true, default_value = "zoo")]
-    zoo: PathBuf,
+    #[command(flatten)]
+    zoo: ZooFolder,
     /// Print one JSON document: model, variant, steps, losses, samples/s, params, ...
     #[arg(long)]
     json: bool,
@@ -71,7 +72,13 @@ fn train_failure(e: TrainError) -> Failure {
 }
 
 pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let mut variant = Variant::find(&args.zoo.join("variants"), &args.variant).map_err(input)?;
+    // A variant file is read as it is; only a name needs the zoo's variants.
+    let mut variant = if args.variant.ends_with(".toml") {
+        Variant::read(Path::new(&args.variant))
+    } else {
+        Variant::find(&args.zoo.dir(data_dir)?.join("variants"), &args.variant)
+    }
+    .map_err(input)?;
     if let Some(steps) = args.steps {
         if steps == 0 {
             return Err(input(anyhow!("--steps must be positive")));
@@ -82,7 +89,7 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
         .backend
         .parse()
         .map_err(|e: String| input(anyhow!(e)))?;
-    let mut registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
+    let mut registry = Registry::open(&args.zoo.dir(data_dir)?, data_dir).map_err(input)?;
     // A variant that is also a shipped model's name (small) trains as NAME-trained.
     let name = args.name.clone().unwrap_or_else(|| {
         if registry.is_shipped(&variant.name) {

@@ -6,17 +6,47 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-#[derive(Debug, Args)]
-pub struct ZooArgs {
-    /// The repository's zoo folder (variants, shipped models, registry.toml).
+/// Where the shipped models and the variants are read from.
+#[derive(Debug, Clone, Args)]
+pub struct ZooFolder {
+    /// A zoo folder (registry.toml, model folders, variants/) to read in place of the
+    /// zoo that ships inside dtzoo; models trained here (DATA/zoo) are added either way.
     #[arg(
         long,
         global = true,
         env = "DTZOO_ZOO",
         hide_env_values = true,
-        default_value = "zoo"
+        value_name = "DIR"
     )]
-    zoo: PathBuf,
+    zoo: Option<PathBuf>,
+}
+
+impl ZooFolder {
+    /// The folder given, or the shipped zoo (unpacked into the data folder).
+    pub(crate) fn dir(&self, data_dir: &Path) -> Result<PathBuf, Failure> {
+        match &self.zoo {
+            Some(dir) => Ok(dir.clone()),
+            None => Ok(crate::shipped::root(data_dir)
+                .map_err(|e| {
+                    Failure::Work(anyhow::anyhow!(
+                        "unpacking the shipped zoo into {}: {e}",
+                        data_dir.display()
+                    ))
+                })?
+                .join("zoo")),
+        }
+    }
+
+    /// The folder as given (`None`: the shipped zoo), for a child command's argv.
+    pub(crate) fn given(&self) -> Option<&Path> {
+        self.zoo.as_deref()
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ZooArgs {
+    #[command(flatten)]
+    zoo: ZooFolder,
     #[command(subcommand)]
     command: ZooCommand,
 }
@@ -41,7 +71,7 @@ pub enum ZooCommand {
 }
 
 pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
-    let mut registry = Registry::open(&args.zoo, data_dir).map_err(input)?;
+    let mut registry = Registry::open(&args.zoo.dir(data_dir)?, data_dir).map_err(input)?;
     match args.command {
         ZooCommand::List { json } => {
             let entries = registry.entries();

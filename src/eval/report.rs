@@ -158,8 +158,10 @@ pub fn dynamic_table(rows: &[DynamicRow], markdown: bool) -> String {
         };
         lines.entry((r.size, r.agents)).or_default()[slot] = Some(r);
     }
+    // The episodes of each cell beside its rates: a rate from 12 episodes reads as one.
     let header = [
-        "size", "agents", "MS 1/4", "SR 1/4", "CR 1/4", "MS 1/2", "SR 1/2", "CR 1/2",
+        "size", "agents", "n 1/4", "MS 1/4", "SR 1/4", "CR 1/4", "n 1/2", "MS 1/2", "SR 1/2",
+        "CR 1/2",
     ];
     let body: Vec<Vec<String>> = lines
         .iter()
@@ -168,11 +170,12 @@ pub fn dynamic_table(rows: &[DynamicRow], markdown: bool) -> String {
             for c in cells {
                 match c {
                     Some(r) => {
+                        line.push(r.episodes.to_string());
                         line.push(format!("{:.1}", r.ms));
                         line.push(format!("{:.2}", r.sr));
                         line.push(r.cr.map_or("-".into(), |v| format!("{v:.3}")));
                     }
-                    None => line.extend(["-".into(), "-".into(), "-".into()]),
+                    None => line.extend(["0".into(), "-".into(), "-".into(), "-".into()]),
                 }
             }
             line

@@ -86,30 +86,41 @@ impl Prompts {
                     problem: e.to_string(),
                 })?;
         }
-        let mut examples = Vec::new();
+        // The folder's examples, else those that ship with dtzoo.
         let ex_dir = dir.join("examples");
+        let mut texts: Vec<(String, String)> = Vec::new();
         if ex_dir.is_dir() {
+            let file_error = |path: &Path, e: std::io::Error| PromptError::File {
+                path: path.display().to_string(),
+                problem: e.to_string(),
+            };
             let mut files: Vec<_> = std::fs::read_dir(&ex_dir)
-                .map_err(|e| PromptError::File {
-                    path: ex_dir.display().to_string(),
-                    problem: e.to_string(),
-                })?
+                .map_err(|e| file_error(&ex_dir, e))?
                 .flatten()
                 .map(|e| e.path())
                 .filter(|p| p.extension().is_some_and(|x| x == "json"))
                 .collect();
             files.sort();
             for f in files {
-                let text = std::fs::read_to_string(&f).map_err(|e| PromptError::File {
-                    path: f.display().to_string(),
-                    problem: e.to_string(),
-                })?;
-                examples.push(serde_json::from_str(&text).map_err(|e| PromptError::File {
-                    path: f.display().to_string(),
-                    problem: format!("not an example ({{kind, question, answer}}): {e}"),
-                })?);
+                let text = std::fs::read_to_string(&f).map_err(|e| file_error(&f, e))?;
+                texts.push((f.display().to_string(), text));
+            }
+        } else {
+            let shipped = crate::shipped::files_under("prompts/examples");
+            for (path, bytes) in shipped.filter(|(p, _)| p.ends_with(".json")) {
+                let text = String::from_utf8_lossy(bytes).into_owned();
+                texts.push((format!("(shipped) {path}"), text));
             }
         }
+        let examples = texts
+            .into_iter()
+            .map(|(path, text)| {
+                serde_json::from_str(&text).map_err(|e| PromptError::File {
+                    path,
+                    problem: format!("not an example ({{kind, question, answer}}): {e}"),
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(Prompts { env, examples })
     }
 

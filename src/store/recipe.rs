@@ -2,7 +2,7 @@
 //!
 //! ```toml
 //! name = "tiny"
-//! kind = "random"            # random | maze | folder | pogema
+//! kind = "random"            # random | maze | folder | pogema | movingai
 //! sizes = [8, 10]            # square maps; or width = 30, height = 20 (lists zip)
 //! densities = [0.1, 0.2]
 //! agents = [2, 4]
@@ -11,14 +11,24 @@
 //! # optional: max_steps, obs_size, context, time_limit, trim_after_arrival,
 //! #           max_agent_share, path (folder or maps.yaml, relative to the recipe)
 //! ```
+//!
+//! `movingai` reads a folder of MovingAI `.map` and `.scen` files (`path`): for each
+//! scenario (the first `maps_per_combo` of each map) and each count of `agents`, the
+//! scenario's first N agents, by the benchmark's protocol.
+//!
+//! ```toml
+//! ```
 
+use dtzoo_mapf::format::scenarios::{Scenario, read_scenarios};
 use dtzoo_mapf::format::{json, pogema};
 use dtzoo_mapf::generate::{self, GenSpec, MapKind};
 use dtzoo_mapf::hash::FastHasher;
 use dtzoo_mapf::{Grid, Instance};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -43,6 +53,8 @@ pub enum Kind {
     Folder,
     /// The maps of a POGEMA `maps.yaml` (`path`), with agents placed by dtzoo.
     Pogema,
+    /// MovingAI maps and scenarios (`path`, a folder): each scenario's first N agents.
+    Movingai,
 }
 
 /// One or several numbers: `width = 30` or `width = [30, 40]`.
@@ -212,9 +224,14 @@ impl Recipe {
             .as_ref()
             .map(|p| path.parent().unwrap_or(Path::new(".")).join(p));
         match (f.kind, &resolved) {
-            (Kind::Folder | Kind::Pogema, None) => return Err(bad(path, "this kind needs `path`")),
+            (Kind::Folder | Kind::Pogema | Kind::Movingai, None) => {
+                return Err(bad(path, "this kind needs `path`"));
+            }
             (Kind::Random | Kind::Maze, Some(_)) => {
-                return Err(bad(path, "`path` is for the folder and pogema kinds"));
+                return Err(bad(
+                    path,
+                    "`path` is for the folder, pogema and movingai kinds",
+                ));
             }
             _ => {}
         }
@@ -258,10 +275,9 @@ impl Recipe {
                             }
                             for m in 0..self.maps_per_combo {
                                 let key = format!("{}/{w}x{h}/d{d}/a{n}/{m}", self.kind_name());
-                                plan.specs.push(InstanceSpec {
-                                    seed: self.seed_of(&key),
+                                plan.specs.push(self.spec(
                                     key,
-                                    source: Source::Generated {
+                                    Source::Generated {
                                         kind: if self.kind == Kind::Maze {
                                             MapKind::Maze
                                         } else {
@@ -272,7 +288,7 @@ impl Recipe {
                                         density: d,
                                         agents: n,
                                     },
-                                });
+                                ));
                             }
                         }
                     }
@@ -296,11 +312,7 @@ impl Recipe {
                         .unwrap_or("?")
                         .to_string();
                     let key = format!("file/{name}");
-                    plan.specs.push(InstanceSpec {
-                        seed: self.seed_of(&key),
-                        key,
-                        source: Source::File(file),
-                    });
+                    plan.specs.push(self.spec(key, Source::File(file)));
                 }
             }
             Kind::Pogema => {
@@ -309,15 +321,41 @@ impl Recipe {
                 for map in maps.into_iter().take(self.maps_per_combo) {
                     for &n in &self.agents {
                         let key = format!("pogema/{}/a{n}", map.name);
-                        plan.specs.push(InstanceSpec {
-                            seed: self.seed_of(&key),
+                        plan.specs.push(self.spec(
                             key,
-                            source: Source::Map {
+                            Source::Map {
                                 name: map.name.clone(),
                                 grid: map.grid.clone(),
                                 agents: n,
                             },
-                        });
+                        ));
+                    }
+                }
+            }
+            Kind::Movingai => {
+                let dir = self.path.as_ref().expect("checked in parse");
+                let scenarios =
+                    read_scenarios(dir).map_err(|e| bad(&e.path, e.error.to_string()))?;
+                if scenarios.is_empty() {
+                    return Err(bad(dir, "no MovingAI scenarios (*.scen)"));
+                }
+                let mut per_map: BTreeMap<&Path, usize> = BTreeMap::new();
+                for s in &scenarios {
+                    let taken = per_map.entry(&s.map).or_default();
+                    *taken += 1;
+                    if *taken > self.maps_per_combo {
+                        continue;
+                    }
+                    let scenario = Arc::new(s.clone());
+                    for &n in &self.agents {
+                        let key = format!("movingai/{}/a{n}", s.name);
+                        plan.specs.push(self.spec(
+                            key,
+                            Source::Scenario {
+                                scenario: Arc::clone(&scenario),
+                                agents: n,
+                            },
+                        ));
                     }
                 }
             }
@@ -331,6 +369,16 @@ impl Recipe {
             Kind::Maze => "maze",
             Kind::Folder => "folder",
             Kind::Pogema => "pogema",
+            Kind::Movingai => "movingai",
+        }
+    }
+
+    /// The instance `key` made from `source`, with its seed.
+    fn spec(&self, key: String, source: Source) -> InstanceSpec {
+        InstanceSpec {
+            seed: self.seed_of(&key),
+            key,
+            source,
         }
     }
 
@@ -375,6 +423,11 @@ pub enum Source {
         grid: Grid,
         agents: usize,
     },
+    /// The first `agents` agents of a MovingAI scenario.
+    Scenario {
+        scenario: Arc<Scenario>,
+        agents: usize,
+    },
 }
 
 impl InstanceSpec {
@@ -413,6 +466,15 @@ impl InstanceSpec {
                 )
                 .map_err(|e| e.to_string())
             }
+            Source::Scenario { scenario, agents } => match scenario.instance(*agents, max_steps) {
+                Ok(Some(instance)) => Ok(instance),
+                Ok(None) => Err(format!(
+                    "{}: {} agent lines, {agents} asked",
+                    scenario.path.display(),
+                    scenario.entries.len()
+                )),
+                Err(e) => Err(e.to_string()),
+            },
         }
     }
 }

@@ -1,0 +1,57 @@
+#!/usr/bin/env python3
+"""dtzoo's built-in POGEMA suites against POGEMA itself: every instance of
+`dtzoo suite export pogema-random|pogema-mazes` must have the grid, starts, goals and
+step budget that POGEMA 1.4.0 gives (its placements exported by
+shared/tools/pogema_export.py from the same maps). Exit 1 on any difference."""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+
+def load(folder):
+    out = {}
+    for name in sorted(os.listdir(folder)):
+        if name.endswith(".json"):
+            with open(os.path.join(folder, name)) as f:
+                out[name] = json.load(f)
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--dtzoo", required=True)
+    ap.add_argument("--shared", required=True, help="the shared/ folder with tools/ and benchmarks/")
+    ap.add_argument("--python", default=sys.executable, help="a Python with pogema installed")
+    a = ap.parse_args()
+    total, equal, problems = 0, 0, []
+    with tempfile.TemporaryDirectory() as tmp:
+        for suite in ["random", "mazes"]:
+            ours, theirs = os.path.join(tmp, "dtzoo", suite), os.path.join(tmp, "pogema", suite)
+            subprocess.run([a.dtzoo, "suite", "export", f"pogema-{suite}", "--out", ours], check=True,
+                           stdout=subprocess.DEVNULL)
+            maps = os.path.join(a.shared, "benchmarks", "pogema", f"{suite}-maps.yaml")
+            subprocess.run([a.python, os.path.join(a.shared, "tools", "pogema_export.py"), "--maps", maps,
+                            "--out", theirs], check=True, stdout=subprocess.DEVNULL)
+            mine, pogema = load(ours), load(theirs)
+            for name in sorted(set(mine) | set(pogema)):
+                total += 1
+                m, p = mine.get(name), pogema.get(name)
+                if m is None or p is None:
+                    problems.append(f"{suite}/{name}: only in {'POGEMA' if m is None else 'dtzoo'}")
+                    continue
+                diff = [k for k in ("grid", "starts", "goals", "max_steps") if m.get(k) != p.get(k)]
+                if diff:
+                    problems.append(f"{suite}/{name}: {', '.join(diff)} differ")
+                else:
+                    equal += 1
+    print(f"POGEMA placements: {equal} of {total} instances equal to POGEMA 1.4.0's (grid, starts, goals, budget)")
+    for p in problems[:20]:
+        print("  " + p, file=sys.stderr)
+    sys.exit(0 if equal == total and total > 0 else 1)
+
+
+if __name__ == "__main__":
+    main()

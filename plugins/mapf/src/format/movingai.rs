@@ -184,7 +184,10 @@ pub fn check_scen(grid: &Grid, entries: &[ScenEntry]) -> Result<(), FormatError>
             if !grid.is_free(p) {
                 return Err(FormatError::bad(
                     &at,
-                    format_args!("the {what} (x {}, y {}) is an obstacle", p.col, p.row),
+                    format_args!(
+                        "the {what} (x {}, y {}) is not a free cell of the map",
+                        p.col, p.row
+                    ),
                 ));
             }
         }

@@ -12,6 +12,7 @@ pub mod env;
 pub mod eval;
 pub mod experts;
 pub mod fault;
+pub mod figure;
 pub mod interrupt;
 pub mod llm;
 pub mod mine;

@@ -72,6 +72,26 @@ fn the_main_commands_work_from_an_empty_folder() {
         "t.db",
     ]));
     assert_eq!(collected["instances"], 32);
+    // A shipped variant by name, trained on it and registered beside the shipped models.
+    dtzoo_in(dir.path())
+        .args([
+            "train",
+            "--variant",
+            "tiny",
+            "--db",
+            "t.db",
+            "--name",
+            "here-tiny",
+        ])
+        .assert()
+        .success();
+    let list = json_of(dtzoo_in(dir.path()).args(["zoo", "list", "--json"]));
+    assert!(
+        list.as_array()
+            .unwrap()
+            .iter()
+            .any(|m| m["name"] == "here-tiny")
+    );
 
     let export = dir.path().join("pogema");
     dtzoo_in(dir.path())

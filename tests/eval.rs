@@ -192,8 +192,14 @@ fn a_run_is_stored_reproducible_and_reported() {
         .assert()
         .success();
     let svg = std::fs::read_to_string(&plot).unwrap();
-    assert!(svg.contains("<svg") && svg.contains("CSR against agents"));
-    // The same figure as a PNG, by the extension: 1000 × 420 pixels.
+    assert!(svg.contains("<svg"));
+    for panel in ["CSR", "ISR", "SoC", "makespan"] {
+        assert!(
+            svg.contains(&format!(">\n{panel}\n</text>")),
+            "the {panel} panel"
+        );
+    }
+    // The same figure as a PNG, by the extension: 1200 × 760 pixels.
     let png = data.path().join("plot.png");
     dtzoo(data.path())
         .args(["compare", &id, "--json", "--plot"])
@@ -203,7 +209,7 @@ fn a_run_is_stored_reproducible_and_reported() {
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
     let size = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
-    assert_eq!((size(16), size(20)), (1000, 420));
+    assert_eq!((size(16), size(20)), (1200, 760));
 
     // Any episode renders as an animated SVG.
     let out_svg = data.path().join("e.svg");

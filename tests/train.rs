@@ -105,6 +105,27 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         3
     );
 
+    // Its curves beside the checkpoints, and on demand for the zoo model (not for a
+    // shipped one, which keeps no log).
+    let curves = fs::read_to_string(data.path().join("runs/train/tiny/curves.svg")).unwrap();
+    assert!(curves.contains("<svg") && curves.contains("tiny validation"));
+    let plot = data.path().join("tiny-curves.png");
+    dtzoo(data.path())
+        .args(["zoo", "show", "tiny", "--plot"])
+        .arg(&plot)
+        .assert()
+        .success();
+    assert_eq!(&fs::read(&plot).unwrap()[..4], b"\x89PNG");
+    dtzoo(data.path())
+        .args(["zoo", "show", "tiny", "--with", "small", "--plot"])
+        .arg(&plot)
+        .assert()
+        .code(2)
+        .stderr(
+            predicates::str::contains("model small")
+                .and(predicates::str::contains("no training log")),
+        );
+
     // Registered, not shipped; shown; the reloaded checkpoint gives the validation
     // figures the run reported, to the last bit of its arithmetic.
     let entry = listed(data.path(), "tiny");

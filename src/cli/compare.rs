@@ -102,17 +102,17 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     }
     let store = run_store(data_dir)?;
     let mut columns = Vec::new();
+    // The plot's legend: model, preset and run, the flags left to the table.
+    let mut short = Vec::new();
     let mut dynamic = Vec::new();
     let mut pogema = None;
     let mut reports = Vec::new();
     for &id in &ids {
         let info = store.run(id).map_err(input)?;
         let r = report_of(&store, &info)?;
-        let label = format!(
-            "{} {} (run {id})",
-            info.model,
-            stored_options(&info)?.label()
-        );
+        let options = stored_options(&info)?;
+        let label = format!("{} {} (run {id})", info.model, options.label());
+        short.push(format!("{} {} (run {id})", info.model, options.preset));
         if info.pogema.is_some() {
             pogema = info.pogema.clone();
         }
@@ -137,8 +137,23 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     if let Some(path) = &args.plot {
         let mut suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
         suites.dedup();
-        plot::write(path, &format!("dtzoo compare: {}", suites.join(", ")), &all)
-            .map_err(|e| Failure::Work(anyhow!(e)))?;
+        let runs = columns.iter().zip(&short).map(|(c, label)| plot::Series {
+            label: label.clone(),
+            rows: &c.rows,
+            published: false,
+        });
+        let published = baseline_cols.iter().map(|c| plot::Series {
+            label: c.label.clone(),
+            rows: &c.rows,
+            published: true,
+        });
+        let series: Vec<plot::Series> = runs.chain(published).collect();
+        plot::write(
+            path,
+            &format!("dtzoo compare: {}", suites.join(", ")),
+            &series,
+        )
+        .map_err(|e| Failure::Work(anyhow!(e)))?;
     }
     let value = json!({
         "runs": ids,

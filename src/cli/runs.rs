@@ -89,6 +89,9 @@ pub struct RenderArgs {
     /// The SVG file to write.
     #[arg(long)]
     out: PathBuf,
+    /// Seconds each step shows for (the animation's speed).
+    #[arg(long, default_value_t = render::STEP_SECONDS, value_parser = positive_seconds)]
+    step_seconds: f64,
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
@@ -98,13 +101,19 @@ pub fn render(args: RenderArgs, data_dir: &Path) -> Result<Output, Failure> {
     let store = run_store(data_dir)?;
     let (instance, actions) = store.replay(args.run, args.episode).map_err(input)?;
     let trace = render::trace(&instance, &actions).map_err(|e| Failure::Work(anyhow!(e)))?;
+    let steered = store.steered(args.run, args.episode).map_err(input)?;
     let title = format!(
         "run {} episode {}: {}",
         args.run,
         args.episode,
         instance.name()
     );
-    std::fs::write(&args.out, render::svg(&instance, &trace, &title))
+    let look = render::Look {
+        title: &title,
+        step_seconds: args.step_seconds,
+        steered: &steered,
+    };
+    std::fs::write(&args.out, render::svg(&instance, &trace, &look))
         .map_err(|e| Failure::Work(anyhow!("{}: {e}", args.out.display())))?;
     let value = json!({
         "run": args.run, "episode": args.episode, "instance": instance.name(),
@@ -119,4 +128,12 @@ pub fn render(args: RenderArgs, data_dir: &Path) -> Result<Output, Failure> {
             instance.agents()
         )
     })
+}
+
+/// A number of seconds above 0 (and finite).
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(format!("{text:?} is not a positive number of seconds")),
+    }
 }

@@ -1,6 +1,7 @@
 //! `dtzoo zoo list|show|remove`
 
 use super::{Failure, Output, input, output};
+use crate::train::curves::{self, Curve};
 use crate::zoo::Registry;
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -65,6 +66,13 @@ pub enum ZooCommand {
         /// Print one JSON document.
         #[arg(long)]
         json: bool,
+        /// Draw the model's training curves (loss, validation loss, accuracy against
+        /// steps and minutes) into FILE (.svg, or .png): from its run's log.jsonl.
+        #[arg(long, value_name = "FILE")]
+        plot: Option<PathBuf>,
+        /// With --plot: more models' curves on the same figure (repeat the flag).
+        #[arg(long, value_name = "MODEL", requires = "plot")]
+        with: Vec<String>,
     },
     /// Forget a trained model and delete its run folder (shipped models stay).
     Remove { name: String },
@@ -110,7 +118,32 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
                 t
             })
         }
-        ZooCommand::Show { name, json } => {
+        ZooCommand::Show {
+            name,
+            json,
+            plot,
+            with,
+        } => {
+            if let Some(path) = &plot {
+                let curves = std::iter::once(&name)
+                    .chain(&with)
+                    .map(|m| {
+                        let e = registry.get(m).map_err(input)?;
+                        Curve::read(m, &e.path)
+                            .map_err(|p| input(anyhow::anyhow!("model {m}: {p}")))
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                let title = format!(
+                    "training curves: {}",
+                    curves
+                        .iter()
+                        .map(|c| c.label.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                curves::write(path, &title, &curves)
+                    .map_err(|e| Failure::Work(anyhow::anyhow!(e)))?;
+            }
             let mut e = registry.get(&name).map_err(input)?.clone();
             e.acting = e.presets();
             output(json, &e, || {

@@ -1,19 +1,32 @@
 //! An episode as an animated SVG (SMIL, plays in any browser): the grid, each agent a
-//! coloured disc moving step by step, its goal a square of its colour (moving when the
-//! goal changes), its path a faint line, and a step counter.
+//! coloured disc with its id moving step by step, its goal a square of its colour
+//! (moving when the goal changes), its path a faint line, a ring where a move was
+//! cancelled (red: by another agent, a soft collision; grey: by a wall or the edge),
+//! an "LLM" frame on the steps the take-over steered, and a step counter.
 
-use crate::env::{OnTarget, StepEvent, World};
+use crate::env::{Cancel, OnTarget, StepEvent, World};
 use dtzoo_mapf::{Action, Instance, Pos};
 use std::fmt::Write;
 
 const CELL: f64 = 16.0;
-/// Seconds per step of the animation.
-const STEP_S: f64 = 0.25;
+/// Seconds per step of the animation, unless told otherwise.
+pub const STEP_SECONDS: f64 = 0.25;
 
-/// Positions and goals of every agent at each step 0..=T of the replay.
+/// Positions and goals of every agent at each step 0..=T of the replay, and the agents
+/// whose move was cancelled in each step (from step t to t + 1), with why.
 pub struct Trace {
     pub positions: Vec<Vec<Pos>>,
     pub goals: Vec<Vec<Pos>>,
+    pub cancelled: Vec<Vec<(usize, Cancel)>>,
+}
+
+/// How to draw an episode besides its trace.
+pub struct Look<'a> {
+    pub title: &'a str,
+    /// Seconds per step.
+    pub step_seconds: f64,
+    /// Steps (from 0) at which the LLM take-over chose the actions.
+    pub steered: &'a [u32],
 }
 
 /// Replays `actions` (agent action indices per step) on `instance`.
@@ -23,6 +36,7 @@ pub fn trace(instance: &Instance, actions: &[Vec<u8>]) -> Result<Trace, String> 
     let mut events = vec![StepEvent::default(); n];
     let mut positions = vec![world.positions().to_vec()];
     let mut goals = vec![world.goals().to_vec()];
+    let mut cancelled = Vec::new();
     for (t, step) in actions.iter().enumerate() {
         if world.is_done() {
             break;
@@ -36,8 +50,17 @@ pub fn trace(instance: &Instance, actions: &[Vec<u8>]) -> Result<Trace, String> 
             .map_err(|e| format!("step {t}: {e}"))?;
         positions.push(world.positions().to_vec());
         goals.push(world.goals().to_vec());
+        cancelled.push(
+            (0..n)
+                .filter_map(|i| events[i].cancel().map(|c| (i, c)))
+                .collect(),
+        );
     }
-    Ok(Trace { positions, goals })
+    Ok(Trace {
+        positions,
+        goals,
+        cancelled,
+    })
 }
 
 fn colour(i: usize, n: usize) -> String {
@@ -60,8 +83,19 @@ fn animate(attr: &str, values: &[f64], dur: f64) -> String {
     )
 }
 
+/// An element shown only during step `t`'s slot of the loop (of `steps` slots).
+fn in_slot(t: usize, steps: usize, dur: f64) -> String {
+    let last = steps.max(2) - 1;
+    let on = t as f64 / last as f64;
+    let next = ((t + 1) as f64 / last as f64).min(1.0);
+    format!(
+        r#"<animate attributeName="opacity" values="0;1;0" keyTimes="0;{on:.4};{next:.4}" calcMode="discrete" dur="{dur:.2}s" repeatCount="indefinite"/>"#
+    )
+}
+
 /// The animated SVG of an episode.
-pub fn svg(instance: &Instance, trace: &Trace, title: &str) -> String {
+pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
+    let title = look.title;
     let grid = instance.grid();
     let (w, h) = (
         f64::from(grid.width()) * CELL,
@@ -69,7 +103,7 @@ pub fn svg(instance: &Instance, trace: &Trace, title: &str) -> String {
     );
     let n = instance.agents();
     let steps = trace.positions.len();
-    let dur = (steps.max(2) - 1) as f64 * STEP_S;
+    let dur = (steps.max(2) - 1) as f64 * look.step_seconds;
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -140,23 +174,56 @@ pub fn svg(instance: &Instance, trace: &Trace, title: &str) -> String {
             animate("cx", &xs, dur),
             animate("cy", &ys, dur)
         );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" font-family="sans-serif" font-size="{:.1}" fill="white" text-anchor="middle" dominant-baseline="central">{i}{}{}</text>"#,
+            xs[0],
+            ys[0],
+            if i < 10 { CELL * 0.5 } else { CELL * 0.38 },
+            animate("x", &xs, dur),
+            animate("y", &ys, dur)
+        );
+    }
+    // Cancelled moves, in the slot of the step they ended: a red ring where another
+    // agent stopped the move (a soft collision), a grey one at a wall or the edge.
+    for (t, agents) in trace
+        .cancelled
+        .iter()
+        .enumerate()
+        .filter(|(_, a)| !a.is_empty())
+    {
+        let _ = write!(s, r#"<g opacity="0">"#);
+        for &(i, why) in agents {
+            let (x, y) = centre(trace.positions[t + 1][i]);
+            let stroke = if why.is_collision() { "#e00" } else { "#999" };
+            let _ = write!(
+                s,
+                r#"<circle cx="{x:.1}" cy="{y:.1}" r="{:.1}" fill="none" stroke="{stroke}" stroke-width="2"><title>agent {i}: {}</title></circle>"#,
+                CELL * 0.48,
+                why.name()
+            );
+        }
+        let _ = writeln!(s, "{}</g>", in_slot(t + 1, steps, dur));
+    }
+    // The take-over's steps: a frame round the grid and a word beside the counter.
+    for &t in look.steered.iter().filter(|&&t| (t as usize) < steps) {
+        let _ = writeln!(
+            s,
+            r##"<g opacity="0"><rect x="1" y="1" width="{:.1}" height="{:.1}" fill="none" stroke="#f80" stroke-width="3"/><text x="{:.1}" y="{:.1}" font-family="monospace" font-size="12" fill="#f80" text-anchor="end">LLM</text>{}</g>"##,
+            w - 2.0,
+            h - 2.0,
+            w - 4.0,
+            h + 15.0,
+            in_slot(t as usize, steps, dur)
+        );
     }
     // A step counter: one text per step, shown in its slot of the loop.
     for t in 0..steps {
-        let on = if steps > 1 {
-            t as f64 / (steps - 1) as f64
-        } else {
-            0.0
-        };
-        let next = if steps > 1 {
-            ((t + 1) as f64 / (steps - 1) as f64).min(1.0)
-        } else {
-            1.0
-        };
         let _ = writeln!(
             s,
-            r#"<text x="4" y="{:.1}" font-family="monospace" font-size="12" opacity="0">step {t}<animate attributeName="opacity" values="0;1;0" keyTimes="0;{on:.4};{next:.4}" calcMode="discrete" dur="{dur:.2}s" repeatCount="indefinite"/></text>"#,
-            h + 15.0
+            r#"<text x="4" y="{:.1}" font-family="monospace" font-size="12" opacity="0">step {t}{}</text>"#,
+            h + 15.0,
+            in_slot(t, steps, dur)
         );
     }
     s.push_str("</svg>\n");
@@ -182,13 +249,54 @@ mod tests {
         let tr = trace(&inst, &actions).unwrap();
         assert_eq!(tr.positions.len(), 3);
         assert_eq!(tr.positions[2], vec![Pos::new(0, 2), Pos::new(2, 1)]);
-        let svg = svg(&inst, &tr, "run 1 episode 0");
+        let look = Look {
+            title: "run 1 episode 0",
+            step_seconds: STEP_SECONDS,
+            steered: &[],
+        };
+        let svg = svg(&inst, &tr, &look);
         assert_eq!(svg.matches("<circle").count(), 2);
+        assert!(
+            svg.contains(">0<animate") && svg.contains(">1<animate"),
+            "agent ids"
+        );
+        assert!(!svg.contains("#e00") && !svg.contains("LLM"));
         assert_eq!(svg.matches("step ").count(), 3);
         assert!(
             svg.contains(r#"values="8.0;24.0;40.0""#),
             "agent 0 moves right twice"
         );
         assert!(trace(&inst, &[vec![9, 0]]).is_err());
+    }
+
+    #[test]
+    fn a_cancelled_move_and_a_steered_step_are_marked_in_their_slots() {
+        // Agent 0 steps into agent 1, which waits, at step 0 (a collision), and into the
+        // map's edge below it at step 1 (none); the LLM steers step 1.
+        let text = r#"{"name": "r", "grid": ["....", "...."], "starts": [[1, 0], [1, 1]], "goals": [[1, 3], [0, 1]], "max_steps": 8}"#;
+        let inst = parse_instance(text, "r").unwrap();
+        let tr = trace(&inst, &[vec![4, 0], vec![2, 0]]).unwrap();
+        assert_eq!(
+            tr.cancelled,
+            vec![vec![(0, Cancel::Contested)], vec![(0, Cancel::Blocked)]]
+        );
+        let look = Look {
+            title: "t",
+            step_seconds: 1.0,
+            steered: &[1],
+        };
+        let svg = svg(&inst, &tr, &look);
+        assert_eq!(
+            svg.matches("#e00").count(),
+            1,
+            "one red ring, the collision"
+        );
+        assert_eq!(svg.matches("#999").count(), 1, "one grey ring, the edge");
+        assert!(
+            svg.contains(r#"keyTimes="0;0.5000;1.0000""#),
+            "shown in step 1's slot"
+        );
+        assert_eq!(svg.matches(">LLM<").count(), 1);
+        assert!(svg.contains(r#"dur="2.00s""#), "two steps of a second");
     }
 }

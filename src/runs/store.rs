@@ -442,6 +442,23 @@ impl RunStore {
         Ok((instance, steps))
     }
 
+    /// The steps of one episode at which the LLM take-over chose the actions.
+    pub fn steered(&self, run: i64, episode: usize) -> Result<Vec<u32>, RunsError> {
+        let text: Option<String> = self.at(self
+            .conn
+            .query_row(
+                "SELECT steered FROM episodes WHERE run = ?1 AND episode = ?2",
+                params![run, episode as i64],
+                |r| r.get(0),
+            )
+            .optional())?;
+        let text = text.ok_or(RunsError::NoEpisode { run, episode })?;
+        serde_json::from_str(&text).map_err(|e| RunsError::Bad {
+            path: self.path.clone(),
+            problem: format!("run {run} episode {episode}: steered steps: {e}"),
+        })
+    }
+
     /// Each agent's outcome in one episode.
     pub fn outcomes(&self, run: i64, episode: usize) -> Result<Vec<AgentOutcome>, RunsError> {
         let mut stmt = self.at(self.conn.prepare(

@@ -1,6 +1,7 @@
 //! Training: variants, backends, checkpoints and the loop.
 
 mod backend;
+pub mod curves;
 mod snapshot;
 mod trainer;
 

@@ -722,8 +722,26 @@ impl Session<'_> {
         self.state.seconds = self.seconds();
         let card = self.card(done);
         checkpoint_all(&self.snapshots, model, optim, &card, &self.state)?;
+        self.draw_curves();
         self.window_start = Instant::now();
         Ok(())
+    }
+
+    /// Redraws `RUN/curves.svg` from the log so far. A figure that cannot be drawn
+    /// does not stop the training: it says so and goes on.
+    fn draw_curves(&self) {
+        let dir = &self.opts.run_dir;
+        let label = dir
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        let drawn = super::curves::Curve::read(&label, dir).and_then(|c| {
+            let title = format!("training {label} ({})", self.opts.variant.name);
+            super::curves::write(&dir.join(super::curves::FILE), &title, &[c])
+        });
+        if let Err(e) = drawn {
+            self.bar
+                .suspend(|| eprintln!("warning: training curves not drawn: {e}"));
+        }
     }
 }
 
@@ -785,6 +803,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         fault::point("train:step");
     }
     s.bar.finish_and_clear();
+    s.draw_curves();
     let final_dir = opts.run_dir.join("final");
     checkpoint::save(&final_dir, &model.valid(), &s.card(total))?;
     let run_seconds = s.started.elapsed().as_secs_f64();

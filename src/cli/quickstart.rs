@@ -92,10 +92,9 @@ pub fn run(args: QuickstartArgs, data_dir: &Path) -> Result<Output, Failure> {
         eval.extend_from_slice(acting);
         runs.push(run_id(&step(data_dir, &eval)?)?);
     }
-    let plot = data_dir.join("quickstart").join("compare.svg");
-    std::fs::create_dir_all(data_dir.join("quickstart"))
-        .map_err(|e| Failure::Work(anyhow!("{}: {e}", data_dir.display())))?;
-    let plot = plot.to_string_lossy().into_owned();
+    let dir = data_dir.join("quickstart");
+    std::fs::create_dir_all(&dir).map_err(|e| Failure::Work(anyhow!("{}: {e}", dir.display())))?;
+    let plot = dir.join("compare.svg").to_string_lossy().into_owned();
     let mut compare = vec!["compare", "--plot", &plot];
     compare.extend(runs.iter().map(String::as_str));
     compare.extend_from_slice(&zoo);

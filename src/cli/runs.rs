@@ -2,6 +2,7 @@
 
 use super::eval::run_store;
 use super::{Failure, Output, input, output};
+use crate::acting::value::positive;
 use crate::eval::{render, steps};
 use crate::runs::RunStore;
 use anyhow::anyhow;
@@ -90,8 +91,8 @@ pub struct RenderArgs {
     #[arg(long)]
     out: PathBuf,
     /// Seconds each step shows for (the animation's speed).
-    #[arg(long, default_value_t = render::STEP_SECONDS, value_parser = positive_seconds)]
-    step_seconds: f64,
+    #[arg(long, default_value_t = render::STEP_SECONDS as f32, value_parser = positive)]
+    step_seconds: f32,
     /// Print one JSON document.
     #[arg(long)]
     json: bool,
@@ -110,7 +111,7 @@ pub fn render(args: RenderArgs, data_dir: &Path) -> Result<Output, Failure> {
     );
     let look = render::Look {
         title: &title,
-        step_seconds: args.step_seconds,
+        step_seconds: f64::from(args.step_seconds),
         steered: &steered,
     };
     std::fs::write(&args.out, render::svg(&instance, &trace, &look))
@@ -128,12 +129,4 @@ pub fn render(args: RenderArgs, data_dir: &Path) -> Result<Output, Failure> {
             instance.agents()
         )
     })
-}
-
-/// A number of seconds above 0 (and finite).
-fn positive_seconds(text: &str) -> Result<f64, String> {
-    match text.parse::<f64>() {
-        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
-        _ => Err(format!("{text:?} is not a positive number of seconds")),
-    }
 }

@@ -115,7 +115,7 @@ fn small_instances(count: u64, sizes: &[u16], agents: &[usize]) -> Vec<Instance>
 fn cbs_and_odrmstar_agree_with_brute_force_on_tiny_instances() {
     let (cbs, cg, odr) = (
         expert("cbs"),
-        expert("cbs:heuristic=cg"),
+        expert("cbs:heuristic=cg,target=false,rectangle=false"),
         expert("odrmstar"),
     );
     for inst in small_instances(40, &[3, 4], &[2, 3]) {
@@ -128,7 +128,7 @@ fn cbs_and_odrmstar_agree_with_brute_force_on_tiny_instances() {
         assert_eq!(
             w,
             want,
-            "{}: CBS with CG {w:?}, brute force {want:?}",
+            "{}: CBS with CG and no target or rectangle reasoning {w:?}, brute force {want:?}",
             inst.name()
         );
         assert_eq!(
@@ -142,25 +142,31 @@ fn cbs_and_odrmstar_agree_with_brute_force_on_tiny_instances() {
 
 #[test]
 fn cbs_and_odrmstar_agree_on_300_small_instances() {
-    let (cbs, cg, odr) = (
-        expert("cbs"),
-        expert("cbs:heuristic=cg"),
-        expert("odrmstar"),
-    );
+    let (cbs, odr) = (expert("cbs"), expert("odrmstar"));
+    // Each reasoning alone, with no heuristic to hide a wrong split, and the plainest
+    // CBS with CG: all must find CBS's optimum.
+    let variants = [
+        "cbs:heuristic=cg,target=false,rectangle=false",
+        "cbs:heuristic=none,rectangle=false",
+        "cbs:heuristic=none,target=false",
+    ]
+    .map(|name| (name, expert(name)));
     let mut both = 0;
     for inst in small_instances(300, &[6, 8, 10], &[2, 3, 4, 5, 6]) {
         let budget = Budget::seconds(5.0);
         let a = solve_checked(cbs.as_ref(), &inst, &budget);
         let b = solve_checked(odr.as_ref(), &inst, &budget);
-        if let (Ok(a), Ok(w)) = (&a, &solve_checked(cg.as_ref(), &inst, &budget)) {
-            assert_eq!(
-                a.soc,
-                w.soc,
-                "{}: CBS {} vs CBS with CG {}",
-                inst.name(),
-                a.soc,
-                w.soc
-            );
+        for (name, variant) in &variants {
+            if let (Ok(a), Ok(w)) = (&a, &solve_checked(variant.as_ref(), &inst, &budget)) {
+                assert_eq!(
+                    a.soc,
+                    w.soc,
+                    "{}: cbs {} vs {name} {}",
+                    inst.name(),
+                    a.soc,
+                    w.soc
+                );
+            }
         }
         if let (Ok(a), Ok(b)) = (&a, &b) {
             assert_eq!(
@@ -222,7 +228,17 @@ fn optimal_experts_match_the_outside_optimum() {
     let csv = std::fs::read_to_string(base.join("optimal-soc.csv")).unwrap();
     let experts: Vec<(String, std::sync::Arc<dyn Expert>, f64)> = vec![
         ("cbs".into(), expert("cbs"), 1.0),
-        ("cbs:heuristic=cg".into(), expert("cbs:heuristic=cg"), 1.0),
+        ("cbs:target=false".into(), expert("cbs:target=false"), 1.0),
+        (
+            "cbs:rectangle=false".into(),
+            expert("cbs:rectangle=false"),
+            1.0,
+        ),
+        (
+            "cbs:heuristic=cg,target=false,rectangle=false".into(),
+            expert("cbs:heuristic=cg,target=false,rectangle=false"),
+            1.0,
+        ),
         ("odrmstar".into(), expert("odrmstar"), 1.0),
         ("odrmstar:eps=1.5".into(), expert("odrmstar:eps=1.5"), 1.5),
     ];

@@ -2,6 +2,7 @@
 
 use crate::mdd::Mdd;
 use crate::paths::{Path, at};
+use crate::rectangle::Rectangle;
 use dtzoo_mapf::hash::FastSet;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -10,6 +11,11 @@ pub enum Place {
     Vertex { cell: u32 },
     /// Agent `a` moves `from` → `to` while `b` moves `to` → `from`, arriving at t.
     Edge { from: u32, to: u32 },
+    /// Both on `cell` at time t, where agent `settled` has arrived on its goal for good
+    /// (a vertex conflict that target reasoning splits by that agent's arrival time).
+    Target { cell: u32, settled: u32 },
+    /// A vertex conflict inside a rectangle that both agents cross (see `rectangle`).
+    Rectangle(Rectangle),
 }
 
 /// How a conflict's two children change the cost.
@@ -90,6 +96,23 @@ pub fn find(paths: &[std::rc::Rc<Path>], cells: usize) -> Vec<Conflict> {
     out
 }
 
+/// Turns the vertex conflicts on an agent's goal after it has settled there into target
+/// conflicts.
+pub fn mark_targets(conflicts: &mut [Conflict], paths: &[std::rc::Rc<Path>], goals: &[u32]) {
+    for c in conflicts {
+        let Place::Vertex { cell } = c.place else {
+            continue;
+        };
+        let settled = [c.a, c.b].into_iter().find(|&x| {
+            let path = &paths[x as usize];
+            goals[x as usize] == cell && c.t as usize + 1 >= path.len()
+        });
+        if let Some(settled) = settled {
+            c.place = Place::Target { cell, settled };
+        }
+    }
+}
+
 /// Whether the agent of `mdd` cannot avoid the conflict's place without a longer path.
 fn forced(mdd: &Mdd, t: u32, place: Place, side_a: bool) -> bool {
     let t = t as usize;
@@ -99,12 +122,25 @@ fn forced(mdd: &Mdd, t: u32, place: Place, side_a: bool) -> bool {
             let (u, v) = if side_a { (from, to) } else { (to, from) };
             mdd.single(t - 1) == Some(u) && mdd.single(t) == Some(v)
         }
+        Place::Target { .. } | Place::Rectangle(_) => {
+            unreachable!("target and rectangle conflicts are classified apart")
+        }
     }
 }
 
 pub fn classify(c: &mut Conflict, mdd_a: &Mdd, mdd_b: &Mdd) {
-    let fa = forced(mdd_a, c.t, c.place, true);
-    let fb = forced(mdd_b, c.t, c.place, false);
+    let (fa, fb) = match c.place {
+        // The settled agent must arrive later: always longer. The other must keep off
+        // the goal from t on: longer when all its shortest paths are there at some time.
+        Place::Target { cell, settled } if settled == c.a => {
+            (true, mdd_b.always_on_from(c.t, cell))
+        }
+        Place::Target { cell, .. } => (mdd_a.always_on_from(c.t, cell), true),
+        _ => (
+            forced(mdd_a, c.t, c.place, true),
+            forced(mdd_b, c.t, c.place, false),
+        ),
+    };
     c.class = match (fa, fb) {
         (true, true) => Class::Cardinal,
         (true, false) | (false, true) => Class::SemiCardinal,

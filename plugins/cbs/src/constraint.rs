@@ -1,9 +1,11 @@
 //! Constraints on one agent, as the low level sees them.
 
-use dtzoo_mapf::hash::FastSet;
+use dtzoo_mapf::hash::{FastMap, FastSet};
 
-/// "Agent `agent` is not at `cell` at time `t`", or "does not move from `from` to
-/// `cell` arriving at `t`".
+/// "Agent `agent` is not at `cell` at time `t`", "does not move from `from` to `cell`
+/// arriving at `t`", and target reasoning's three: "is on its goal at every time from
+/// `t` on", "arrives on its goal for good after `t`" and "is not at `cell` at any time
+/// from `t` on".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Constraint {
     Vertex {
@@ -17,12 +19,29 @@ pub enum Constraint {
         cell: u32,
         t: u32,
     },
+    Finished {
+        agent: u32,
+        t: u32,
+    },
+    Unfinished {
+        agent: u32,
+        t: u32,
+    },
+    Barred {
+        agent: u32,
+        cell: u32,
+        t: u32,
+    },
 }
 
 impl Constraint {
     pub fn agent(&self) -> u32 {
         match *self {
-            Constraint::Vertex { agent, .. } | Constraint::Edge { agent, .. } => agent,
+            Constraint::Vertex { agent, .. }
+            | Constraint::Edge { agent, .. }
+            | Constraint::Finished { agent, .. }
+            | Constraint::Unfinished { agent, .. }
+            | Constraint::Barred { agent, .. } => agent,
         }
     }
 
@@ -36,6 +55,9 @@ impl Constraint {
                 cell,
                 t,
             },
+            Constraint::Finished { t, .. } => Constraint::Finished { agent, t },
+            Constraint::Unfinished { t, .. } => Constraint::Unfinished { agent, t },
+            Constraint::Barred { cell, t, .. } => Constraint::Barred { agent, cell, t },
         }
     }
 }
@@ -43,17 +65,26 @@ impl Constraint {
 /// One agent's constraints, indexed for the low level.
 #[derive(Debug, Clone, Default)]
 pub struct Constraints {
+    goal: u32,
     vertex: FastSet<(u32, u32)>,
     edge: FastSet<(u32, u32, u32)>,
+    /// On the goal at every time from this one on.
+    finished: Option<u32>,
+    /// Cells barred from a time on, with the earliest such time.
+    barred: FastMap<u32, u32>,
     /// The latest time of any constraint (the low level's time horizon).
     pub last: u32,
-    /// The latest vertex constraint on the goal: the agent cannot settle before it.
+    /// The latest vertex constraint on the goal, or time it must not have settled by:
+    /// the agent settles after it.
     pub last_on_goal: Option<u32>,
 }
 
 impl Constraints {
     pub fn new(goal: u32, list: impl Iterator<Item = Constraint>) -> Constraints {
-        let mut c = Constraints::default();
+        let mut c = Constraints {
+            goal,
+            ..Constraints::default()
+        };
         for k in list {
             match k {
                 Constraint::Vertex { cell, t, .. } => {
@@ -67,6 +98,20 @@ impl Constraints {
                     c.edge.insert((from, cell, t));
                     c.last = c.last.max(t);
                 }
+                // Both hold at every time from t on, so past t time no longer matters.
+                Constraint::Finished { t, .. } => {
+                    c.finished = Some(c.finished.map_or(t, |x| x.min(t)));
+                    c.last = c.last.max(t);
+                }
+                Constraint::Unfinished { t, .. } => {
+                    c.last_on_goal = Some(c.last_on_goal.map_or(t, |x| x.max(t)));
+                    c.last = c.last.max(t);
+                }
+                Constraint::Barred { cell, t, .. } => {
+                    let since = c.barred.entry(cell).or_insert(t);
+                    *since = (*since).min(t);
+                    c.last = c.last.max(t);
+                }
             }
         }
         c
@@ -75,6 +120,9 @@ impl Constraints {
     /// Whether moving (or waiting) from `from` to `to`, arriving at `t`, is allowed.
     #[inline]
     pub fn allows(&self, from: u32, to: u32, t: u32) -> bool {
-        !self.vertex.contains(&(to, t)) && (from == to || !self.edge.contains(&(from, to, t)))
+        !self.vertex.contains(&(to, t))
+            && (from == to || !self.edge.contains(&(from, to, t)))
+            && self.finished.is_none_or(|f| t < f || to == self.goal)
+            && (self.barred.is_empty() || self.barred.get(&to).is_none_or(|&since| t < since))
     }
 }

@@ -1,13 +1,15 @@
 //! dtzoo-cbs: Conflict-Based Search (Sharon et al. 2015), optimal for the standard sum
-//! of costs, with cardinal conflicts split first, bypassing (Boyarski et al. 2015) and
-//! an admissible heuristic: CG (Felner et al. 2018) or WDG (Li et al. 2019).
+//! of costs, with cardinal conflicts split first, bypassing (Boyarski et al. 2015), an
+//! admissible heuristic (CG, Felner et al. 2018, or WDG, Li et al. 2019), and target
+//! and rectangle reasoning (Li et al. 2020, 2019), each behind its own option.
 //!
-//! - `constraint`: vertex and edge constraints as the low level indexes them.
+//! - `constraint`: vertex, edge and target constraints as the low level indexes them.
 //! - `low_level`: space-time A*, fewest conflicts among shortest paths.
 //! - `mdd`: decision diagrams of shortest paths, for cardinality.
 //! - `conflict`: finding and classifying conflicts.
 //! - `heuristic`: the minimum vertex cover of the cardinal conflict graph.
 //! - `wdg`: pairs' extra costs and their edge-weighted vertex cover.
+//! - `rectangle`: rectangle conflicts and their barriers (4-connected grids).
 //! - `search`: the constraint tree.
 
 mod conflict;
@@ -16,6 +18,7 @@ mod heuristic;
 mod low_level;
 mod mdd;
 mod paths;
+mod rectangle;
 mod search;
 mod wdg;
 
@@ -34,7 +37,7 @@ pub struct Cbs {
 
 impl Configure for Cbs {
     fn keys(&self) -> &'static str {
-        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg"
+        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg, target=BOOL, rectangle=BOOL"
     }
 
     fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
@@ -42,6 +45,8 @@ impl Configure for Cbs {
             "cardinal" => self.options.cardinal_first = parse(key, value)?,
             "bypass" => self.options.bypass = parse(key, value)?,
             "heuristic" => self.options.heuristic = parse(key, value)?,
+            "target" => self.options.target = parse(key, value)?,
+            "rectangle" => self.options.rectangle = parse(key, value)?,
             _ => return Err(OptionError::Unknown(key.to_string())),
         }
         Ok(())
@@ -55,6 +60,8 @@ impl Default for Cbs {
                 cardinal_first: true,
                 bypass: true,
                 heuristic: Heuristic::Wdg,
+                target: true,
+                rectangle: true,
             },
         }
     }
@@ -113,21 +120,29 @@ mod tests {
                 cardinal_first: true,
                 bypass: true,
                 heuristic: Heuristic::Cg,
+                target: false,
+                rectangle: false,
             },
             Options {
                 cardinal_first: true,
                 bypass: true,
                 heuristic: Heuristic::Wdg,
+                target: true,
+                rectangle: true,
             },
             Options {
                 cardinal_first: false,
                 bypass: false,
                 heuristic: Heuristic::None,
+                target: false,
+                rectangle: false,
             },
             Options {
                 cardinal_first: true,
                 bypass: false,
                 heuristic: Heuristic::None,
+                target: false,
+                rectangle: false,
             },
         ] {
             let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
@@ -140,6 +155,93 @@ mod tests {
         let s = Cbs::default().solve(&i, &Budget::seconds(5.0)).unwrap();
         validate(&i, &s).unwrap();
         assert_eq!(s.soc, 6);
+    }
+
+    /// Nodes generated and sum of costs of CBS with `options` on `i`.
+    fn nodes_and_soc(i: &Instance, options: Options) -> (u64, u64) {
+        let problem = Problem::new(i);
+        let (g, d) = (&problem.graph, &problem.dist);
+        let mut search = Search::new(g, d, &problem.starts, &problem.goals, options);
+        let clock = Budget::seconds(5.0).start();
+        let paths = search.run(&clock).unwrap();
+        (
+            search.generated,
+            paths.iter().map(|p| p.len() as u64 - 1).sum(),
+        )
+    }
+
+    #[test]
+    fn target_reasoning_cuts_the_tree_where_an_agent_must_arrive_late() {
+        // Agent 0 waits in the pocket below column 8 and reaches its goal (0, 10) only
+        // after agent 1 has passed on its way to the corridor's end: 0 takes 11 steps
+        // instead of 3, 1 its 14. Without target reasoning CBS pushes 0's arrival (or
+        // 1's passage) back one step per split.
+        let i = inst(
+            &["...............", "########.######"],
+            &[(1, 8), (0, 0)],
+            &[(0, 10), (0, 14)],
+        );
+        let mut runs = Vec::new();
+        for target in [false, true] {
+            for heuristic in [Heuristic::None, Heuristic::Cg] {
+                let options = Options {
+                    target,
+                    heuristic,
+                    ..Cbs::default().options
+                };
+                let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
+                validate(&i, &s).unwrap();
+                let (nodes, soc) = nodes_and_soc(&i, options);
+                assert_eq!((s.soc, soc), (25, 25), "{options:?}");
+                runs.push(nodes);
+            }
+        }
+        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
+            unreachable!()
+        };
+        assert!(
+            on_none * 4 <= off_none,
+            "{on_none} nodes with target reasoning, {off_none} without (no heuristic)"
+        );
+        assert!(
+            on_cg * 4 <= off_cg,
+            "{on_cg} nodes with target reasoning, {off_cg} without (CG)"
+        );
+    }
+
+    #[test]
+    fn rectangle_reasoning_splits_once_where_every_pair_of_shortest_paths_collides() {
+        // On an open 8x8 grid agent 0 crosses columns 1..6 within rows 1..6 and agent 1
+        // crosses rows 1..6 within columns 1..6: whatever shortest paths they take, they
+        // meet, so one of them must wait once (SoC 12 + 12 + 1). Vertex splits only
+        // move the meeting; one pair of barriers ends it.
+        let i = inst(&["........"; 8], &[(1, 0), (0, 1)], &[(6, 7), (7, 6)]);
+        let mut runs = Vec::new();
+        for rectangle in [false, true] {
+            for heuristic in [Heuristic::None, Heuristic::Cg] {
+                let options = Options {
+                    rectangle,
+                    heuristic,
+                    ..Cbs::default().options
+                };
+                let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
+                validate(&i, &s).unwrap();
+                let (nodes, soc) = nodes_and_soc(&i, options);
+                assert_eq!((s.soc, soc), (25, 25), "{options:?}");
+                runs.push(nodes);
+            }
+        }
+        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
+            unreachable!()
+        };
+        assert!(
+            on_none * 4 <= off_none,
+            "{on_none} nodes with rectangles, {off_none} without (no heuristic)"
+        );
+        assert!(
+            on_cg * 4 <= off_cg,
+            "{on_cg} nodes with rectangles, {off_cg} without (CG)"
+        );
     }
 
     #[test]

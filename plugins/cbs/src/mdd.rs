@@ -56,6 +56,46 @@ impl Mdd {
         Mdd { levels, goal }
     }
 
+    /// Whether every path of the diagram is on `cell` at some time from `t` on (a level
+    /// holding `cell` alone); `cell` is not the agent's goal.
+    pub fn always_on_from(&self, t: u32, cell: u32) -> bool {
+        self.levels
+            .iter()
+            .skip(t as usize)
+            .any(|level| level.len() == 1 && level[0] == cell)
+    }
+
+    /// Whether some path of the diagram keeps off every (cell, time) of `barred`
+    /// (edge constraints between levels are not rechecked: a yes may be too hopeful,
+    /// which only makes a conflict look easier).
+    pub fn avoids(&self, graph: &CellGraph, barred: &[(u32, u32)]) -> bool {
+        let depth = self.levels.len() - 1;
+        if barred
+            .iter()
+            .any(|&(cell, t)| t as usize > depth && cell == self.goal)
+        {
+            return false; // every path has settled on the goal by then
+        }
+        let free = |cell: u32, t: usize| !barred.contains(&(cell, t as u32));
+        let mut reach: Vec<u32> = self.levels[0].clone();
+        for (t, level) in self.levels.iter().enumerate().skip(1) {
+            reach = level
+                .iter()
+                .copied()
+                .filter(|&v| {
+                    free(v, t)
+                        && reach
+                            .iter()
+                            .any(|&u| u == v || graph.neighbours(u).contains(&v))
+                })
+                .collect();
+            if reach.is_empty() {
+                return false;
+            }
+        }
+        true
+    }
+
     /// The only cell at time `t`, if the agent has no choice there.
     pub fn single(&self, t: usize) -> Option<u32> {
         match self.levels.get(t) {

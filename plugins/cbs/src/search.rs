@@ -10,6 +10,7 @@ use crate::heuristic::{self, Heuristic};
 use crate::low_level;
 use crate::mdd::Mdd;
 use crate::paths::{ConflictTable, Path, cost};
+use crate::rectangle;
 use crate::wdg;
 use dtzoo_mapf::{CellGraph, Clock, SolveError};
 use std::cell::OnceCell;
@@ -23,11 +24,18 @@ pub struct Options {
     pub cardinal_first: bool,
     pub bypass: bool,
     pub heuristic: Heuristic,
+    /// Target reasoning (Li et al. 2020): a conflict on a goal after its agent settled
+    /// there splits by whether that agent arrives later or the other keeps off for good.
+    pub target: bool,
+    /// Rectangle reasoning (Li et al. 2019): a vertex conflict inside a rectangle both
+    /// agents cross splits by a barrier on each agent (see `rectangle`).
+    pub rectangle: bool,
 }
 
 struct Node {
     parent: u32,
-    constraint: Option<Constraint>,
+    /// The constraints this node adds to its parent's.
+    added: Vec<Constraint>,
     paths: Vec<Rc<Path>>,
     mdds: Vec<Rc<OnceCell<Mdd>>>,
     conflicts: Vec<Conflict>,
@@ -112,17 +120,17 @@ impl<'a> Search<'a> {
         let mut list = self.base[agent as usize].clone();
         while id != ROOT {
             let node = &self.nodes[id as usize];
-            if let Some(c) = node.constraint.filter(|c| c.agent() == agent) {
-                list.push(c);
-            }
+            list.extend(node.added.iter().filter(|c| c.agent() == agent));
             id = node.parent;
         }
         list
     }
 
-    /// The constraints on `agent` at node `id` (and above it), plus `extra`.
-    fn constraints(&self, id: u32, agent: u32, extra: Option<Constraint>) -> Constraints {
+    /// The constraints on `agent` at node `id` (and above it), plus those of `extra`
+    /// on it.
+    fn constraints(&self, id: u32, agent: u32, extra: &[Constraint]) -> Constraints {
         let list = self.constraint_list(id, agent);
+        let extra = extra.iter().copied().filter(|c| c.agent() == agent);
         Constraints::new(self.goals[agent as usize], list.into_iter().chain(extra))
     }
 
@@ -154,7 +162,7 @@ impl<'a> Search<'a> {
     fn mdd<'n>(&self, node: &'n Node, id: u32, agent: u32) -> &'n Mdd {
         node.mdds[agent as usize].get_or_init(|| {
             let a = agent as usize;
-            let constraints = self.constraints(id, agent, None);
+            let constraints = self.constraints(id, agent, &[]);
             let len = node.paths[a].len() - 1;
             Mdd::new(
                 self.graph,
@@ -172,10 +180,21 @@ impl<'a> Search<'a> {
     fn evaluate(&mut self, id: u32, clock: &Clock) -> Result<(), SolveError> {
         let node = &self.nodes[id as usize];
         let mut conflicts = conflict::find(&node.paths, self.graph.len());
-        if self.options.cardinal_first || self.options.heuristic != Heuristic::None {
+        if self.options.target {
+            conflict::mark_targets(&mut conflicts, &node.paths, &self.goals);
+        }
+        let options = self.options;
+        if options.cardinal_first || options.heuristic != Heuristic::None || options.rectangle {
             for c in &mut conflicts {
                 let (ma, mb) = (self.mdd(node, id, c.a), self.mdd(node, id, c.b));
                 conflict::classify(c, ma, mb);
+                if options.rectangle
+                    && c.class != Class::Cardinal
+                    && let Some((place, class)) =
+                        rectangle::find(self.graph, &node.paths, c, ma, mb)
+                {
+                    (c.place, c.class) = (place, class);
+                }
             }
         }
         let h = match self.options.heuristic {
@@ -269,7 +288,7 @@ impl<'a> Search<'a> {
         let n = self.starts.len();
         let mut paths: Vec<Rc<Path>> = Vec::with_capacity(n);
         for agent in 0..n as u32 {
-            let base = self.constraints(ROOT, agent, None);
+            let base = self.constraints(ROOT, agent, &[]);
             let path = self.replan(agent, &base, &paths, clock)?.ok_or_else(|| {
                 SolveError::Unsolvable(format!("agent {agent} cannot reach its goal"))
             })?;
@@ -277,7 +296,7 @@ impl<'a> Search<'a> {
         }
         self.nodes.push(Node {
             parent: ROOT,
-            constraint: None,
+            added: Vec::new(),
             cost: paths.iter().map(|p| cost(p)).sum(),
             mdds: (0..n).map(|_| Rc::new(OnceCell::new())).collect(),
             paths,
@@ -321,38 +340,9 @@ impl<'a> Search<'a> {
     fn expand(&mut self, id: u32, clock: &Clock) -> Result<Expansion, SolveError> {
         let node = &self.nodes[id as usize];
         let c = self.choose(node);
-        let split = match c.place {
-            Place::Vertex { cell } => [
-                Constraint::Vertex {
-                    agent: c.a,
-                    cell,
-                    t: c.t,
-                },
-                Constraint::Vertex {
-                    agent: c.b,
-                    cell,
-                    t: c.t,
-                },
-            ],
-            Place::Edge { from, to } => [
-                Constraint::Edge {
-                    agent: c.a,
-                    from,
-                    cell: to,
-                    t: c.t,
-                },
-                Constraint::Edge {
-                    agent: c.b,
-                    from: to,
-                    cell: from,
-                    t: c.t,
-                },
-            ],
-        };
         let mut children = Vec::with_capacity(2);
-        for constraint in split {
-            let agent = constraint.agent();
-            let constraints = self.constraints(id, agent, Some(constraint));
+        for (agent, added) in split(&c, self.graph, &self.starts) {
+            let constraints = self.constraints(id, agent, &added);
             let node = &self.nodes[id as usize];
             let Some(path) = self.replan(agent, &constraints, &node.paths, clock)? else {
                 continue;
@@ -363,11 +353,13 @@ impl<'a> Search<'a> {
             let new = cost(&path);
             paths[agent as usize] = Rc::new(path);
             let mut mdds = node.mdds.clone();
-            mdds[agent as usize] = Rc::new(OnceCell::new());
+            for c in &added {
+                mdds[c.agent() as usize] = Rc::new(OnceCell::new());
+            }
             let child_id = self.nodes.len() as u32;
             self.nodes.push(Node {
                 parent: id,
-                constraint: Some(constraint),
+                added,
                 cost: node.cost - old + new,
                 paths,
                 mdds,
@@ -383,15 +375,79 @@ impl<'a> Search<'a> {
                 // The child's paths obey the parent's constraints too: the parent takes
                 // them, and is judged again under its own constraints.
                 let child = self.nodes.pop().expect("the child just pushed");
+                // Diagrams built under the child's constraints are not the parent's.
                 let parent = &mut self.nodes[id as usize];
                 parent.paths = child.paths;
                 parent.mdds = child.mdds;
-                parent.mdds[agent as usize] = Rc::new(OnceCell::new());
+                for c in &child.added {
+                    parent.mdds[c.agent() as usize] = Rc::new(OnceCell::new());
+                }
                 self.evaluate(id, clock)?;
                 return Ok(Expansion::Bypassed);
             }
             children.push(child_id);
         }
         Ok(Expansion::Children(children))
+    }
+}
+
+/// The two children of a split on `c`: the agent each replans and the constraints each
+/// adds.
+fn split(c: &Conflict, graph: &CellGraph, starts: &[u32]) -> [(u32, Vec<Constraint>); 2] {
+    let (a, b, t) = (c.a, c.b, c.t);
+    let barrier = |agent: u32, r: &rectangle::Rectangle, across_columns: bool| {
+        rectangle::barrier(graph, starts[agent as usize], r, across_columns)
+            .into_iter()
+            .map(|(cell, t)| Constraint::Vertex { agent, cell, t })
+            .collect()
+    };
+    match c.place {
+        Place::Rectangle(r) => [
+            (a, barrier(a, &r, r.a_across_columns)),
+            (b, barrier(b, &r, !r.a_across_columns)),
+        ],
+        Place::Vertex { cell } => [
+            (a, vec![Constraint::Vertex { agent: a, cell, t }]),
+            (b, vec![Constraint::Vertex { agent: b, cell, t }]),
+        ],
+        Place::Edge { from, to } => [
+            (
+                a,
+                vec![Constraint::Edge {
+                    agent: a,
+                    from,
+                    cell: to,
+                    t,
+                }],
+            ),
+            (
+                b,
+                vec![Constraint::Edge {
+                    agent: b,
+                    from: to,
+                    cell: from,
+                    t,
+                }],
+            ),
+        ],
+        // The settled agent arrives for good after t, or it is on its goal from t on
+        // and the other keeps off the cell from t on.
+        Place::Target { cell, settled } => {
+            let other = if settled == a { b } else { a };
+            [
+                (settled, vec![Constraint::Unfinished { agent: settled, t }]),
+                (
+                    other,
+                    vec![
+                        Constraint::Barred {
+                            agent: other,
+                            cell,
+                            t,
+                        },
+                        Constraint::Finished { agent: settled, t },
+                    ],
+                ),
+            ]
+        }
     }
 }

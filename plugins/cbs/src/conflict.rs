@@ -1,5 +1,6 @@
 //! Conflicts between two agents' paths, and how hard each one is.
 
+use crate::corridor::Corridor;
 use crate::mdd::Mdd;
 use crate::paths::{Path, at};
 use crate::rectangle::Rectangle;
@@ -16,6 +17,8 @@ pub enum Place {
     Target { cell: u32, settled: u32 },
     /// A vertex conflict inside a rectangle that both agents cross (see `rectangle`).
     Rectangle(Rectangle),
+    /// A vertex or edge conflict inside a corridor both cross head-on (see `corridor`).
+    Corridor(Corridor),
 }
 
 /// How a conflict's two children change the cost.
@@ -122,8 +125,8 @@ fn forced(mdd: &Mdd, t: u32, place: Place, side_a: bool) -> bool {
             let (u, v) = if side_a { (from, to) } else { (to, from) };
             mdd.single(t - 1) == Some(u) && mdd.single(t) == Some(v)
         }
-        Place::Target { .. } | Place::Rectangle(_) => {
-            unreachable!("target and rectangle conflicts are classified apart")
+        Place::Target { .. } | Place::Rectangle(_) | Place::Corridor(_) => {
+            unreachable!("target, rectangle and corridor conflicts are classified apart")
         }
     }
 }

@@ -3,9 +3,9 @@
 use dtzoo_mapf::hash::{FastMap, FastSet};
 
 /// "Agent `agent` is not at `cell` at time `t`", "does not move from `from` to `cell`
-/// arriving at `t`", and target reasoning's three: "is on its goal at every time from
-/// `t` on", "arrives on its goal for good after `t`" and "is not at `cell` at any time
-/// from `t` on".
+/// arriving at `t`", target reasoning's three: "is on its goal at every time from `t`
+/// on", "arrives on its goal for good after `t`" and "is not at `cell` at any time from
+/// `t` on", and corridor reasoning's "is not at `cell` at any time up to `t`".
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Constraint {
     Vertex {
@@ -32,6 +32,11 @@ pub enum Constraint {
         cell: u32,
         t: u32,
     },
+    Until {
+        agent: u32,
+        cell: u32,
+        t: u32,
+    },
 }
 
 impl Constraint {
@@ -41,7 +46,8 @@ impl Constraint {
             | Constraint::Edge { agent, .. }
             | Constraint::Finished { agent, .. }
             | Constraint::Unfinished { agent, .. }
-            | Constraint::Barred { agent, .. } => agent,
+            | Constraint::Barred { agent, .. }
+            | Constraint::Until { agent, .. } => agent,
         }
     }
 
@@ -58,6 +64,7 @@ impl Constraint {
             Constraint::Finished { t, .. } => Constraint::Finished { agent, t },
             Constraint::Unfinished { t, .. } => Constraint::Unfinished { agent, t },
             Constraint::Barred { cell, t, .. } => Constraint::Barred { agent, cell, t },
+            Constraint::Until { cell, t, .. } => Constraint::Until { agent, cell, t },
         }
     }
 }
@@ -72,6 +79,8 @@ pub struct Constraints {
     finished: Option<u32>,
     /// Cells barred from a time on, with the earliest such time.
     barred: FastMap<u32, u32>,
+    /// Cells kept off up to a time, with the latest such time.
+    until: FastMap<u32, u32>,
     /// The latest time of any constraint (the low level's time horizon).
     pub last: u32,
     /// The latest vertex constraint on the goal, or time it must not have settled by:
@@ -112,6 +121,14 @@ impl Constraints {
                     *since = (*since).min(t);
                     c.last = c.last.max(t);
                 }
+                Constraint::Until { cell, t, .. } => {
+                    let up_to = c.until.entry(cell).or_insert(t);
+                    *up_to = (*up_to).max(t);
+                    c.last = c.last.max(t);
+                    if cell == goal {
+                        c.last_on_goal = Some(c.last_on_goal.map_or(t, |x| x.max(t)));
+                    }
+                }
             }
         }
         c
@@ -124,5 +141,6 @@ impl Constraints {
             && (from == to || !self.edge.contains(&(from, to, t)))
             && self.finished.is_none_or(|f| t < f || to == self.goal)
             && (self.barred.is_empty() || self.barred.get(&to).is_none_or(|&since| t < since))
+            && (self.until.is_empty() || self.until.get(&to).is_none_or(|&up_to| t > up_to))
     }
 }

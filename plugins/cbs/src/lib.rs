@@ -1,7 +1,8 @@
 //! dtzoo-cbs: Conflict-Based Search (Sharon et al. 2015), optimal for the standard sum
 //! of costs, with cardinal conflicts split first, bypassing (Boyarski et al. 2015), an
-//! admissible heuristic (CG, Felner et al. 2018, or WDG, Li et al. 2019), and target
-//! and rectangle reasoning (Li et al. 2020, 2019), each behind its own option.
+//! admissible heuristic (CG, Felner et al. 2018, or WDG, Li et al. 2019), and target,
+//! rectangle and corridor reasoning (Li et al. 2020, 2019, 2020), each behind its own
+//! option.
 //!
 //! - `constraint`: vertex, edge and target constraints as the low level indexes them.
 //! - `low_level`: space-time A*, fewest conflicts among shortest paths.
@@ -10,10 +11,12 @@
 //! - `heuristic`: the minimum vertex cover of the cardinal conflict graph.
 //! - `wdg`: pairs' extra costs and their edge-weighted vertex cover.
 //! - `rectangle`: rectangle conflicts and their barriers (4-connected grids).
+//! - `corridor`: head-on conflicts in corridors and their range constraints.
 //! - `search`: the constraint tree.
 
 mod conflict;
 mod constraint;
+mod corridor;
 mod heuristic;
 mod low_level;
 mod mdd;
@@ -37,7 +40,7 @@ pub struct Cbs {
 
 impl Configure for Cbs {
     fn keys(&self) -> &'static str {
-        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg, target=BOOL, rectangle=BOOL"
+        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg, target=BOOL, rectangle=BOOL, corridor=BOOL"
     }
 
     fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
@@ -47,6 +50,7 @@ impl Configure for Cbs {
             "heuristic" => self.options.heuristic = parse(key, value)?,
             "target" => self.options.target = parse(key, value)?,
             "rectangle" => self.options.rectangle = parse(key, value)?,
+            "corridor" => self.options.corridor = parse(key, value)?,
             _ => return Err(OptionError::Unknown(key.to_string())),
         }
         Ok(())
@@ -62,6 +66,7 @@ impl Default for Cbs {
                 heuristic: Heuristic::Wdg,
                 target: true,
                 rectangle: true,
+                corridor: true,
             },
         }
     }
@@ -122,6 +127,7 @@ mod tests {
                 heuristic: Heuristic::Cg,
                 target: false,
                 rectangle: false,
+                corridor: false,
             },
             Options {
                 cardinal_first: true,
@@ -129,6 +135,7 @@ mod tests {
                 heuristic: Heuristic::Wdg,
                 target: true,
                 rectangle: true,
+                corridor: true,
             },
             Options {
                 cardinal_first: false,
@@ -136,6 +143,7 @@ mod tests {
                 heuristic: Heuristic::None,
                 target: false,
                 rectangle: false,
+                corridor: false,
             },
             Options {
                 cardinal_first: true,
@@ -143,6 +151,7 @@ mod tests {
                 heuristic: Heuristic::None,
                 target: false,
                 rectangle: false,
+                corridor: false,
             },
         ] {
             let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
@@ -187,6 +196,7 @@ mod tests {
                 let options = Options {
                     target,
                     heuristic,
+                    corridor: false,
                     ..Cbs::default().options
                 };
                 let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
@@ -222,6 +232,7 @@ mod tests {
                 let options = Options {
                     rectangle,
                     heuristic,
+                    corridor: false,
                     ..Cbs::default().options
                 };
                 let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
@@ -241,6 +252,46 @@ mod tests {
         assert!(
             on_cg * 4 <= off_cg,
             "{on_cg} nodes with rectangles, {off_cg} without (CG)"
+        );
+    }
+
+    #[test]
+    fn corridor_reasoning_lets_one_agent_wait_for_the_whole_corridor() {
+        // Two rooms joined by a corridor of 7 cells, the agents swapping sides: one
+        // must wait in its room until the other has crossed. Vertex and edge splits
+        // push the meeting one step along the corridor at a time; one range split
+        // ends it.
+        let i = inst(
+            &["..#######..", "...........", "..#######.."],
+            &[(1, 0), (1, 10)],
+            &[(1, 10), (1, 0)],
+        );
+        let mut runs = Vec::new();
+        for corridor in [false, true] {
+            for heuristic in [Heuristic::None, Heuristic::Cg] {
+                let options = Options {
+                    corridor,
+                    heuristic,
+                    ..Cbs::default().options
+                };
+                let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
+                validate(&i, &s).unwrap();
+                let (nodes, soc) = nodes_and_soc(&i, options);
+                // One agent steps aside in its room until the other has crossed.
+                assert_eq!((s.soc, soc), (29, 29), "{options:?}");
+                runs.push(nodes);
+            }
+        }
+        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
+            unreachable!()
+        };
+        assert!(
+            on_none * 4 <= off_none,
+            "{on_none} nodes with corridors, {off_none} without (no heuristic)"
+        );
+        assert!(
+            on_cg * 4 <= off_cg,
+            "{on_cg} nodes with corridors, {off_cg} without (CG)"
         );
     }
 

@@ -6,6 +6,7 @@
 
 use crate::conflict::{self, Class, Conflict, Place};
 use crate::constraint::{Constraint, Constraints};
+use crate::corridor;
 use crate::heuristic::{self, Heuristic};
 use crate::low_level;
 use crate::mdd::Mdd;
@@ -30,6 +31,9 @@ pub struct Options {
     /// Rectangle reasoning (Li et al. 2019): a vertex conflict inside a rectangle both
     /// agents cross splits by a barrier on each agent (see `rectangle`).
     pub rectangle: bool,
+    /// Corridor reasoning (Li et al. 2020): agents meeting head-on in a corridor split
+    /// by which one waits until the other could have crossed it (see `corridor`).
+    pub corridor: bool,
 }
 
 struct Node {
@@ -188,7 +192,11 @@ impl<'a> Search<'a> {
             for c in &mut conflicts {
                 let (ma, mb) = (self.mdd(node, id, c.a), self.mdd(node, id, c.b));
                 conflict::classify(c, ma, mb);
-                if options.rectangle
+                if options.corridor
+                    && let Some(place) = corridor::find(self.graph, &node.paths, c)
+                {
+                    c.place = place; // as hard as the conflict it stands for
+                } else if options.rectangle
                     && c.class != Class::Cardinal
                     && let Some((place, class)) =
                         rectangle::find(self.graph, &node.paths, c, ma, mb)
@@ -402,6 +410,24 @@ fn split(c: &Conflict, graph: &CellGraph, starts: &[u32]) -> [(u32, Vec<Constrai
             .collect()
     };
     match c.place {
+        Place::Corridor(k) => [
+            (
+                a,
+                vec![Constraint::Until {
+                    agent: a,
+                    cell: k.a_exit,
+                    t: k.a_until,
+                }],
+            ),
+            (
+                b,
+                vec![Constraint::Until {
+                    agent: b,
+                    cell: k.b_exit,
+                    t: k.b_until,
+                }],
+            ),
+        ],
         Place::Rectangle(r) => [
             (a, barrier(a, &r, r.a_across_columns)),
             (b, barrier(b, &r, !r.a_across_columns)),

@@ -115,7 +115,7 @@ fn small_instances(count: u64, sizes: &[u16], agents: &[usize]) -> Vec<Instance>
 fn cbs_and_odrmstar_agree_with_brute_force_on_tiny_instances() {
     let (cbs, cg, odr) = (
         expert("cbs"),
-        expert("cbs:heuristic=cg,target=false,rectangle=false,corridor=false"),
+        expert("cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false"),
         expert("odrmstar"),
     );
     for inst in small_instances(40, &[3, 4], &[2, 3]) {
@@ -128,7 +128,7 @@ fn cbs_and_odrmstar_agree_with_brute_force_on_tiny_instances() {
         assert_eq!(
             w,
             want,
-            "{}: CBS with CG and no target, rectangle or corridor reasoning {w:?}, brute force {want:?}",
+            "{}: CBS with CG, no reasoning and no disjoint splitting {w:?}, brute force {want:?}",
             inst.name()
         );
         assert_eq!(
@@ -146,10 +146,11 @@ fn cbs_and_odrmstar_agree_on_300_small_instances() {
     // Each reasoning alone, with no heuristic to hide a wrong split, and the plainest
     // CBS with CG: all must find CBS's optimum.
     let variants = [
-        "cbs:heuristic=cg,target=false,rectangle=false,corridor=false",
-        "cbs:heuristic=none,rectangle=false,corridor=false",
-        "cbs:heuristic=none,target=false,corridor=false",
-        "cbs:heuristic=none,target=false,rectangle=false",
+        "cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false",
+        "cbs:heuristic=none,rectangle=false,corridor=false,disjoint=false",
+        "cbs:heuristic=none,target=false,corridor=false,disjoint=false",
+        "cbs:heuristic=none,target=false,rectangle=false,disjoint=false",
+        "cbs:heuristic=none,target=false,rectangle=false,corridor=false",
     ]
     .map(|name| (name, expert(name)));
     let mut both = 0;
@@ -241,8 +242,8 @@ fn optimal_experts_match_the_outside_optimum() {
             1.0,
         ),
         (
-            "cbs:heuristic=cg,target=false,rectangle=false,corridor=false".into(),
-            expert("cbs:heuristic=cg,target=false,rectangle=false,corridor=false"),
+            "cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false".into(),
+            expert("cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false"),
             1.0,
         ),
         ("odrmstar".into(), expert("odrmstar"), 1.0),

@@ -5,7 +5,8 @@ use dtzoo_mapf::hash::{FastMap, FastSet};
 /// "Agent `agent` is not at `cell` at time `t`", "does not move from `from` to `cell`
 /// arriving at `t`", target reasoning's three: "is on its goal at every time from `t`
 /// on", "arrives on its goal for good after `t`" and "is not at `cell` at any time from
-/// `t` on", and corridor reasoning's "is not at `cell` at any time up to `t`".
+/// `t` on", corridor reasoning's "is not at `cell` at any time up to `t`", and disjoint
+/// splitting's positive "is at `cell` at time `t`" (which keeps every other agent off).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Constraint {
     Vertex {
@@ -37,6 +38,11 @@ pub enum Constraint {
         cell: u32,
         t: u32,
     },
+    Visit {
+        agent: u32,
+        cell: u32,
+        t: u32,
+    },
 }
 
 impl Constraint {
@@ -47,7 +53,8 @@ impl Constraint {
             | Constraint::Finished { agent, .. }
             | Constraint::Unfinished { agent, .. }
             | Constraint::Barred { agent, .. }
-            | Constraint::Until { agent, .. } => agent,
+            | Constraint::Until { agent, .. }
+            | Constraint::Visit { agent, .. } => agent,
         }
     }
 
@@ -65,6 +72,7 @@ impl Constraint {
             Constraint::Unfinished { t, .. } => Constraint::Unfinished { agent, t },
             Constraint::Barred { cell, t, .. } => Constraint::Barred { agent, cell, t },
             Constraint::Until { cell, t, .. } => Constraint::Until { agent, cell, t },
+            Constraint::Visit { cell, t, .. } => Constraint::Visit { agent, cell, t },
         }
     }
 }
@@ -81,6 +89,10 @@ pub struct Constraints {
     barred: FastMap<u32, u32>,
     /// Cells kept off up to a time, with the latest such time.
     until: FastMap<u32, u32>,
+    /// Where the agent must be, by time.
+    visits: FastMap<u32, u32>,
+    /// The latest time it must be somewhere other than its goal: it ends no earlier.
+    pub last_away: Option<u32>,
     /// The latest time of any constraint (the low level's time horizon).
     pub last: u32,
     /// The latest vertex constraint on the goal, or time it must not have settled by:
@@ -89,6 +101,13 @@ pub struct Constraints {
 }
 
 impl Constraints {
+    /// The times and cells the agent must visit, in time order.
+    pub fn visits(&self) -> Vec<(u32, u32)> {
+        let mut v: Vec<(u32, u32)> = self.visits.iter().map(|(&t, &c)| (t, c)).collect();
+        v.sort_unstable();
+        v
+    }
+
     pub fn new(goal: u32, list: impl Iterator<Item = Constraint>) -> Constraints {
         let mut c = Constraints {
             goal,
@@ -121,6 +140,13 @@ impl Constraints {
                     *since = (*since).min(t);
                     c.last = c.last.max(t);
                 }
+                Constraint::Visit { cell, t, .. } => {
+                    c.visits.insert(t, cell);
+                    c.last = c.last.max(t);
+                    if cell != goal {
+                        c.last_away = Some(c.last_away.map_or(t, |x| x.max(t)));
+                    }
+                }
                 Constraint::Until { cell, t, .. } => {
                     let up_to = c.until.entry(cell).or_insert(t);
                     *up_to = (*up_to).max(t);
@@ -142,5 +168,6 @@ impl Constraints {
             && self.finished.is_none_or(|f| t < f || to == self.goal)
             && (self.barred.is_empty() || self.barred.get(&to).is_none_or(|&since| t < since))
             && (self.until.is_empty() || self.until.get(&to).is_none_or(|&up_to| t > up_to))
+            && (self.visits.is_empty() || self.visits.get(&t).is_none_or(|&cell| to == cell))
     }
 }

@@ -1,8 +1,8 @@
 //! dtzoo-cbs: Conflict-Based Search (Sharon et al. 2015), optimal for the standard sum
 //! of costs, with cardinal conflicts split first, bypassing (Boyarski et al. 2015), an
 //! admissible heuristic (CG, Felner et al. 2018, or WDG, Li et al. 2019), and target,
-//! rectangle and corridor reasoning (Li et al. 2020, 2019, 2020), each behind its own
-//! option.
+//! rectangle and corridor reasoning (Li et al. 2020, 2019, 2020) and disjoint splitting
+//! (Li et al. 2019), each behind its own option.
 //!
 //! - `constraint`: vertex, edge and target constraints as the low level indexes them.
 //! - `low_level`: space-time A*, fewest conflicts among shortest paths.
@@ -12,7 +12,7 @@
 //! - `wdg`: pairs' extra costs and their edge-weighted vertex cover.
 //! - `rectangle`: rectangle conflicts and their barriers (4-connected grids).
 //! - `corridor`: head-on conflicts in corridors and their range constraints.
-//! - `search`: the constraint tree.
+//! - `search`: the constraint tree, and disjoint splitting.
 
 mod conflict;
 mod constraint;
@@ -40,7 +40,7 @@ pub struct Cbs {
 
 impl Configure for Cbs {
     fn keys(&self) -> &'static str {
-        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg, target=BOOL, rectangle=BOOL, corridor=BOOL"
+        "cardinal=BOOL, bypass=BOOL, heuristic=none|cg|wdg, target=BOOL, rectangle=BOOL, corridor=BOOL, disjoint=BOOL"
     }
 
     fn set(&mut self, key: &str, value: &str) -> Result<(), OptionError> {
@@ -51,6 +51,7 @@ impl Configure for Cbs {
             "target" => self.options.target = parse(key, value)?,
             "rectangle" => self.options.rectangle = parse(key, value)?,
             "corridor" => self.options.corridor = parse(key, value)?,
+            "disjoint" => self.options.disjoint = parse(key, value)?,
             _ => return Err(OptionError::Unknown(key.to_string())),
         }
         Ok(())
@@ -67,6 +68,7 @@ impl Default for Cbs {
                 target: true,
                 rectangle: true,
                 corridor: true,
+                disjoint: true,
             },
         }
     }
@@ -128,6 +130,7 @@ mod tests {
                 target: false,
                 rectangle: false,
                 corridor: false,
+                disjoint: false,
             },
             Options {
                 cardinal_first: true,
@@ -136,6 +139,7 @@ mod tests {
                 target: true,
                 rectangle: true,
                 corridor: true,
+                disjoint: true,
             },
             Options {
                 cardinal_first: false,
@@ -144,6 +148,7 @@ mod tests {
                 target: false,
                 rectangle: false,
                 corridor: false,
+                disjoint: false,
             },
             Options {
                 cardinal_first: true,
@@ -152,6 +157,16 @@ mod tests {
                 target: false,
                 rectangle: false,
                 corridor: false,
+                disjoint: false,
+            },
+            Options {
+                cardinal_first: false,
+                bypass: false,
+                heuristic: Heuristic::None,
+                target: false,
+                rectangle: false,
+                corridor: false,
+                disjoint: true,
             },
         ] {
             let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
@@ -197,6 +212,7 @@ mod tests {
                     target,
                     heuristic,
                     corridor: false,
+                    disjoint: false,
                     ..Cbs::default().options
                 };
                 let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
@@ -233,6 +249,7 @@ mod tests {
                     rectangle,
                     heuristic,
                     corridor: false,
+                    disjoint: false,
                     ..Cbs::default().options
                 };
                 let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
@@ -272,6 +289,7 @@ mod tests {
                 let options = Options {
                     corridor,
                     heuristic,
+                    disjoint: false,
                     ..Cbs::default().options
                 };
                 let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();

@@ -28,8 +28,27 @@ pub fn plan(
 ) -> Result<Option<Path>, SolveError> {
     // Past the last constraint, time no longer matters: states collapse to `steady`.
     let steady = constraints.last + 1;
+    // It ends on its goal after its last constraint there and after its last visit
+    // elsewhere, from which the goal is still its distance away.
+    let visits = constraints.visits();
     let settle = constraints.last_on_goal.map_or(0, |t| t + 1);
-    let h = |cell: u32, t: u32| dist[cell as usize].max(settle.saturating_sub(t));
+    let away = constraints.last_away.unwrap_or(0);
+    let visited = visits
+        .iter()
+        .filter(|&&(_, c)| c != goal)
+        .map(|&(t, c)| t + dist[c as usize])
+        .max()
+        .unwrap_or(0)
+        .max(settle);
+    let h = |cell: u32, t: u32| dist[cell as usize].max(visited.saturating_sub(t));
+    // Distances to each cell it must visit, to drop states that cannot be there in time.
+    let to_visit: Vec<Vec<u32>> = visits.iter().map(|&(_, c)| graph.distances_to(c)).collect();
+    let in_time = |cell: u32, t: u32| {
+        let next = visits.partition_point(|&(tv, _)| tv <= t);
+        visits
+            .get(next)
+            .is_none_or(|&(tv, _)| to_visit[next][cell as usize] <= tv - t)
+    };
     let mut states = vec![State {
         cell: start,
         parent: NONE,
@@ -49,7 +68,7 @@ pub fn plan(
         {
             continue; // a better copy was expanded or is queued
         }
-        if cell == goal && t >= settle {
+        if cell == goal && t >= settle && t >= away {
             let mut path = Vec::with_capacity(t as usize + 1);
             let mut at = id;
             while at != NONE {
@@ -65,7 +84,7 @@ pub fn plan(
         }
         let t2 = t + 1;
         for &to in graph.neighbours(cell).iter().chain(std::iter::once(&cell)) {
-            if !constraints.allows(cell, to, t2) {
+            if !constraints.allows(cell, to, t2) || !(visits.is_empty() || in_time(to, t2)) {
                 continue;
             }
             let c2 = conflicts + table.conflicts(cell, to, t2);

@@ -10,7 +10,7 @@ use crate::corridor;
 use crate::heuristic::{self, Heuristic};
 use crate::low_level;
 use crate::mdd::Mdd;
-use crate::paths::{ConflictTable, Path, cost};
+use crate::paths::{ConflictTable, Path, at, cost};
 use crate::rectangle;
 use crate::wdg;
 use dtzoo_mapf::{CellGraph, Clock, SolveError};
@@ -34,6 +34,9 @@ pub struct Options {
     /// Corridor reasoning (Li et al. 2020): agents meeting head-on in a corridor split
     /// by which one waits until the other could have crossed it (see `corridor`).
     pub corridor: bool,
+    /// Disjoint splitting (Li et al. 2019): a vertex conflict splits into "the agent is
+    /// on the cell then, and every other agent off it" and "it is off it".
+    pub disjoint: bool,
 }
 
 struct Node {
@@ -119,12 +122,17 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// Every constraint on `agent` at node `id`: the tree's above it and the base's.
-    pub(crate) fn constraint_list(&self, mut id: u32, agent: u32) -> Vec<Constraint> {
+    /// Every constraint on `agent` at node `id`: the tree's above it and the base's,
+    /// with (`visits`) or without the other agents' visits that keep it off their cells.
+    fn constraint_list(&self, mut id: u32, agent: u32, visits: bool) -> Vec<Constraint> {
         let mut list = self.base[agent as usize].clone();
         while id != ROOT {
             let node = &self.nodes[id as usize];
-            list.extend(node.added.iter().filter(|c| c.agent() == agent));
+            for &c in &node.added {
+                if c.agent() == agent || visits {
+                    list.extend(on(agent, c));
+                }
+            }
             id = node.parent;
         }
         list
@@ -133,8 +141,8 @@ impl<'a> Search<'a> {
     /// The constraints on `agent` at node `id` (and above it), plus those of `extra`
     /// on it.
     fn constraints(&self, id: u32, agent: u32, extra: &[Constraint]) -> Constraints {
-        let list = self.constraint_list(id, agent);
-        let extra = extra.iter().copied().filter(|c| c.agent() == agent);
+        let list = self.constraint_list(id, agent, true);
+        let extra = extra.iter().filter_map(|&c| on(agent, c));
         Constraints::new(self.goals[agent as usize], list.into_iter().chain(extra))
     }
 
@@ -221,10 +229,12 @@ impl<'a> Search<'a> {
     fn wdg(&mut self, id: u32, conflicts: &[Conflict], clock: &Clock) -> Result<u64, SolveError> {
         let mut edges = Vec::with_capacity(conflicts.len());
         for c in conflicts {
+            // Without the third agents' visits a pair's problem is looser, so its extra
+            // cost is still a lower bound, and a visit leaves the other pairs' keys alone.
             let key = wdg::Key::new(
                 (c.a, c.b),
-                self.constraint_list(id, c.a),
-                self.constraint_list(id, c.b),
+                self.constraint_list(id, c.a, false),
+                self.constraint_list(id, c.b, false),
             );
             let weight = match self.pairs.get(&key) {
                 Some(w) => w,
@@ -344,23 +354,53 @@ impl<'a> Search<'a> {
         ))
     }
 
+    /// The agent of vertex conflict `c` that a disjoint split puts on the cell: one
+    /// with no other way at that time, if there is one.
+    fn positive(&self, id: u32, c: &Conflict) -> Option<u32> {
+        let Place::Vertex { cell } = c.place else {
+            return None;
+        };
+        if !self.options.disjoint {
+            return None;
+        }
+        let node = &self.nodes[id as usize];
+        let forced = |x: u32| self.mdd(node, id, x).single(c.t as usize) == Some(cell);
+        Some(if !forced(c.a) && forced(c.b) {
+            c.b
+        } else {
+            c.a
+        })
+    }
+
     /// Splits node `id` on its chosen conflict, or improves the node by bypass.
     fn expand(&mut self, id: u32, clock: &Clock) -> Result<Expansion, SolveError> {
         let node = &self.nodes[id as usize];
         let c = self.choose(node);
+        let positive = self.positive(id, &c);
         let mut children = Vec::with_capacity(2);
-        for (agent, added) in split(&c, self.graph, &self.starts) {
-            let constraints = self.constraints(id, agent, &added);
+        'child: for (agent, added) in split(&c, self.graph, &self.starts, positive) {
             let node = &self.nodes[id as usize];
-            let Some(path) = self.replan(agent, &constraints, &node.paths, clock)? else {
-                continue;
-            };
-            self.generated += 1;
-            let mut paths = node.paths.clone();
-            let old = cost(&paths[agent as usize]);
-            let new = cost(&path);
-            paths[agent as usize] = Rc::new(path);
+            let (mut paths, mut total) = (node.paths.clone(), node.cost);
             let mut mdds = node.mdds.clone();
+            // The agent the split constrains, then any other a visit keeps off its cell.
+            let mut replanned = vec![agent];
+            for k in &added {
+                if let Constraint::Visit { agent: p, cell, t } = *k {
+                    replanned.extend((0..paths.len() as u32).filter(|&x| {
+                        x != p && x != agent && at(&paths[x as usize], t as usize) == cell
+                    }));
+                }
+            }
+            for &x in &replanned {
+                let constraints = self.constraints(id, x, &added);
+                let Some(path) = self.replan(x, &constraints, &paths, clock)? else {
+                    continue 'child;
+                };
+                total = total - cost(&paths[x as usize]) + cost(&path);
+                paths[x as usize] = Rc::new(path);
+                mdds[x as usize] = Rc::new(OnceCell::new());
+            }
+            self.generated += 1;
             for c in &added {
                 mdds[c.agent() as usize] = Rc::new(OnceCell::new());
             }
@@ -368,7 +408,7 @@ impl<'a> Search<'a> {
             self.nodes.push(Node {
                 parent: id,
                 added,
-                cost: node.cost - old + new,
+                cost: total,
                 paths,
                 mdds,
                 conflicts: Vec::new(),
@@ -399,10 +439,32 @@ impl<'a> Search<'a> {
     }
 }
 
+/// `c` as a constraint on `agent`, if it is one: a visit by another agent keeps it off.
+fn on(agent: u32, c: Constraint) -> Option<Constraint> {
+    match c {
+        _ if c.agent() == agent => Some(c),
+        Constraint::Visit { cell, t, .. } => Some(Constraint::Vertex { agent, cell, t }),
+        _ => None,
+    }
+}
+
 /// The two children of a split on `c`: the agent each replans and the constraints each
-/// adds.
-fn split(c: &Conflict, graph: &CellGraph, starts: &[u32]) -> [(u32, Vec<Constraint>); 2] {
+/// adds. `positive`: the agent a disjoint split of a vertex conflict puts on its cell.
+fn split(
+    c: &Conflict,
+    graph: &CellGraph,
+    starts: &[u32],
+    positive: Option<u32>,
+) -> [(u32, Vec<Constraint>); 2] {
     let (a, b, t) = (c.a, c.b, c.t);
+    // Disjoint: the positive child replans the other agent, kept off the cell.
+    if let (Place::Vertex { cell }, Some(p)) = (c.place, positive) {
+        let q = if p == a { b } else { a };
+        return [
+            (q, vec![Constraint::Visit { agent: p, cell, t }]),
+            (p, vec![Constraint::Vertex { agent: p, cell, t }]),
+        ];
+    }
     let barrier = |agent: u32, r: &rectangle::Rectangle, across_columns: bool| {
         rectangle::barrier(graph, starts[agent as usize], r, across_columns)
             .into_iter()

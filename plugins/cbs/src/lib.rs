@@ -122,52 +122,22 @@ mod tests {
         // Head-on in a corridor with pockets: every variant finds the same optimum.
         let i = inst(&["..#..", "....."], &[(1, 0), (1, 4)], &[(1, 4), (1, 0)]);
         let mut socs = Vec::new();
+        // (cardinal first, bypass, heuristic, the four levers, disjoint alone)
+        let plain = |cardinal_first, bypass, heuristic, levers: bool, disjoint: bool| Options {
+            cardinal_first,
+            bypass,
+            heuristic,
+            target: levers,
+            rectangle: levers,
+            corridor: levers,
+            disjoint: levers || disjoint,
+        };
         for options in [
-            Options {
-                cardinal_first: true,
-                bypass: true,
-                heuristic: Heuristic::Cg,
-                target: false,
-                rectangle: false,
-                corridor: false,
-                disjoint: false,
-            },
-            Options {
-                cardinal_first: true,
-                bypass: true,
-                heuristic: Heuristic::Wdg,
-                target: true,
-                rectangle: true,
-                corridor: true,
-                disjoint: true,
-            },
-            Options {
-                cardinal_first: false,
-                bypass: false,
-                heuristic: Heuristic::None,
-                target: false,
-                rectangle: false,
-                corridor: false,
-                disjoint: false,
-            },
-            Options {
-                cardinal_first: true,
-                bypass: false,
-                heuristic: Heuristic::None,
-                target: false,
-                rectangle: false,
-                corridor: false,
-                disjoint: false,
-            },
-            Options {
-                cardinal_first: false,
-                bypass: false,
-                heuristic: Heuristic::None,
-                target: false,
-                rectangle: false,
-                corridor: false,
-                disjoint: true,
-            },
+            plain(true, true, Heuristic::Cg, false, false),
+            plain(true, true, Heuristic::Wdg, true, true),
+            plain(false, false, Heuristic::None, false, false),
+            plain(true, false, Heuristic::None, false, false),
+            plain(false, false, Heuristic::None, false, true),
         ] {
             let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
             validate(&i, &s).unwrap();
@@ -194,6 +164,35 @@ mod tests {
         )
     }
 
+    /// Nodes generated with one lever off and on (the other three off), each without
+    /// a heuristic and with CG; every run must find the optimum `soc`. Asserts that the
+    /// lever cuts the tree at least fourfold under both (the counts: 16 -> 1 for target
+    /// reasoning, 6,398 -> 2 for rectangles, 1,022 -> 38 for the corridor, no heuristic).
+    fn lever_cuts_the_tree(i: &Instance, soc: u64, lever: fn(&mut Options, bool)) {
+        let mut runs = [0; 4];
+        let settings = [(false, Heuristic::None), (false, Heuristic::Cg)];
+        let settings = settings.into_iter().chain(settings.map(|(_, h)| (true, h)));
+        for (run, (on, heuristic)) in runs.iter_mut().zip(settings) {
+            let mut options = Options {
+                heuristic,
+                target: false,
+                rectangle: false,
+                corridor: false,
+                disjoint: false,
+                ..Cbs::default().options
+            };
+            lever(&mut options, on);
+            let s = Cbs { options }.solve(i, &Budget::seconds(20.0)).unwrap();
+            validate(i, &s).unwrap();
+            let (nodes, found) = nodes_and_soc(i, options);
+            assert_eq!((s.soc, found), (soc, soc), "{options:?}");
+            *run = nodes;
+        }
+        let [off_none, off_cg, on_none, on_cg] = runs;
+        assert!(on_none * 4 <= off_none, "{runs:?} (off, on: none, CG)");
+        assert!(on_cg * 4 <= off_cg, "{runs:?} (off, on: none, CG)");
+    }
+
     #[test]
     fn target_reasoning_cuts_the_tree_where_an_agent_must_arrive_late() {
         // Agent 0 waits in the pocket below column 8 and reaches its goal (0, 10) only
@@ -205,34 +204,7 @@ mod tests {
             &[(1, 8), (0, 0)],
             &[(0, 10), (0, 14)],
         );
-        let mut runs = Vec::new();
-        for target in [false, true] {
-            for heuristic in [Heuristic::None, Heuristic::Cg] {
-                let options = Options {
-                    target,
-                    heuristic,
-                    corridor: false,
-                    disjoint: false,
-                    ..Cbs::default().options
-                };
-                let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
-                validate(&i, &s).unwrap();
-                let (nodes, soc) = nodes_and_soc(&i, options);
-                assert_eq!((s.soc, soc), (25, 25), "{options:?}");
-                runs.push(nodes);
-            }
-        }
-        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
-            unreachable!()
-        };
-        assert!(
-            on_none * 4 <= off_none,
-            "{on_none} nodes with target reasoning, {off_none} without (no heuristic)"
-        );
-        assert!(
-            on_cg * 4 <= off_cg,
-            "{on_cg} nodes with target reasoning, {off_cg} without (CG)"
-        );
+        lever_cuts_the_tree(&i, 25, |o, on| o.target = on);
     }
 
     #[test]
@@ -242,75 +214,21 @@ mod tests {
         // meet, so one of them must wait once (SoC 12 + 12 + 1). Vertex splits only
         // move the meeting; one pair of barriers ends it.
         let i = inst(&["........"; 8], &[(1, 0), (0, 1)], &[(6, 7), (7, 6)]);
-        let mut runs = Vec::new();
-        for rectangle in [false, true] {
-            for heuristic in [Heuristic::None, Heuristic::Cg] {
-                let options = Options {
-                    rectangle,
-                    heuristic,
-                    corridor: false,
-                    disjoint: false,
-                    ..Cbs::default().options
-                };
-                let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
-                validate(&i, &s).unwrap();
-                let (nodes, soc) = nodes_and_soc(&i, options);
-                assert_eq!((s.soc, soc), (25, 25), "{options:?}");
-                runs.push(nodes);
-            }
-        }
-        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
-            unreachable!()
-        };
-        assert!(
-            on_none * 4 <= off_none,
-            "{on_none} nodes with rectangles, {off_none} without (no heuristic)"
-        );
-        assert!(
-            on_cg * 4 <= off_cg,
-            "{on_cg} nodes with rectangles, {off_cg} without (CG)"
-        );
+        lever_cuts_the_tree(&i, 25, |o, on| o.rectangle = on);
     }
 
     #[test]
     fn corridor_reasoning_lets_one_agent_wait_for_the_whole_corridor() {
         // Two rooms joined by a corridor of 7 cells, the agents swapping sides: one
-        // must wait in its room until the other has crossed. Vertex and edge splits
-        // push the meeting one step along the corridor at a time; one range split
-        // ends it.
+        // must wait in its room until the other has crossed (29 in all). Vertex and
+        // edge splits push the meeting one step along the corridor at a time; one
+        // range split ends it.
         let i = inst(
             &["..#######..", "...........", "..#######.."],
             &[(1, 0), (1, 10)],
             &[(1, 10), (1, 0)],
         );
-        let mut runs = Vec::new();
-        for corridor in [false, true] {
-            for heuristic in [Heuristic::None, Heuristic::Cg] {
-                let options = Options {
-                    corridor,
-                    heuristic,
-                    disjoint: false,
-                    ..Cbs::default().options
-                };
-                let s = Cbs { options }.solve(&i, &Budget::seconds(20.0)).unwrap();
-                validate(&i, &s).unwrap();
-                let (nodes, soc) = nodes_and_soc(&i, options);
-                // One agent steps aside in its room until the other has crossed.
-                assert_eq!((s.soc, soc), (29, 29), "{options:?}");
-                runs.push(nodes);
-            }
-        }
-        let [off_none, off_cg, on_none, on_cg] = runs[..] else {
-            unreachable!()
-        };
-        assert!(
-            on_none * 4 <= off_none,
-            "{on_none} nodes with corridors, {off_none} without (no heuristic)"
-        );
-        assert!(
-            on_cg * 4 <= off_cg,
-            "{on_cg} nodes with corridors, {off_cg} without (CG)"
-        );
+        lever_cuts_the_tree(&i, 29, |o, on| o.corridor = on);
     }
 
     #[test]

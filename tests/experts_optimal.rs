@@ -282,3 +282,21 @@ fn lacam_plans_are_valid() {
         }
     }
 }
+
+#[test]
+fn cbs_matches_cbsh2_rtc_where_a_loose_pair_key_once_overestimated() {
+    // WDG's cache once kept a pair's extra cost under a key without the other agents'
+    // visits; another node with the same key but costlier paths reused it, and with
+    // disjoint splitting CBS returned 357 here. CBSH2-RTC's optimum is 356.
+    let spec: dtzoo::eval::suite::SuiteSpec = "pogema-random:15:a24".parse().unwrap();
+    let suite = dtzoo::eval::suite::resolve(&spec).unwrap();
+    let inst = suite
+        .instances
+        .iter()
+        .find(|i| i.name() == "validation-random-seed-014-a24")
+        .expect("POGEMA's 15th random map at 24 agents");
+    for name in ["cbs", "cbs:disjoint=false", "cbs:heuristic=cg"] {
+        let s = solve_checked(expert(name).as_ref(), inst, &Budget::seconds(30.0)).unwrap();
+        assert_eq!(s.soc, 356, "{name}");
+    }
+}

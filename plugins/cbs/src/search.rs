@@ -224,52 +224,45 @@ impl<'a> Search<'a> {
         Ok(())
     }
 
-    /// The WDG heuristic of node `id`: each conflicting pair's extra cost, from the
-    /// cache or its own two-agent search, then the edge-weighted vertex cover.
+    /// The WDG heuristic of node `id`: each conflicting pair's extra cost, from its
+    /// own two-agent search or the cache of them, then the edge-weighted vertex cover.
     fn wdg(&mut self, id: u32, conflicts: &[Conflict], clock: &Clock) -> Result<u64, SolveError> {
         let mut edges = Vec::with_capacity(conflicts.len());
         for c in conflicts {
-            // Without the third agents' visits a pair's problem is looser, so its extra
+            // Without the third agents' visits a pair's problem is looser, so its least
             // cost is still a lower bound, and a visit leaves the other pairs' keys alone.
             let key = wdg::Key::new(
                 (c.a, c.b),
                 self.constraint_list(id, c.a, false),
                 self.constraint_list(id, c.b, false),
             );
-            let weight = match self.pairs.get(&key) {
-                Some(w) => w,
+            let pair = match self.pairs.get(&key) {
+                Some(pair) => pair,
                 None => {
-                    let w = self.pair_delta(id, c, &key, clock)?;
-                    self.pairs.put(key, w);
-                    w
+                    let pair = self.pair(&key, wdg::PAIR_NODES).solve_pair(clock)?;
+                    self.pairs.put(key, pair);
+                    pair
                 }
+            };
+            // The extra cost over this node's two paths, or what `c`'s class proves.
+            let node = &self.nodes[id as usize];
+            let now = cost(&node.paths[c.a as usize]) + cost(&node.paths[c.b as usize]);
+            let weight = match pair {
+                wdg::Pair::Cost(least) => least.saturating_sub(now),
+                wdg::Pair::GaveUp => u64::from(c.class == Class::Cardinal),
+                wdg::Pair::Unsolvable => wdg::UNSOLVABLE,
             };
             edges.push((c.a, c.b, weight));
         }
         Ok(wdg::cover(&edges))
     }
 
-    /// How much more than their paths at node `id` the agents of `c` must take together
-    /// to avoid each other: exact from a two-agent search, else what `c`'s class proves.
-    /// `key` holds the two agents' constraints at the node.
-    fn pair_delta(
-        &self,
-        id: u32,
-        c: &Conflict,
-        key: &wdg::Key,
-        clock: &Clock,
-    ) -> Result<u64, SolveError> {
-        let node = &self.nodes[id as usize];
-        let now = cost(&node.paths[c.a as usize]) + cost(&node.paths[c.b as usize]);
-        let mut pair = self.pair(key, wdg::PAIR_NODES);
-        match pair.search(clock) {
-            Ok(Some(paths)) => Ok(paths
-                .iter()
-                .map(|p| cost(p))
-                .sum::<u64>()
-                .saturating_sub(now)),
-            Ok(None) => Ok(u64::from(c.class == Class::Cardinal)),
-            Err(SolveError::Unsolvable(_)) => Ok(wdg::UNSOLVABLE),
+    /// This two-agent search's outcome, for WDG.
+    fn solve_pair(&mut self, clock: &Clock) -> Result<wdg::Pair, SolveError> {
+        match self.search(clock) {
+            Ok(Some(paths)) => Ok(wdg::Pair::Cost(paths.iter().map(|p| cost(p)).sum())),
+            Ok(None) => Ok(wdg::Pair::GaveUp),
+            Err(SolveError::Unsolvable(_)) => Ok(wdg::Pair::Unsolvable),
             Err(e) => Err(e),
         }
     }

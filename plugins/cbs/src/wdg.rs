@@ -18,8 +18,9 @@ pub const UNSOLVABLE: u64 = 1 << 32;
 const EXACT_VERTICES: usize = 16;
 const EXACT_WEIGHT: u64 = 8;
 
-/// A pair of agents under their constraints: the same pair under the same
-/// constraints needs the same extra cost, in any node.
+/// A pair of agents under their constraints: the same pair under the same constraints
+/// has the same least cost, in any node (its extra cost over a node's paths, though,
+/// is the node's: the paths may be held down by constraints the key leaves out).
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Key {
     pair: (u32, u32),
@@ -46,17 +47,28 @@ impl Key {
     }
 }
 
-/// The pairs' extra costs found so far in one search.
+/// What a pair's two-agent search found under its key's constraints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pair {
+    /// The least sum of the two agents' costs.
+    Cost(u64),
+    /// It gave up past its node limit.
+    GaveUp,
+    /// The two cannot avoid each other.
+    Unsolvable,
+}
+
+/// The pairs' searches done so far in one search.
 #[derive(Debug, Default)]
-pub struct Cache(FastMap<Key, u64>);
+pub struct Cache(FastMap<Key, Pair>);
 
 impl Cache {
-    pub fn get(&self, key: &Key) -> Option<u64> {
+    pub fn get(&self, key: &Key) -> Option<Pair> {
         self.0.get(key).copied()
     }
 
-    pub fn put(&mut self, key: Key, weight: u64) {
-        self.0.insert(key, weight);
+    pub fn put(&mut self, key: Key, pair: Pair) {
+        self.0.insert(key, pair);
     }
 }
 

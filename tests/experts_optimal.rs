@@ -150,7 +150,7 @@ fn cbs_and_odrmstar_agree_on_300_small_instances() {
         "cbs:heuristic=none,rectangle=false,corridor=false,disjoint=false",
         "cbs:heuristic=none,target=false,corridor=false,disjoint=false",
         "cbs:heuristic=none,target=false,rectangle=false,disjoint=false",
-        "cbs:heuristic=none,target=false,rectangle=false,corridor=false",
+        "cbs:heuristic=none,target=false,rectangle=false,corridor=false,disjoint=true",
     ]
     .map(|name| (name, expert(name)));
     let mut both = 0;
@@ -241,6 +241,7 @@ fn optimal_experts_match_the_outside_optimum() {
             expert("cbs:corridor=false"),
             1.0,
         ),
+        ("cbs:disjoint=true".into(), expert("cbs:disjoint=true"), 1.0),
         (
             "cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false".into(),
             expert("cbs:heuristic=cg,target=false,rectangle=false,corridor=false,disjoint=false"),
@@ -287,7 +288,8 @@ fn lacam_plans_are_valid() {
 fn cbs_matches_cbsh2_rtc_where_a_loose_pair_key_once_overestimated() {
     // WDG's cache once kept a pair's extra cost under a key without the other agents'
     // visits; another node with the same key but costlier paths reused it, and with
-    // disjoint splitting CBS returned 357 here. CBSH2-RTC's optimum is 356.
+    // disjoint splitting CBS returned 357 here. CBSH2-RTC's optimum is 356. (The
+    // default splits plainly, and then every key holds all the constraints.)
     let spec: dtzoo::eval::suite::SuiteSpec = "pogema-random:15:a24".parse().unwrap();
     let suite = dtzoo::eval::suite::resolve(&spec).unwrap();
     let inst = suite
@@ -295,7 +297,7 @@ fn cbs_matches_cbsh2_rtc_where_a_loose_pair_key_once_overestimated() {
         .iter()
         .find(|i| i.name() == "validation-random-seed-014-a24")
         .expect("POGEMA's 15th random map at 24 agents");
-    for name in ["cbs", "cbs:disjoint=false", "cbs:heuristic=cg"] {
+    for name in ["cbs:disjoint=true", "cbs", "cbs:heuristic=cg,disjoint=true"] {
         let s = solve_checked(expert(name).as_ref(), inst, &Budget::seconds(30.0)).unwrap();
         assert_eq!(s.soc, 356, "{name}");
     }

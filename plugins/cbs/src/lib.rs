@@ -68,7 +68,7 @@ impl Default for Cbs {
                 target: true,
                 rectangle: true,
                 corridor: true,
-                disjoint: true,
+                disjoint: false,
             },
         }
     }
@@ -80,7 +80,7 @@ impl Expert for Cbs {
     }
 
     fn description(&self) -> String {
-        "CBS (Sharon 2015) with cardinal conflicts first, bypass and the WDG heuristic: optimal sum of costs".into()
+        "CBS (Sharon 2015) with cardinal conflicts first, bypass, WDG, and target, rectangle and corridor reasoning: optimal sum of costs".into()
     }
 
     fn guarantee(&self) -> Guarantee {

@@ -18,7 +18,9 @@ Each suite is exported once as instance JSON (for dtzoo) and as MovingAI map + s
 a time. Every plan of lacam3 and every plan of dtzoo goes through dtzoo's validator,
 which also gives the sum of costs; CBSH2-RTC's optimum must equal dtzoo's CBS optimum
 where both solve. Results go to OUT/results.jsonl (one line per solver and instance,
-so an interrupted run resumes) and the tables to stdout as Markdown.
+so an interrupted run resumes) and to stdout, as Markdown, a table of solved counts and
+median times, and the book's two tables (experts.md, "Side by side"): CBS beside
+CBSH2-RTC, LaCAM beside lacam3.
 """
 
 import argparse
@@ -154,40 +156,69 @@ def solve(args, solver, inst):
     return run_lacam3(args, what, budget, inst)
 
 
-def table(rows, solvers):
-    by = {}
+def ms(v):
+    return "–" if v is None else (f"{v / 1000:.1f} s" if v >= 1000 else f"{v:.1f} ms")
+
+
+def groups(rows):
+    """Instance names by (suite, agents), POGEMA's random before its mazes before the rest."""
+    out = {}
     for r in rows:
-        by.setdefault((r["suite"], r["agents"]), {}).setdefault(r["solver"], []).append(r)
+        out.setdefault((r["suite"], r["agents"]), set()).add(r["name"])
+    rank = {"pogema-random": 0, "pogema-mazes": 1}
+    return sorted(out.items(), key=lambda kv: (rank.get(kv[0][0], 2), kv[0][0], kv[0][1]))
+
+
+def solved_table(index, rows, solvers):
+    """Solved and median ms of the solved, every solver."""
     print("| suite | agents | " + " | ".join(solvers) + " |")
     print("|---|---|" + "---|" * len(solvers))
-    for (suite, agents), cells in sorted(by.items()):
-        out = []
+    for (suite, agents), names in groups(rows):
+        cells = []
         for s in solvers:
-            rs = cells.get(s, [])
-            ok = [r for r in rs if r["solved"]]
-            ms = statistics.median(r["ms"] for r in ok) if ok else float("nan")
-            out.append(f"{len(ok)}/{len(rs)}, {ms:.1f} ms" if rs else "")
-        print(f"| {suite} | {agents} | " + " | ".join(out) + " |")
+            mine = [index[(s, n)] for n in names if (s, n) in index]
+            ok = [r["ms"] for r in mine if r["solved"]]
+            cells.append(f"{len(ok)}/{len(mine)}, {ms(statistics.median(ok) if ok else None)}" if mine else "")
+        print(f"| {suite} | {agents} | " + " | ".join(cells) + " |")
 
 
-def soc_table(rows, pairs):
-    """Mean SoC ratio of dtzoo's run to lacam3's, over the instances both solved.
+def cbs_table(index, rows):
+    """CBS beside CBSH2-RTC: solved, medians, and both medians where both solve."""
+    solvers = ["cbs", "cbsh2", "cbsh2-wdg"]
+    print("| suite | agents | CBS | CBSH2-RTC | CBSH2-RTC, WDG alone | both solve: medians |")
+    print("|---|---|---|---|---|---|")
+    for (suite, agents), names in groups(rows):
+        cells = []
+        for s in solvers:
+            ok = [index[(s, n)]["ms"] for n in names if index.get((s, n), {}).get("solved")]
+            total = sum((s, n) in index for n in names)
+            cells.append(f"{len(ok)}/{total}, {ms(statistics.median(ok) if ok else None)}")
+        both = [n for n in names if all(index.get((s, n), {}).get("solved") for s in solvers[:2])]
+        if both:
+            a, b = (statistics.median(index[(s, n)]["ms"] for n in both) for s in solvers[:2])
+            cells.append(f"{len(both)}: {ms(a)} / {ms(b)} → {a / b:.2f}")
+        else:
+            cells.append("–")
+        print(f"| {suite.replace('pogema-', '')} | {agents} | " + " | ".join(cells) + " |")
 
-    A pair is (lacam3 solver, its cost field, dtzoo solver); dtzoo's field is "soc"."""
-    index = {(r["solver"], r["name"]): r for r in rows}
-    groups = {}
-    for r in rows:
-        groups.setdefault((r["suite"], r["agents"]), set()).add(r["name"])
-    print("| suite | agents | " + " | ".join(f"{b} / {a} {f}" for a, f, b in pairs) + " |")
-    print("|---|---|" + "---|" * len(pairs))
-    for (suite, agents), names in sorted(groups.items()):
-        out = []
-        for a, field, b in pairs:
-            both = [(index[(a, n)][field], index[(b, n)]["soc"]) for n in names
-                    if index.get((a, n), {}).get(field) and index.get((b, n), {}).get("solved")]
-            ratio = sum(y / x for x, y in both) / len(both) if both else float("nan")
-            out.append(f"{ratio:.4f} ({len(both)})")
-        print(f"| {suite} | {agents} | " + " | ".join(out) + " |")
+
+def lacam_table(index, rows):
+    """LaCAM beside lacam3: first plans' median ms, and mean SoC ratios at equal budgets."""
+    pairs = [("lacam-first", "lacam3-first"), ("lacam@0.1", "lacam3@0.1"), ("lacam@1", "lacam3@1"),
+             ("lacam@1", "lacam3-mt@1")]
+    print("| suite | agents | first plan, dtzoo / lacam3 (median ms) | first plan SoC | 0.1 s SoC "
+          "| 1 s SoC | 1 s SoC against lacam3-mt |")
+    print("|---|---|---|---|---|---|---|")
+    for (suite, agents), names in groups(rows):
+        def median_ms(s):
+            ok = [index[(s, n)]["ms"] for n in names if index.get((s, n), {}).get("solved")]
+            return statistics.median(ok) if ok else float("nan")
+        cells = [f"{median_ms('lacam-first'):.1f} / {median_ms('lacam3-first'):.1f}"]
+        for mine, theirs in pairs:
+            both = [(index[(theirs, n)]["soc"], index[(mine, n)]["soc"]) for n in names
+                    if index.get((mine, n), {}).get("solved") and index.get((theirs, n), {}).get("solved")]
+            cells.append(f"{sum(y / x for x, y in both) / len(both):.3f}" if both else "–")
+        print(f"| {suite.replace('pogema-', '')} | {agents} | " + " | ".join(cells) + " |")
 
 
 def main():
@@ -231,22 +262,16 @@ def main():
             mine = done.get(("cbs", r["name"]))
             if mine and mine["solved"] and mine["soc"] != r["soc"]:
                 raise SystemExit(f"{r['name']}: CBS's optimum {mine['soc']} != CBSH2-RTC's {r['soc']}")
+    index = {(r["solver"], r["name"]): r for r in rows}
     print("Solved and median ms of the solved:\n")
-    table(rows, solvers)
-    pairs = [p for p in [("lacam3@0.1", "soc", "lacam@0.1"), ("lacam3@1", "soc", "lacam@1"),
-                         ("lacam3-first", "soc", "lacam-first"), ("lacam3-mt@1", "soc", "lacam@1")]
-             if p[0] in solvers and p[2] in solvers]
-    if pairs:
-        print("\nSoC, dtzoo over lacam3 (mean ratio, instances both solved):\n")
-        soc_table(rows, pairs)
-    firsts = {}
-    for r in rows:
-        if r["solver"] in ("lacam3@1", "lacam3-mt@1") and r["solved"]:
-            firsts.setdefault((r["solver"], r["suite"], r["agents"]), []).append(r["first_ms"])
-    if firsts:
-        print("\nlacam3's first plan within its anytime runs, median ms:\n")
-        for (s, suite, agents), v in sorted(firsts.items()):
-            print(f"- {s} {suite} {agents}: {statistics.median(v):.1f} ms")
+    solved_table(index, rows, solvers)
+    if {"cbs", "cbsh2", "cbsh2-wdg"} <= set(solvers):
+        print("\nCBS beside CBSH2-RTC:\n")
+        cbs_table(index, rows)
+    if {"lacam-first", "lacam3-first", "lacam@0.1", "lacam3@0.1", "lacam@1", "lacam3@1", "lacam3-mt@1"} <= set(solvers):
+        print("\nLaCAM beside lacam3 (SoC: the mean of dtzoo's over lacam3's, instances both solve):\n")
+        lacam_table(index, rows)
+
 
 if __name__ == "__main__":
     main()

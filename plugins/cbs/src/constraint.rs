@@ -91,8 +91,6 @@ pub struct Constraints {
     until: FastMap<u32, u32>,
     /// Where the agent must be, by time.
     visits: FastMap<u32, u32>,
-    /// The latest time it must be somewhere other than its goal: it ends no earlier.
-    pub last_away: Option<u32>,
     /// The latest time of any constraint (the low level's time horizon).
     pub last: u32,
     /// The latest vertex constraint on the goal, or time it must not have settled by:
@@ -143,9 +141,6 @@ impl Constraints {
                 Constraint::Visit { cell, t, .. } => {
                     c.visits.insert(t, cell);
                     c.last = c.last.max(t);
-                    if cell != goal {
-                        c.last_away = Some(c.last_away.map_or(t, |x| x.max(t)));
-                    }
                 }
                 Constraint::Until { cell, t, .. } => {
                     let up_to = c.until.entry(cell).or_insert(t);

@@ -32,10 +32,9 @@ pub fn plan(
     // elsewhere, from which the goal is still its distance away.
     let visits = constraints.visits();
     let settle = constraints.last_on_goal.map_or(0, |t| t + 1);
-    let away = constraints.last_away.unwrap_or(0);
-    let visited = visits
-        .iter()
-        .filter(|&&(_, c)| c != goal)
+    let elsewhere = || visits.iter().filter(|&&(_, c)| c != goal);
+    let away = elsewhere().map(|&(t, _)| t).max().unwrap_or(0);
+    let visited = elsewhere()
         .map(|&(t, c)| t + dist[c as usize])
         .max()
         .unwrap_or(0)

@@ -200,15 +200,21 @@ impl<'a> Search<'a> {
             for c in &mut conflicts {
                 let (ma, mb) = (self.mdd(node, id, c.a), self.mdd(node, id, c.b));
                 conflict::classify(c, ma, mb);
-                if options.corridor
-                    && let Some(place) = corridor::find(self.graph, &node.paths, c)
-                {
+            }
+        }
+        // Corridors need no diagrams: they apply whether or not conflicts are classified.
+        if options.corridor {
+            for c in &mut conflicts {
+                if let Some(place) = corridor::find(self.graph, &node.paths, c) {
                     c.place = place; // as hard as the conflict it stands for
-                } else if options.rectangle
-                    && c.class != Class::Cardinal
-                    && let Some((place, class)) =
-                        rectangle::find(self.graph, &node.paths, c, ma, mb)
-                {
+                }
+            }
+        }
+        // Rectangles replace what is left of the vertex conflicts (classified above).
+        if options.rectangle {
+            for c in conflicts.iter_mut().filter(|c| c.class != Class::Cardinal) {
+                let (ma, mb) = (self.mdd(node, id, c.a), self.mdd(node, id, c.b));
+                if let Some((place, class)) = rectangle::find(self.graph, &node.paths, c, ma, mb) {
                     (c.place, c.class) = (place, class);
                 }
             }
@@ -420,8 +426,8 @@ impl<'a> Search<'a> {
                 let parent = &mut self.nodes[id as usize];
                 parent.paths = child.paths;
                 parent.mdds = child.mdds;
-                for c in &child.added {
-                    parent.mdds[c.agent() as usize] = Rc::new(OnceCell::new());
+                for agent in touched(&child.added, parent.mdds.len()) {
+                    parent.mdds[agent as usize] = Rc::new(OnceCell::new());
                 }
                 self.evaluate(id, clock)?;
                 return Ok(Expansion::Bypassed);
@@ -430,6 +436,15 @@ impl<'a> Search<'a> {
         }
         Ok(Expansion::Children(children))
     }
+}
+
+/// The agents whose constraints `added` changes: each one's own, and every agent for a
+/// visit (it keeps the others off its cell).
+fn touched(added: &[Constraint], agents: usize) -> Vec<u32> {
+    if added.iter().any(|c| matches!(c, Constraint::Visit { .. })) {
+        return (0..agents as u32).collect();
+    }
+    added.iter().map(Constraint::agent).collect()
 }
 
 /// `c` as a constraint on `agent`, if it is one: a visit by another agent keeps it off.

@@ -963,6 +963,12 @@ fn the_agents_play_as_pinned() {
             pinned += &format!("{model} {preset}: {}", play(model, &["--acting", preset]));
         }
     }
+    // The card's rules around no model: the shortest-path proposer.
+    let no_dt = play(
+        "medium",
+        &["--acting", "decentralised", "--moves", "shortest-path"],
+    );
+    pinned += &format!("medium decentralised, no DT: {no_dt}");
     // The oracle taking over, a lever like the others.
     let oracle = play(
         "small",

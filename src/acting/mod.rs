@@ -19,6 +19,7 @@ pub use detour::{DEFAULT_PENALTY as DEFAULT_DETOUR_PENALTY, Detour, DetourOption
 pub use history::{Clock, HistoryOptions, Window};
 pub use lever::Lever;
 pub use masks::MaskOptions;
+pub use moves::{MovesOptions, Proposer};
 pub use overrides::Overrides;
 pub use preset::{Figures, PAPER, Preset, RunOptions, StoredOptionsError};
 pub use sample::SampleOptions;
@@ -114,6 +115,7 @@ macro_rules! levers {
 }
 
 levers! {
+    moves: MovesOptions,
     target: TargetOptions,
     history: HistoryOptions,
     masks: MaskOptions,
@@ -145,6 +147,8 @@ mod tests {
 
     /// Every option of the shipped levers set away from the paper's, as flags.
     const EVERYTHING: &[&str] = &[
+        "--moves",
+        "shortest-path",
         "--target",
         "replan",
         "--target-offset",

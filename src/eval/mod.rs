@@ -8,9 +8,11 @@ mod policy;
 pub mod render;
 pub mod report;
 mod rollout;
+mod shortest;
 pub mod steps;
 pub mod suite;
 
-pub use policy::{DtPolicy, Seen};
+pub use policy::{DtPolicy, Policy, Seen};
 pub use rollout::{evaluate, play_wave};
+pub use shortest::ShortestPath;
 pub use suite::Suite;

@@ -30,6 +30,29 @@ impl<'a> From<&'a Observations> for Seen<'a> {
     }
 }
 
+/// What the rollout asks of whoever proposes the agents' moves: one lane per agent of
+/// the episodes played together, logits over the five actions for each lane at each
+/// step, told what was played and what it earned.
+pub trait Policy {
+    /// What it reads per step (the heuristic planes are made only if it reads them).
+    fn observation(&self) -> ObsKind;
+    /// Forgets the histories: new episodes begin, one lane per agent, each starting
+    /// from its return-to-go target.
+    fn reset(&mut self, targets: &[f32]);
+    fn lanes(&self) -> usize;
+    /// Every lane's action logits (`[lanes × 5]`) for the current observations, given
+    /// as one [`Seen`] per episode in lane order; [`Policy::record`] follows.
+    fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32>;
+    /// The actions taken at the newest step (its own, an LLM's, an expert's).
+    fn record(&mut self, joint: &[Action]);
+    /// Sets one lane's current return-to-go (replanned targets, new goals).
+    fn set_return(&mut self, lane: usize, value: f32);
+    /// What the joint action earned; the next step begins.
+    fn observe(&mut self, events: &[StepEvent]);
+    /// Keeps the lanes whose `keep` is true (the agents of episodes still running).
+    fn retain(&mut self, keep: &[bool]);
+}
+
 pub struct DtPolicy {
     model: DecisionTransformer,
     device: Device,
@@ -98,25 +121,6 @@ impl DtPolicy {
         self
     }
 
-    /// Forgets the histories: new episodes begin, one lane per agent, each starting from
-    /// its return-to-go target.
-    pub fn reset(&mut self, targets: &[f32]) {
-        let (k, lanes) = (self.context, targets.len());
-        self.lanes = lanes;
-        self.len = 0;
-        self.t = 0;
-        self.obs = vec![0.0; lanes * k * self.obs_len];
-        self.rtg = vec![0.0; lanes * k];
-        self.actions = vec![0; lanes * k];
-        self.steps = vec![0; lanes * k];
-        self.returns = targets.to_vec();
-        self.cache.clear();
-    }
-
-    pub fn lanes(&self) -> usize {
-        self.lanes
-    }
-
     /// Makes room for the new step when the histories are full, keeping what the
     /// window keeps; the cache then has to be rebuilt from the kept steps.
     fn push_slot(&mut self) -> usize {
@@ -167,16 +171,31 @@ impl DtPolicy {
             timesteps: Tensor::from_data(TensorData::new(time, [lanes, s]), d),
         }
     }
+}
 
-    /// What the model reads per step.
-    pub fn observation(&self) -> ObsKind {
+impl Policy for DtPolicy {
+    fn reset(&mut self, targets: &[f32]) {
+        let (k, lanes) = (self.context, targets.len());
+        self.lanes = lanes;
+        self.len = 0;
+        self.t = 0;
+        self.obs = vec![0.0; lanes * k * self.obs_len];
+        self.rtg = vec![0.0; lanes * k];
+        self.actions = vec![0; lanes * k];
+        self.steps = vec![0; lanes * k];
+        self.returns = targets.to_vec();
+        self.cache.clear();
+    }
+
+    fn lanes(&self) -> usize {
+        self.lanes
+    }
+
+    fn observation(&self) -> ObsKind {
         self.observation
     }
 
-    /// Every lane's action logits (`[lanes × 5]`) for the current observations, given
-    /// as one [`Seen`] per episode in lane order. Call [`DtPolicy::record`] with the
-    /// actions taken before the next call.
-    pub fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32> {
+    fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32> {
         let (k, n) = (self.context, self.obs_len);
         let given: usize = observations.iter().map(|o| o.planes.agents()).sum();
         assert_eq!(given, self.lanes, "reset() with one target per agent first");
@@ -220,9 +239,7 @@ impl DtPolicy {
             .unwrap_or_else(|_| vec![0.0; self.lanes * ACTIONS])
     }
 
-    /// The actions taken at the newest step (the DT's, an LLM's, an expert's): the
-    /// histories hold what happened.
-    pub fn record(&mut self, joint: &[Action]) {
+    fn record(&mut self, joint: &[Action]) {
         if self.len == 0 {
             return;
         }
@@ -232,22 +249,18 @@ impl DtPolicy {
         }
     }
 
-    /// Sets one lane's current return-to-go (replanned targets, new goals).
-    pub fn set_return(&mut self, lane: usize, value: f32) {
+    fn set_return(&mut self, lane: usize, value: f32) {
         self.returns[lane] = value;
     }
 
-    /// Tells the policy what the joint action did: lowers each return-to-go by its
-    /// reward, and the next step begins.
-    pub fn observe(&mut self, events: &[StepEvent]) {
+    fn observe(&mut self, events: &[StepEvent]) {
         for (r, &e) in self.returns.iter_mut().zip(events) {
             *r -= self.scheme.step_reward(e);
         }
         self.t += 1;
     }
 
-    /// Keeps the lanes whose `keep` is true (the agents of episodes still running).
-    pub fn retain(&mut self, keep: &[bool]) {
+    fn retain(&mut self, keep: &[bool]) {
         if keep.iter().all(|&x| x) {
             return;
         }

@@ -1,8 +1,10 @@
 //! Episodes of DT agents: a wave of episodes of one agent count plays in lockstep as
 //! one batch (each agent one lane of the policy); waves run in parallel across cores.
 
-use super::policy::{DtPolicy, Seen};
+use super::policy::{DtPolicy, Policy, Seen};
+use super::shortest::ShortestPath;
 use crate::acting::Acting;
+use crate::acting::Proposer;
 use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped, Turn};
 use crate::acting::pick::Pick;
 use crate::env::{
@@ -293,7 +295,7 @@ impl<'a> Play<'a> {
 /// `acting` around it, and `steer` taking over when the take-over lever says.
 pub fn play_wave(
     wave: &[(usize, &Instance)],
-    policy: &mut DtPolicy,
+    policy: &mut dyn Policy,
     acting: &Acting,
     obs_size: usize,
     steer: Option<&dyn Steer>,
@@ -373,7 +375,7 @@ fn scene<'s>(instance: &'s Instance, world: &'s World, stalled: &'s [u32]) -> Sc
 }
 
 /// Sets the returns-to-go a play's levers asked for, its agents from `lane` on.
-fn set_returns(policy: &mut DtPolicy, lane: usize, returns: &[Option<f32>]) {
+fn set_returns(policy: &mut dyn Policy, lane: usize, returns: &[Option<f32>]) {
     for (i, r) in returns.iter().enumerate() {
         if let Some(v) = *r {
             policy.set_return(lane + i, v);
@@ -466,14 +468,19 @@ pub fn evaluate(
     rayon::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|_| {
-                let mut policy = DtPolicy::new(model.clone(), device.clone(), config, scheme)
-                    .with_window(acting.history.window)
-                    .with_clock(acting.history.clock);
+                let mut policy: Box<dyn Policy> = match acting.moves.moves {
+                    Proposer::Dt => Box::new(
+                        DtPolicy::new(model.clone(), device.clone(), config, scheme)
+                            .with_window(acting.history.window)
+                            .with_clock(acting.history.clock),
+                    ),
+                    Proposer::ShortestPath => Box::new(ShortestPath::new()),
+                };
                 // After Ctrl-C no new wave starts; the ones in flight end and are stored.
                 while !crate::interrupt::requested() {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some(wave) = waves.get(i) else { break };
-                    let r = play_wave(wave, &mut policy, acting, config.obs_size, steer)
+                    let r = play_wave(wave, policy.as_mut(), acting, config.obs_size, steer)
                         .and_then(|episodes| on_wave(&episodes).map(|()| episodes));
                     let failed = r.is_err();
                     if let Ok(mut all) = results.lock() {

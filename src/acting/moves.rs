@@ -13,9 +13,9 @@ use std::str::FromStr;
 #[serde(default, deny_unknown_fields)]
 pub struct MovesOptions {
     /// Who proposes each agent's moves: `dt` (the model's logits) or `shortest-path`
-    /// (no model: a move its heuristic planes mark as one step closer, ties at random,
-    /// else a wait; detours bend it as they bend the DT's planes), the baseline for the
-    /// levers [paper: dt].
+    /// (no model: a move its heuristic planes mark as one step closer, ties broken by a
+    /// hash of the step and the agent, else a wait; detours bend it as they bend the
+    /// DT's planes), the baseline for the levers [paper: dt].
     #[arg(long, required = false)]
     pub moves: Proposer,
 }

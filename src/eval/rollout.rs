@@ -3,10 +3,9 @@
 
 use super::policy::{DtPolicy, Policy, Seen};
 use super::shortest::ShortestPath;
-use crate::acting::Acting;
-use crate::acting::Proposer;
 use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped, Turn};
 use crate::acting::pick::Pick;
+use crate::acting::{Acting, Proposer};
 use crate::env::{
     Descent, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget, RewardScheme, StepEvent,
     World,

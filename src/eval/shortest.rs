@@ -60,7 +60,7 @@ impl Policy for ShortestPath {
                 let rows = &o.heuristic[i * HEURISTIC_PLANES * f..(i + 1) * HEURISTIC_PLANES * f];
                 let key = (self.t << 32 | self.ids[lane]) * 8;
                 out.push(WAIT);
-                for (m, _) in Action::MOVES.iter().enumerate() {
+                for m in 0..Action::MOVES.len() {
                     let marked = rows[m * f + c] >> c & 1 == 1;
                     out.push(if marked {
                         MARKED + unit(key + m as u64)

@@ -4,7 +4,6 @@ use crate::corridor::Corridor;
 use crate::mdd::Mdd;
 use crate::paths::{Path, at};
 use crate::rectangle::Rectangle;
-use dtzoo_mapf::hash::FastSet;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Place {
@@ -19,6 +18,18 @@ pub enum Place {
     Rectangle(Rectangle),
     /// A vertex or edge conflict inside a corridor both cross head-on (see `corridor`).
     Corridor(Corridor),
+}
+
+impl Place {
+    /// The order splits are preferred in among conflicts of one class.
+    pub fn rank(&self) -> u8 {
+        match self {
+            Place::Target { .. } => 0,
+            Place::Corridor(_) => 1,
+            Place::Rectangle(_) => 2,
+            Place::Vertex { .. } | Place::Edge { .. } => 3,
+        }
+    }
 }
 
 /// How a conflict's two children change the cost.
@@ -40,61 +51,59 @@ pub struct Conflict {
     pub class: Class,
 }
 
-/// The earliest conflict of every pair of agents that has one (unclassified).
+const NONE: u32 = u32::MAX;
+
+/// Every conflict of every pair of agents, by time (unclassified): a pair's later
+/// conflicts may be harder than its first, and the split takes the hardest.
 pub fn find(paths: &[std::rc::Rc<Path>], cells: usize) -> Vec<Conflict> {
     let horizon = paths.iter().map(|p| p.len()).max().unwrap_or(0);
-    let mut now = vec![u32::MAX; cells];
-    let mut before = vec![u32::MAX; cells];
-    let mut seen: FastSet<(u32, u32)> = FastSet::default();
+    // The agents on each cell at t and at t − 1, as lists threaded through `next`.
+    let (mut head, mut next) = (vec![NONE; cells], vec![NONE; paths.len()]);
+    let (mut head_before, mut next_before) = (vec![NONE; cells], vec![NONE; paths.len()]);
     let mut out = Vec::new();
     for t in 0..horizon {
         for (i, p) in paths.iter().enumerate() {
             let c = at(p, t) as usize;
-            let j = now[c];
-            if j != u32::MAX {
-                let (a, b) = (j.min(i as u32), j.max(i as u32));
-                if seen.insert((a, b)) {
-                    out.push(Conflict {
-                        a,
-                        b,
-                        t: t as u32,
-                        place: Place::Vertex { cell: c as u32 },
-                        class: Class::NonCardinal,
-                    });
-                }
-            } else {
-                now[c] = i as u32;
+            let mut j = head[c];
+            while j != NONE {
+                out.push(Conflict {
+                    a: j.min(i as u32),
+                    b: j.max(i as u32),
+                    t: t as u32,
+                    place: Place::Vertex { cell: c as u32 },
+                    class: Class::NonCardinal,
+                });
+                j = next[j as usize];
             }
+            (next[i], head[c]) = (head[c], i as u32);
         }
         if t > 0 {
             for (i, p) in paths.iter().enumerate() {
                 let (u, v) = (at(p, t - 1), at(p, t));
-                if u == v {
-                    continue;
-                }
-                let j = before[v as usize];
-                let swapped = j != u32::MAX && j != i as u32 && at(&paths[j as usize], t) == u;
-                if swapped && (i as u32) < j && seen.insert((i as u32, j)) {
-                    out.push(Conflict {
-                        a: i as u32,
-                        b: j,
-                        t: t as u32,
-                        place: Place::Edge { from: u, to: v },
-                        class: Class::NonCardinal,
-                    });
+                let mut j = if u == v {
+                    NONE
+                } else {
+                    head_before[v as usize]
+                };
+                while j != NONE {
+                    if (i as u32) < j && at(&paths[j as usize], t) == u {
+                        out.push(Conflict {
+                            a: i as u32,
+                            b: j,
+                            t: t as u32,
+                            place: Place::Edge { from: u, to: v },
+                            class: Class::NonCardinal,
+                        });
+                    }
+                    j = next_before[j as usize];
                 }
             }
-        }
-        for p in paths.iter() {
-            before[at(p, t.saturating_sub(1)) as usize] = u32::MAX;
-        }
-        for (i, p) in paths.iter().enumerate() {
-            let c = at(p, t) as usize;
-            if now[c] == i as u32 {
-                now[c] = u32::MAX;
+            for p in paths.iter() {
+                head_before[at(p, t - 1) as usize] = NONE;
             }
-            before[c] = i as u32;
         }
+        std::mem::swap(&mut head, &mut head_before);
+        std::mem::swap(&mut next, &mut next_before);
     }
     out
 }
@@ -149,4 +158,46 @@ pub fn classify(c: &mut Conflict, mdd_a: &Mdd, mdd_b: &Mdd) {
         (true, false) | (false, true) => Class::SemiCardinal,
         (false, false) => Class::NonCardinal,
     };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::rc::Rc;
+
+    /// The conflicts found, by time and then by pair.
+    fn places(paths: &[&[u32]]) -> Vec<(u32, u32, u32, Place)> {
+        let paths: Vec<Rc<Path>> = paths.iter().map(|p| Rc::new(p.to_vec())).collect();
+        let mut found: Vec<_> = find(&paths, 16)
+            .into_iter()
+            .map(|c| (c.a, c.b, c.t, c.place))
+            .collect();
+        found.sort_by_key(|&(a, b, t, _)| (t, a, b));
+        found
+    }
+
+    #[test]
+    fn finds_every_conflict_of_every_pair() {
+        // Three agents on cell 5 at t = 1: every pair; then 0 and 1 meet again on 7.
+        let found = places(&[&[0, 5, 7], &[1, 5, 6, 7], &[2, 5, 3]]);
+        let vertex = |cell| Place::Vertex { cell };
+        assert_eq!(
+            found,
+            [
+                (0, 1, 1, vertex(5)),
+                (0, 2, 1, vertex(5)),
+                (1, 2, 1, vertex(5)),
+                (0, 1, 3, vertex(7))
+            ]
+        );
+        // A swap on the edge 1-2, found once, and agent 1 later on agent 0's goal.
+        let found = places(&[&[1, 2], &[2, 1, 0, 2]]);
+        assert_eq!(
+            found,
+            [
+                (0, 1, 1, Place::Edge { from: 1, to: 2 }),
+                (0, 1, 3, vertex(2))
+            ]
+        );
+    }
 }

@@ -19,6 +19,7 @@
 use crate::conflict::{Conflict, Place};
 use crate::paths::{Path, at};
 use dtzoo_mapf::CellGraph;
+use dtzoo_mapf::hash::FastMap;
 use std::collections::VecDeque;
 
 /// A corridor split: agent `a` off `a_exit` up to `a_until`, or agent `b` off
@@ -55,6 +56,24 @@ fn corridor_through(graph: &CellGraph, cell: u32) -> Option<(Vec<u32>, [u32; 2])
     (ends[0] != ends[1]).then_some((cells, ends))
 }
 
+/// Breadth-first distances between cells around corridors, kept per search: the same
+/// starts meet the same corridors node after node.
+#[derive(Debug, Default)]
+pub struct Distances(FastMap<(u32, u32, u32), Option<u32>>);
+
+impl Distances {
+    /// The distance from `from` to `to` that never enters `blocked` (a corridor's cells,
+    /// or none).
+    fn get(&mut self, graph: &CellGraph, from: u32, to: u32, blocked: &[u32]) -> Option<u32> {
+        // A corridor is known by its least cell.
+        let id = blocked.iter().copied().min().unwrap_or(u32::MAX);
+        *self
+            .0
+            .entry((from, to, id))
+            .or_insert_with(|| distance(graph, from, to, blocked))
+    }
+}
+
 /// Breadth-first distance from `from` to `to` that never enters `blocked` cells.
 fn distance(graph: &CellGraph, from: u32, to: u32, blocked: &[u32]) -> Option<u32> {
     let mut dist = vec![u32::MAX; graph.len()];
@@ -87,7 +106,12 @@ fn crossing(path: &Path, t: usize, cells: &[u32]) -> Option<(u32, usize, u32, us
 /// The corridor conflict behind vertex or edge conflict `c`, when its agents cross a
 /// corridor the opposite ways from starts outside it and both children cut the
 /// current paths.
-pub fn find(graph: &CellGraph, paths: &[std::rc::Rc<Path>], c: &Conflict) -> Option<Place> {
+pub fn find(
+    graph: &CellGraph,
+    distances: &mut Distances,
+    paths: &[std::rc::Rc<Path>],
+    c: &Conflict,
+) -> Option<Place> {
     let t = c.t as usize;
     // A cell of the conflict inside a corridor, and when each agent is on it.
     let (cell, ta, tb) = match c.place {
@@ -107,10 +131,12 @@ pub fn find(graph: &CellGraph, paths: &[std::rc::Rc<Path>], c: &Conflict) -> Opt
         return None; // not head-on
     }
     let k = cells.len() as u32;
-    let until = |start: u32, exit: u32, other_start: u32, other_exit: u32| {
+    let mut until = |start: u32, exit: u32, other_start: u32, other_exit: u32| {
         // A start on its exit leaves nothing to forbid.
-        let around = distance(graph, start, exit, &cells).unwrap_or(u32::MAX);
-        let other = distance(graph, other_start, other_exit, &[])?;
+        let around = distances
+            .get(graph, start, exit, &cells)
+            .unwrap_or(u32::MAX);
+        let other = distances.get(graph, other_start, other_exit, &[])?;
         Some(around.checked_sub(1)?.min(other + k))
     };
     let a_until = until(pa[0], a_exit, pb[0], b_exit)?;

@@ -2,7 +2,8 @@
 //! the improvements of ICBS and CBSH: cardinal conflicts are split first, a child that
 //! costs no more but has fewer conflicts is taken into its parent instead of
 //! branching (bypass), and nodes are ordered by cost plus an admissible heuristic (CG,
-//! or WDG: see `wdg`).
+//! or WDG: see `wdg`). As in CBSH2-RTC, a child is classified and its heuristic
+//! computed only when it is first popped; until then its parent's f bounds it.
 
 use crate::conflict::{self, Class, Conflict, Place};
 use crate::constraint::{Constraint, Constraints};
@@ -47,10 +48,23 @@ struct Node {
     mdds: Vec<Rc<OnceCell<Mdd>>>,
     conflicts: Vec<Conflict>,
     cost: u64,
+    /// A lower bound on the extra cost of its subtree: its parent's f less its cost
+    /// until it is evaluated, then also its own heuristic.
     h: u64,
+    /// Whether its conflicts are classified and `h` computed (on its first pop).
+    evaluated: bool,
 }
 
 const ROOT: u32 = u32::MAX;
+
+/// How a search ended, short of an error.
+enum Outcome {
+    Solved(Vec<Rc<Path>>),
+    /// Past its node limit, with a lower bound on the least cost.
+    GaveUp {
+        bound: u64,
+    },
+}
 
 enum Expansion {
     /// The node's children (none when the constraints leave no path).
@@ -68,10 +82,11 @@ pub struct Search<'a> {
     /// under the constraints of the node it estimates).
     base: Vec<Vec<Constraint>>,
     options: Options,
-    /// A sub-search's own node limit: past it, it gives up (`Ok(None)`).
+    /// A sub-search's own node limit: past it, it gives up with a bound.
     node_limit: Option<u64>,
     nodes: Vec<Node>,
     pairs: wdg::Cache,
+    distances: corridor::Distances,
     pub generated: u64,
 }
 
@@ -93,6 +108,7 @@ impl<'a> Search<'a> {
             node_limit: None,
             nodes: Vec::new(),
             pairs: wdg::Cache::default(),
+            distances: corridor::Distances::default(),
             generated: 0,
         }
     }
@@ -118,6 +134,7 @@ impl<'a> Search<'a> {
             node_limit: Some(node_limit),
             nodes: Vec::new(),
             pairs: wdg::Cache::default(),
+            distances: corridor::Distances::default(),
             generated: 0,
         }
     }
@@ -187,14 +204,24 @@ impl<'a> Search<'a> {
         })
     }
 
-    /// Finds node `id`'s conflicts, classifies them when cardinality matters, and sets
-    /// its heuristic.
-    fn evaluate(&mut self, id: u32, clock: &Clock) -> Result<(), SolveError> {
+    /// Finds node `id`'s conflicts, unclassified: all that bypass and the goal test need.
+    fn detect(&mut self, id: u32) {
         let node = &self.nodes[id as usize];
         let mut conflicts = conflict::find(&node.paths, self.graph.len());
         if self.options.target {
             conflict::mark_targets(&mut conflicts, &node.paths, &self.goals);
         }
+        let node = &mut self.nodes[id as usize];
+        node.conflicts = conflicts;
+        node.evaluated = false;
+    }
+
+    /// Classifies node `id`'s conflicts and raises its heuristic. Done on a node's first
+    /// pop, as CBSH2-RTC does, so the nodes never expanded cost no diagrams or pair
+    /// searches.
+    fn evaluate(&mut self, id: u32, clock: &Clock) -> Result<(), SolveError> {
+        let mut conflicts = std::mem::take(&mut self.nodes[id as usize].conflicts);
+        let node = &self.nodes[id as usize];
         let options = self.options;
         if options.cardinal_first || options.heuristic != Heuristic::None || options.rectangle {
             for c in &mut conflicts {
@@ -204,11 +231,13 @@ impl<'a> Search<'a> {
         }
         // Corridors need no diagrams: they apply whether or not conflicts are classified.
         if options.corridor {
+            let mut distances = std::mem::take(&mut self.distances);
             for c in &mut conflicts {
-                if let Some(place) = corridor::find(self.graph, &node.paths, c) {
+                if let Some(place) = corridor::find(self.graph, &mut distances, &node.paths, c) {
                     c.place = place; // as hard as the conflict it stands for
                 }
             }
+            self.distances = distances;
         }
         // Rectangles replace what is left of the vertex conflicts (classified above).
         if options.rectangle {
@@ -226,15 +255,25 @@ impl<'a> Search<'a> {
         };
         let node = &mut self.nodes[id as usize];
         node.conflicts = conflicts;
-        node.h = h;
+        node.h = node.h.max(h);
+        node.evaluated = true;
         Ok(())
     }
 
     /// The WDG heuristic of node `id`: each conflicting pair's extra cost, from its
     /// own two-agent search or the cache of them, then the edge-weighted vertex cover.
     fn wdg(&mut self, id: u32, conflicts: &[Conflict], clock: &Clock) -> Result<u64, SolveError> {
-        let mut edges = Vec::with_capacity(conflicts.len());
+        // One edge a pair: its weight is what its hardest conflict's class proves.
+        let mut pairs: Vec<&Conflict> = Vec::with_capacity(conflicts.len());
         for c in conflicts {
+            match pairs.iter_mut().find(|p| (p.a, p.b) == (c.a, c.b)) {
+                Some(p) if c.class < p.class => *p = c,
+                Some(_) => {}
+                None => pairs.push(c),
+            }
+        }
+        let mut edges = Vec::with_capacity(pairs.len());
+        for c in pairs {
             // Without the third agents' visits a pair's problem is looser, so its least
             // cost is still a lower bound, and a visit leaves the other pairs' keys alone.
             let key = wdg::Key::new(
@@ -245,7 +284,12 @@ impl<'a> Search<'a> {
             let pair = match self.pairs.get(&key) {
                 Some(pair) => pair,
                 None => {
-                    let pair = self.pair(&key, wdg::PAIR_NODES).solve_pair(clock)?;
+                    let mut sub = self.pair(&key, wdg::PAIR_NODES);
+                    // The pair's corridors are the node's: it shares their distances.
+                    sub.distances = std::mem::take(&mut self.distances);
+                    let pair = sub.solve_pair(clock);
+                    self.distances = sub.distances;
+                    let pair = pair?;
                     self.pairs.put(key, pair);
                     pair
                 }
@@ -255,7 +299,9 @@ impl<'a> Search<'a> {
             let now = cost(&node.paths[c.a as usize]) + cost(&node.paths[c.b as usize]);
             let weight = match pair {
                 wdg::Pair::Cost(least) => least.saturating_sub(now),
-                wdg::Pair::GaveUp => u64::from(c.class == Class::Cardinal),
+                wdg::Pair::GaveUp { bound } => bound
+                    .saturating_sub(now)
+                    .max(u64::from(c.class == Class::Cardinal)),
                 wdg::Pair::Unsolvable => wdg::UNSOLVABLE,
             };
             edges.push((c.a, c.b, weight));
@@ -266,15 +312,16 @@ impl<'a> Search<'a> {
     /// This two-agent search's outcome, for WDG.
     fn solve_pair(&mut self, clock: &Clock) -> Result<wdg::Pair, SolveError> {
         match self.search(clock) {
-            Ok(Some(paths)) => Ok(wdg::Pair::Cost(paths.iter().map(|p| cost(p)).sum())),
-            Ok(None) => Ok(wdg::Pair::GaveUp),
+            Ok(Outcome::Solved(paths)) => Ok(wdg::Pair::Cost(paths.iter().map(|p| cost(p)).sum())),
+            Ok(Outcome::GaveUp { bound }) => Ok(wdg::Pair::GaveUp { bound }),
             Err(SolveError::Unsolvable(_)) => Ok(wdg::Pair::Unsolvable),
             Err(e) => Err(e),
         }
     }
 
     /// The conflict to split on: cardinal before semi-cardinal before the rest, then
-    /// the earliest.
+    /// target before corridor before rectangle before the plain ones (the reasoned
+    /// splits cut more), then the earliest.
     fn choose(&self, node: &Node) -> Conflict {
         *node
             .conflicts
@@ -286,6 +333,7 @@ impl<'a> Search<'a> {
                     } else {
                         Class::NonCardinal
                     },
+                    c.place.rank(),
                     c.t,
                     c.a,
                     c.b,
@@ -296,12 +344,14 @@ impl<'a> Search<'a> {
 
     /// An optimal set of paths, or why there is none within the budget.
     pub fn run(&mut self, clock: &Clock) -> Result<Vec<Rc<Path>>, SolveError> {
-        self.search(clock)?
-            .ok_or_else(|| SolveError::Unsolvable("gave up".into()))
+        match self.search(clock)? {
+            Outcome::Solved(paths) => Ok(paths),
+            Outcome::GaveUp { .. } => Err(SolveError::Unsolvable("gave up".into())),
+        }
     }
 
-    /// [`Search::run`], or `None` past the search's own node limit.
-    fn search(&mut self, clock: &Clock) -> Result<Option<Vec<Rc<Path>>>, SolveError> {
+    /// [`Search::run`], or a lower bound on the cost past the search's own node limit.
+    fn search(&mut self, clock: &Clock) -> Result<Outcome, SolveError> {
         let n = self.starts.len();
         let mut paths: Vec<Rc<Path>> = Vec::with_capacity(n);
         for agent in 0..n as u32 {
@@ -319,20 +369,29 @@ impl<'a> Search<'a> {
             paths,
             conflicts: Vec::new(),
             h: 0,
+            evaluated: false,
         });
-        self.evaluate(0, clock)?;
+        self.detect(0);
         let mut open = BinaryHeap::new();
         let root = &self.nodes[0];
-        open.push(Reverse((root.cost + root.h, root.conflicts.len(), 0u32)));
-        while let Some(Reverse((_, _, id))) = open.pop() {
+        open.push(Reverse((root.cost, root.conflicts.len(), 0u32)));
+        while let Some(Reverse((f, _, id))) = open.pop() {
             match self.node_limit {
-                Some(limit) if self.generated > limit => return Ok(None),
+                // The least f in the queue bounds every solution below it.
+                Some(limit) if self.generated > limit => return Ok(Outcome::GaveUp { bound: f }),
                 Some(_) if clock.timed_out() => return Err(clock.timeout()),
                 Some(_) => {}
                 None => clock.check(self.generated)?,
             }
             if self.nodes[id as usize].conflicts.is_empty() {
-                return Ok(Some(self.nodes[id as usize].paths.clone()));
+                return Ok(Outcome::Solved(self.nodes[id as usize].paths.clone()));
+            }
+            if !self.nodes[id as usize].evaluated {
+                // Back to the queue at its evaluated f: it may no longer be the least.
+                self.evaluate(id, clock)?;
+                let node = &self.nodes[id as usize];
+                open.push(Reverse((node.cost + node.h, node.conflicts.len(), id)));
+                continue;
             }
             match self.expand(id, clock)? {
                 Expansion::Children(children) => {
@@ -380,6 +439,7 @@ impl<'a> Search<'a> {
         'child: for (agent, added) in split(&c, self.graph, &self.starts, positive) {
             let node = &self.nodes[id as usize];
             let (mut paths, mut total) = (node.paths.clone(), node.cost);
+            let parent_f = node.cost + node.h;
             let mut mdds = node.mdds.clone();
             // The agent the split constrains, then any other a visit keeps off its cell.
             let mut replanned = vec![agent];
@@ -411,9 +471,10 @@ impl<'a> Search<'a> {
                 paths,
                 mdds,
                 conflicts: Vec::new(),
-                h: 0,
+                h: parent_f.saturating_sub(total),
+                evaluated: false,
             });
-            self.evaluate(child_id, clock)?;
+            self.detect(child_id);
             let (child, parent) = (&self.nodes[child_id as usize], &self.nodes[id as usize]);
             if self.options.bypass
                 && child.cost == parent.cost
@@ -429,7 +490,8 @@ impl<'a> Search<'a> {
                 for agent in touched(&child.added, parent.mdds.len()) {
                     parent.mdds[agent as usize] = Rc::new(OnceCell::new());
                 }
-                self.evaluate(id, clock)?;
+                // Its h still bounds its subtree: the same constraints, the same cost.
+                self.detect(id);
                 return Ok(Expansion::Bypassed);
             }
             children.push(child_id);

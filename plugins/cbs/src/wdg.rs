@@ -52,8 +52,8 @@ impl Key {
 pub enum Pair {
     /// The least sum of the two agents' costs.
     Cost(u64),
-    /// It gave up past its node limit.
-    GaveUp,
+    /// It gave up past its node limit, its least cost at least `bound`.
+    GaveUp { bound: u64 },
     /// The two cannot avoid each other.
     Unsolvable,
 }

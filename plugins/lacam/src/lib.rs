@@ -1,4 +1,5 @@
-//! dtzoo-lacam: LaCAM* with PIBT as the configuration generator.
+//! dtzoo-lacam: LaCAM* with PIBT as the configuration generator, guided by
+//! space-utilisation paths (`scatter`) as in LaCAM3.
 //!
 //! Complete (it finds a plan whenever one exists, given time and memory) and anytime:
 //! with a time limit it keeps improving the first plan until the limit, unless
@@ -6,6 +7,7 @@
 
 mod pibt;
 mod refine;
+mod scatter;
 mod search;
 
 use dtzoo_mapf::Clock;
@@ -18,6 +20,7 @@ use dtzoo_mapf::{
     Budget, CellGraph, Components, Expert, Guarantee, Instance, Pos, Problem, Solution, SolveError,
 };
 use refine::Refiner;
+use scatter::Scatter;
 use search::{NoPlan, Search};
 use std::collections::BTreeMap;
 
@@ -40,6 +43,8 @@ pub struct LacamConfig {
     pub lacam_share: f64,
     /// Agents replanned together by LNS.
     pub neighbourhood: usize,
+    /// Guide PIBT by space-utilisation paths (SUO, as LaCAM3): see `scatter`.
+    pub scatter: bool,
 }
 
 impl Default for LacamConfig {
@@ -53,6 +58,7 @@ impl Default for LacamConfig {
             lns: true,
             lacam_share: 0.1,
             neighbourhood: 8,
+            scatter: true,
         }
     }
 }
@@ -65,9 +71,9 @@ pub struct Lacam {
 impl Configure for LacamConfig {
     fn keys(&self) -> &'static str {
         if self.anytime {
-            "seed=N, swap=BOOL, restart=P, lns=BOOL, lacam_share=F, neighbourhood=N"
+            "seed=N, swap=BOOL, restart=P, scatter=BOOL, lns=BOOL, lacam_share=F, neighbourhood=N"
         } else {
-            "seed=N, swap=BOOL, restart=P"
+            "seed=N, swap=BOOL, restart=P, scatter=BOOL"
         }
     }
 
@@ -76,6 +82,7 @@ impl Configure for LacamConfig {
             "seed" => self.seed = parse(key, value)?,
             "swap" => self.swap = parse(key, value)?,
             "restart" => self.restart_rate = parse(key, value)?,
+            "scatter" => self.scatter = parse(key, value)?,
             // What LaCAM* does after its first plan: for the anytime expert only.
             "lns" if self.anytime => self.lns = parse(key, value)?,
             "lacam_share" if self.anytime => self.lacam_share = parse(key, value)?,
@@ -153,6 +160,14 @@ impl Expert for Lacam {
                 ),
                 _ => (refine, None),
             };
+            // The paths take at most half the time left, as LaCAM3's do.
+            let scatter = self.config.scatter.then(|| {
+                let until = match clock.remaining() {
+                    Some(rest) => clock.share(rest / 2),
+                    None => clock,
+                };
+                Scatter::new(graph, &dist, &starts, &goals, &until, &mut rng)
+            });
             let lower_bound: u64 = starts
                 .iter()
                 .zip(&dist)
@@ -164,6 +179,7 @@ impl Expert for Lacam {
                 &starts,
                 &goals,
                 anytime,
+                scatter.as_ref(),
                 &clock,
                 &search_until,
                 patience.map(|p| (2 * lower_bound.max(1), p)),
@@ -213,6 +229,7 @@ impl Lacam {
         starts: &[u32],
         goals: &[u32],
         anytime: bool,
+        scatter: Option<&Scatter>,
         clock: &Clock,
         refine: &Clock,
         patience: Option<(u64, Clock)>,
@@ -223,7 +240,7 @@ impl Lacam {
         for round in 0u32.. {
             let reinsert = round.is_multiple_of(2);
             let share = FIRST_SHARE << (round / 2).min(40);
-            let mut search = Search::new(graph, dist, goals, self.config.swap, max_nodes)
+            let mut search = Search::new(graph, dist, goals, self.config.swap, scatter, max_nodes)
                 .with_restarts(self.config.restart_rate)
                 .with_style(reinsert, share);
             if let Some((good_enough, clock)) = patience {

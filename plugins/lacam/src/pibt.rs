@@ -3,7 +3,10 @@
 //! moves at most one cell, without vertex or swap conflicts, or `None`. The step itself
 //! is dtzoo-mapf's [`dtzoo_mapf::pibt`]; LaCAM ranks each agent's cells by distance to
 //! its goal, ties broken at random, and backs off the other way round when it swaps.
+//! With space-utilisation paths (`scatter`) an agent on its path tries its path's next
+//! cell first.
 
+use crate::scatter::Scatter;
 use dtzoo_mapf::CellGraph;
 use dtzoo_mapf::pibt::{self, Ask, Preferences};
 use dtzoo_mapf::rand::Rng;
@@ -13,13 +16,15 @@ pub struct Pibt<'a> {
     /// `dist[i][c]`: moves from cell c to agent i's goal.
     dist: &'a [Vec<u32>],
     goals: &'a [u32],
+    scatter: Option<&'a Scatter>,
     step: pibt::Pibt,
 }
 
-/// Distance first, ties at random.
+/// The scatter path's next cell, then distance, ties at random.
 struct ByDistance<'a, R> {
     dist: &'a [Vec<u32>],
     goals: &'a [u32],
+    scatter: Option<&'a Scatter>,
     rng: &'a mut R,
 }
 
@@ -29,12 +34,14 @@ impl<R: Rng> Preferences for ByDistance<'_, R> {
         let (i, here) = (ask.agent, ask.here);
         let neighbours = graph.neighbours(here);
         let k = neighbours.len() + 1;
+        let first = self.scatter.and_then(|s| s.next(i, here));
         let mut cands = [(0.0f32, 0u32); 5];
         for (slot, &c) in cands
             .iter_mut()
             .zip(neighbours.iter().chain(std::iter::once(&here)))
         {
-            *slot = (self.dist(i, c) as f32 + self.rng.random::<f32>(), c);
+            let rank = self.dist(i, c) as f32 + self.rng.random::<f32>();
+            *slot = (if first == Some(c) { -1.0 } else { rank }, c);
         }
         cands[..k].sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         for (o, c) in out.iter_mut().zip(&cands[..k]) {
@@ -65,11 +72,13 @@ impl<'a> Pibt<'a> {
         dist: &'a [Vec<u32>],
         goals: &'a [u32],
         swap: bool,
+        scatter: Option<&'a Scatter>,
     ) -> Pibt<'a> {
         Pibt {
             graph,
             dist,
             goals,
+            scatter,
             step: pibt::Pibt::new(graph.len(), goals.len(), swap),
         }
     }
@@ -93,6 +102,7 @@ impl<'a> Pibt<'a> {
         let mut prefs = ByDistance {
             dist: self.dist,
             goals: self.goals,
+            scatter: self.scatter,
             rng,
         };
         for &i in order {
@@ -128,7 +138,7 @@ mod tests {
         )
         .unwrap();
         let p = Problem::new(&inst);
-        let mut pibt = Pibt::new(&p.graph, &p.dist, &p.goals, true);
+        let mut pibt = Pibt::new(&p.graph, &p.dist, &p.goals, true, None);
         let mut next = Vec::new();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         assert!(pibt.step(&p.starts, &[], &[1, 0], &mut rng, &mut next));

@@ -10,6 +10,7 @@
 //! staying on its goal. The plan's standard sum of costs is computed afterwards.
 
 use crate::pibt::Pibt;
+use crate::scatter::Scatter;
 use dtzoo_mapf::hash::FastMap;
 use dtzoo_mapf::rand::Rng;
 use dtzoo_mapf::rand::seq::SliceRandom;
@@ -75,13 +76,14 @@ impl<'a> Search<'a> {
         dist: &'a [Vec<u32>],
         goals: &'a [u32],
         swap: bool,
+        scatter: Option<&'a Scatter>,
         max_nodes: usize,
     ) -> Search<'a> {
         Search {
             graph,
             dist,
             goals,
-            pibt: Pibt::new(graph, dist, goals, swap),
+            pibt: Pibt::new(graph, dist, goals, swap, scatter),
             nodes: Vec::new(),
             constraints: Vec::new(),
             explored: FastMap::default(),

@@ -1,5 +1,5 @@
 //! Space-utilisation paths (SUO: Han and Yu, ICRA 2022), as LaCAM3 guides PIBT with
-//! them. Each agent gets a path at most `margin` moves longer than its shortest that
+//! them. Each agent gets a path at most `MARGIN` moves longer than its shortest that
 //! crosses the other agents' paths as little as possible; agents are replanned in a
 //! random order, round after round, until the crossings stop falling. PIBT then tries
 //! the next cell of an agent's path first, which spreads the agents over the map

@@ -155,6 +155,17 @@ impl Constraints {
         c
     }
 
+    /// Whether there is no constraint at all.
+    pub fn is_empty(&self) -> bool {
+        self.vertex.is_empty()
+            && self.edge.is_empty()
+            && self.finished.is_none()
+            && self.last_on_goal.is_none()
+            && self.barred.is_empty()
+            && self.until.is_empty()
+            && self.visits.is_empty()
+    }
+
     /// Whether moving (or waiting) from `from` to `to`, arriving at `t`, is allowed.
     #[inline]
     pub fn allows(&self, from: u32, to: u32, t: u32) -> bool {

@@ -3,24 +3,30 @@
 //! moves the meeting to, one step at a time. The split instead keeps one agent off its
 //! exit until the other could have crossed the whole corridor.
 //!
-//! Sound for any paths. Let the corridor hold k cells between its ends e1 and e2, agent
-//! 1 cross it from e1 to e2 and agent 2 the other way, neither start inside it. Child 1
-//! keeps agent 1 off e2 up to T1 = min(b1 − 1, d2(e1) + k), child 2 agent 2 off e1 up
-//! to T2 = min(b2 − 1, d1(e2) + k), where dX(e) is agent X's distance from its start to
-//! e and bX its distance there with the corridor removed. Suppose two conflict-free
-//! paths break both, agent 1 arriving on e2 first at τ1 ≤ T1 and agent 2 on e1 first at
-//! τ2 ≤ T2. Since τ1 < b1, agent 1 came through the corridor: it was last on e1 at
-//! some σ1 and inside in between; likewise agent 2 from e2 at σ2. Two agents crossing a
-//! chain the opposite ways at overlapping times meet on a cell or swap on an edge, so
-//! τ1 ≤ σ2 or τ2 ≤ σ1. In the first case τ2 ≥ σ2 + k + 1 ≥ τ1 + k + 1, which is at
-//! least d1(e2) + k + 1 > T2, a contradiction; the second is the same. So every pair of
+//! Sound for any paths. Number the corridor's line 0 (end e1), 1 to k (its cells) and
+//! k + 1 (end e2). Agent 1 must reach e2 and agent 2 e1, agent 1 starting before agent
+//! 2 on the line (an end counts for a start outside). Child 1 keeps agent 1 off e2 up
+//! to T1 = min(b1 − 1, d2(e1) + k + 1), child 2 agent 2 off e1 up to T2 = min(b2 − 1,
+//! d1(e2) + k + 1), where dX(e) is the earliest time agent X can be on e under its
+//! constraints at the node and bX the same without the corridor's edge into e (as
+//! CBSH2-RTC: bounds that grow with the constraints, so a split on the same corridor
+//! deeper in the tree is stronger than its parent's). Suppose two conflict-free paths
+//! break both: agent 1 first on e2 at τ1 ≤ T1, agent 2 first on e1 at τ2 ≤ T2. As
+//! τ1 < b1, agent 1 arrived along the corridor: since σ1, its last time on e1 (or 0,
+//! if it started inside and never was there), it was inside; likewise agent 2 since
+//! σ2. Where the two spans overlap, agent 1 begins behind agent 2 on the line and ends
+//! ahead of it, so they meet on a cell or swap on an edge. So τ1 < σ2 or τ2 < σ1. In
+//! the first case σ2 is a time agent 2 was on e2, and τ2 ≥ σ2 + k + 1 ≥ τ1 + k + 2 ≥
+//! d1(e2) + k + 2 > T2, a contradiction; the second is the same. So every pair of
 //! conflict-free paths keeps at least one of the two constraints.
 
 use crate::conflict::{Conflict, Place};
+use crate::constraint::Constraints;
 use crate::paths::{Path, at};
 use dtzoo_mapf::CellGraph;
-use dtzoo_mapf::hash::FastMap;
-use std::collections::VecDeque;
+use dtzoo_mapf::hash::{FastMap, FastSet};
+use std::cmp::Reverse;
+use std::collections::{BinaryHeap, VecDeque};
 
 /// A corridor split: agent `a` off `a_exit` up to `a_until`, or agent `b` off
 /// `b_exit` up to `b_until`.
@@ -32,85 +38,172 @@ pub struct Corridor {
     pub b_until: u32,
 }
 
-/// The corridor through `cell`: its cells and its two ends, or `None` where `cell` has
-/// not two neighbours or the chain closes on itself.
-fn corridor_through(graph: &CellGraph, cell: u32) -> Option<(Vec<u32>, [u32; 2])> {
-    if graph.degree(cell) != 2 {
-        return None;
-    }
-    let mut cells = vec![cell];
-    let mut ends = [0; 2];
-    for (side, end) in ends.iter_mut().enumerate() {
-        let (mut prev, mut here) = (cell, graph.neighbours(cell)[side]);
-        while graph.degree(here) == 2 {
-            if here == cell {
-                return None; // a ring of two-neighbour cells has no ends
-            }
-            cells.push(here);
-            let next = graph.neighbours(here);
-            let step = if next[0] == prev { next[1] } else { next[0] };
-            (prev, here) = (here, step);
-        }
-        *end = here;
-    }
-    (ends[0] != ends[1]).then_some((cells, ends))
+/// A corridor: its cells in order from the one next to `ends[0]` to the one next to
+/// `ends[1]`.
+struct Chain {
+    cells: Vec<u32>,
+    ends: [u32; 2],
 }
 
-/// Breadth-first distances between cells around corridors, kept per search: the same
-/// starts meet the same corridors node after node.
+impl Chain {
+    /// The corridor through `cell`, or `None` where `cell` has not two neighbours or
+    /// the chain closes on itself.
+    fn through(graph: &CellGraph, cell: u32) -> Option<Chain> {
+        if graph.degree(cell) != 2 {
+            return None;
+        }
+        let mut sides = [Vec::new(), Vec::new()];
+        let mut ends = [0; 2];
+        for (side, end) in ends.iter_mut().enumerate() {
+            let (mut prev, mut here) = (cell, graph.neighbours(cell)[side]);
+            while graph.degree(here) == 2 {
+                if here == cell {
+                    return None; // a ring of two-neighbour cells has no ends
+                }
+                sides[side].push(here);
+                let next = graph.neighbours(here);
+                let step = if next[0] == prev { next[1] } else { next[0] };
+                (prev, here) = (here, step);
+            }
+            *end = here;
+        }
+        let [mut cells, after] = sides;
+        cells.reverse();
+        cells.push(cell);
+        cells.extend(after);
+        (ends[0] != ends[1]).then_some(Chain { cells, ends })
+    }
+
+    /// Where `cell` is on the line: 0 and k + 1 for the ends, 1 to k inside.
+    fn position(&self, cell: u32) -> Option<usize> {
+        if cell == self.ends[0] {
+            return Some(0);
+        }
+        if cell == self.ends[1] {
+            return Some(self.cells.len() + 1);
+        }
+        self.cells.iter().position(|&c| c == cell).map(|i| i + 1)
+    }
+
+    /// The corridor's edge into end `side`: from its cell next to that end.
+    fn edge_into(&self, side: usize) -> (u32, u32) {
+        let next = if side == 0 {
+            self.cells[0]
+        } else {
+            self.cells[self.cells.len() - 1]
+        };
+        (next, self.ends[side])
+    }
+}
+
+/// Breadth-first distances to a cell, with or without one edge into it (a corridor's
+/// last), kept per search: the same exits meet the same corridors node after node.
 #[derive(Debug, Default)]
-pub struct Distances(FastMap<(u32, u32, u32), Option<u32>>);
+pub struct Distances(FastMap<(u32, u32), Vec<u32>>);
 
 impl Distances {
-    /// The distance from `from` to `to` that never enters `blocked` (a corridor's cells,
-    /// or none).
-    fn get(&mut self, graph: &CellGraph, from: u32, to: u32, blocked: &[u32]) -> Option<u32> {
-        // A corridor is known by its least cell.
-        let id = blocked.iter().copied().min().unwrap_or(u32::MAX);
-        *self
-            .0
-            .entry((from, to, id))
-            .or_insert_with(|| distance(graph, from, to, blocked))
+    /// Every cell's distance to `to`, never over the edge `without` into it; `u32::MAX`
+    /// where there is no such way.
+    pub fn to(&mut self, graph: &CellGraph, to: u32, without: Option<(u32, u32)>) -> &[u32] {
+        let from = without.map_or(u32::MAX, |(from, _)| from);
+        self.0
+            .entry((to, from))
+            .or_insert_with(|| distances(graph, to, from))
     }
 }
 
-/// Breadth-first distance from `from` to `to` that never enters `blocked` cells.
-fn distance(graph: &CellGraph, from: u32, to: u32, blocked: &[u32]) -> Option<u32> {
+/// Breadth-first distances to `to` that never step from `from` onto it.
+fn distances(graph: &CellGraph, to: u32, from: u32) -> Vec<u32> {
     let mut dist = vec![u32::MAX; graph.len()];
     let mut queue = VecDeque::new();
-    dist[from as usize] = 0;
-    queue.push_back(from);
+    dist[to as usize] = 0;
+    queue.push_back(to);
     while let Some(c) = queue.pop_front() {
-        if c == to {
-            return Some(dist[c as usize]);
-        }
         for &n in graph.neighbours(c) {
-            if dist[n as usize] == u32::MAX && !blocked.contains(&n) {
+            if dist[n as usize] == u32::MAX && !(c == to && n == from) {
                 dist[n as usize] = dist[c as usize] + 1;
                 queue.push_back(n);
+            }
+        }
+    }
+    dist
+}
+
+/// The earliest time at which an agent from `start` under `constraints` can be on `to`
+/// never over the edge `without`, or `cap` if that is later; `None` if never. `dist`:
+/// the distances to `to` without that edge, as A*'s heuristic.
+pub fn arrival(
+    graph: &CellGraph,
+    start: u32,
+    to: u32,
+    without: Option<(u32, u32)>,
+    constraints: &Constraints,
+    dist: &[u32],
+    cap: u32,
+) -> Option<u32> {
+    const FAR: u32 = u32::MAX;
+    if dist[start as usize] == FAR {
+        return None;
+    }
+    // Past the last constraint time no longer matters: states collapse to `steady`.
+    let steady = constraints.last + 1;
+    let mut seen: FastSet<(u32, u32)> = FastSet::default();
+    let mut open = BinaryHeap::new();
+    open.push(Reverse((dist[start as usize], Reverse(0u32), start)));
+    seen.insert((start, 0));
+    while let Some(Reverse((f, Reverse(t), u))) = open.pop() {
+        if f >= cap {
+            return Some(cap);
+        }
+        if u == to {
+            return Some(t);
+        }
+        let t2 = t + 1;
+        for &v in graph.neighbours(u).iter().chain(std::iter::once(&u)) {
+            let h = dist[v as usize];
+            let open_edge = without != Some((u, v));
+            if h != FAR
+                && open_edge
+                && constraints.allows(u, v, t2)
+                && seen.insert((v, t2.min(steady)))
+            {
+                open.push(Reverse((t2 + h, Reverse(t2), v)));
             }
         }
     }
     None
 }
 
-/// Where `path` was before it entered `cells` and where it leaves them, around a time
-/// it is inside; `None` if it starts or ends inside.
-fn crossing(path: &Path, t: usize, cells: &[u32]) -> Option<(u32, usize, u32, usize)> {
-    let inside = |s: usize| cells.contains(&at(path, s));
-    let entered = (0..t).rev().find(|&s| !inside(s))?;
-    let left = (t + 1..path.len()).find(|&s| !inside(s))?;
-    Some((path[entered], entered, path[left], left))
+/// How a path is in a chain around a time it is inside: the end it leaves by next
+/// (its side) and when, and where on the line its way there began (an end it came in
+/// by, or its start inside).
+struct Pass {
+    exit: usize,
+    left: usize,
+    from: usize,
 }
 
-/// The corridor conflict behind vertex or edge conflict `c`, when its agents cross a
-/// corridor the opposite ways from starts outside it and both children cut the
-/// current paths.
+/// `path`'s pass through `chain` around time `t`; `None` if it ends inside.
+fn pass(path: &Path, t: usize, chain: &Chain) -> Option<Pass> {
+    let k = chain.cells.len();
+    let line = |s: usize| chain.position(at(path, s));
+    let inside = |s: usize| line(s).is_some_and(|p| (1..=k).contains(&p));
+    let left = (t + 1..path.len()).find(|&s| !inside(s))?;
+    let exit = if line(left)? == 0 { 0 } else { 1 };
+    let came = (0..t).rev().find(|&s| !inside(s));
+    let from = came.map_or(line(0), line)?;
+    Some(Pass { exit, left, from })
+}
+
+/// The corridor conflict behind vertex or edge conflict `c`, when its agents must pass
+/// each other in a corridor to reach the ends they leave it by, and both children cut
+/// the current paths. `arrival(agent, to, without, cap)`: as [`arrival`], under the
+/// agent's constraints at the node.
 pub fn find(
     graph: &CellGraph,
-    distances: &mut Distances,
     paths: &[std::rc::Rc<Path>],
     c: &Conflict,
+    mut arrival: impl FnMut(u32, u32, Option<(u32, u32)>, u32) -> Option<u32>,
 ) -> Option<Place> {
     let t = c.t as usize;
     // A cell of the conflict inside a corridor, and when each agent is on it.
@@ -120,35 +213,156 @@ pub fn find(
         Place::Edge { from, .. } => (from, t - 1, t),
         _ => return None,
     };
-    let (cells, _) = corridor_through(graph, cell)?;
-    let (pa, pb) = (&paths[c.a as usize], &paths[c.b as usize]);
-    if cells.contains(&pa[0]) || cells.contains(&pb[0]) {
+    let chain = Chain::through(graph, cell)?;
+    let a = pass(&paths[c.a as usize], ta, &chain)?;
+    let b = pass(&paths[c.b as usize], tb, &chain)?;
+    // Opposite ways, each starting behind the other: they must pass each other.
+    let behind = if a.exit == 1 {
+        a.from < b.from
+    } else {
+        a.from > b.from
+    };
+    if a.exit == b.exit || !behind {
         return None;
     }
-    let (a_in, _, a_exit, a_left) = crossing(pa, ta, &cells)?;
-    let (b_in, _, b_exit, b_left) = crossing(pb, tb, &cells)?;
-    if a_in == a_exit || (b_in, b_exit) != (a_exit, a_in) {
-        return None; // not head-on
-    }
-    let k = cells.len() as u32;
-    let mut until = |start: u32, exit: u32, other_start: u32, other_exit: u32| {
-        // A start on its exit leaves nothing to forbid.
-        let around = distances
-            .get(graph, start, exit, &cells)
-            .unwrap_or(u32::MAX);
-        let other = distances.get(graph, other_start, other_exit, &[])?;
-        Some(around.checked_sub(1)?.min(other + k))
+    let k = chain.cells.len() as u32;
+    let mut until = |agent: u32, side: usize, other: u32| {
+        // The other's current path reaches its exit, so this search ends.
+        let other = arrival(other, chain.ends[1 - side], None, u32::MAX)?;
+        // Past other + k + 2 the way round no longer sets the bound. A start on its exit
+        // leaves nothing to forbid.
+        let to = chain.ends[side];
+        let around = arrival(agent, to, Some(chain.edge_into(side)), other + k + 2);
+        Some(
+            around
+                .unwrap_or(u32::MAX)
+                .checked_sub(1)?
+                .min(other + k + 1),
+        )
     };
-    let a_until = until(pa[0], a_exit, pb[0], b_exit)?;
-    let b_until = until(pb[0], b_exit, pa[0], a_exit)?;
+    let a_until = until(c.a, a.exit, c.b)?;
+    let b_until = until(c.b, b.exit, c.a)?;
     // Both children must forbid the path they replan, or the split could repeat.
-    if a_left as u32 > a_until || b_left as u32 > b_until {
+    if a.left as u32 > a_until || b.left as u32 > b_until {
         return None;
     }
     Some(Place::Corridor(Corridor {
-        a_exit,
+        a_exit: chain.ends[a.exit],
         a_until,
-        b_exit,
+        b_exit: chain.ends[b.exit],
         b_until,
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::constraint::Constraint;
+    use dtzoo_mapf::{Grid, Pos};
+
+    /// A room of two columns on each side of a corridor of 5 cells along row 1.
+    fn rooms() -> CellGraph {
+        CellGraph::new(&Grid::from_rows(&["..#####..", ".........", "..#####.."]).unwrap())
+    }
+
+    fn cell(graph: &CellGraph, r: u16, c: u16) -> u32 {
+        graph.id(Pos::new(r, c)).unwrap()
+    }
+
+    #[test]
+    fn a_chain_runs_in_order_between_its_ends() {
+        let g = rooms();
+        let chain = Chain::through(&g, cell(&g, 1, 4)).unwrap();
+        let row = |c| cell(&g, 1, c);
+        assert_eq!(chain.cells, (2..=6).map(row).collect::<Vec<_>>());
+        assert_eq!(chain.ends, [row(1), row(7)]);
+        assert_eq!(chain.position(row(3)), Some(2));
+        assert_eq!(chain.edge_into(1), (row(6), row(7)));
+        assert!(Chain::through(&g, row(1)).is_none());
+    }
+
+    #[test]
+    fn arrival_waits_out_constraints_and_keeps_off_the_edge_it_is_denied() {
+        let g = rooms();
+        let (start, end) = (cell(&g, 1, 0), cell(&g, 1, 7));
+        let mut distances = Distances::default();
+        let free = Constraints::default();
+        let through = distances.to(&g, end, None).to_vec();
+        assert_eq!(
+            arrival(&g, start, end, None, &free, &through, u32::MAX),
+            Some(7)
+        );
+        // Kept off the corridor's middle at 4 and 5, it waits twice on the way.
+        let mid = cell(&g, 1, 4);
+        let list = [4, 5].map(|t| Constraint::Vertex {
+            agent: 0,
+            cell: mid,
+            t,
+        });
+        let held = Constraints::new(end, list.into_iter());
+        assert_eq!(
+            arrival(&g, start, end, None, &held, &through, u32::MAX),
+            Some(9)
+        );
+        // A cap ends the search early; without the corridor's last edge there is no way.
+        assert_eq!(arrival(&g, start, end, None, &held, &through, 8), Some(8));
+        let edge = Some((cell(&g, 1, 6), end));
+        let around = distances.to(&g, end, edge).to_vec();
+        assert_eq!(
+            arrival(&g, start, end, edge, &free, &around, u32::MAX),
+            None
+        );
+    }
+
+    /// The split of the meeting on (1, 4) of agent 0 on `a` and agent 1 on `b`, with
+    /// arrival times that say agent 1 reaches (1, 1) at 10 and agent 0 (1, 7) at 6, and
+    /// that neither has a way round.
+    fn split_of(g: &CellGraph, a: &[u32], b: &[u32], t: u32) -> Option<Place> {
+        let paths = [std::rc::Rc::new(a.to_vec()), std::rc::Rc::new(b.to_vec())];
+        let c = Conflict {
+            a: 0,
+            b: 1,
+            t,
+            place: Place::Vertex {
+                cell: cell(g, 1, 4),
+            },
+            class: crate::conflict::Class::Cardinal,
+        };
+        let left = cell(g, 1, 1);
+        let arrival = |agent: u32, to: u32, without: Option<(u32, u32)>, cap: u32| match without {
+            None => Some(if (agent, to) == (1, left) { 10 } else { 6 }),
+            Some(_) => Some(cap),
+        };
+        find(g, &paths, &c, arrival)
+    }
+
+    #[test]
+    fn corridor_bounds_come_from_the_agents_arrival_times() {
+        let g = rooms();
+        let row = |cols: &mut dyn Iterator<Item = u16>| -> Vec<u32> {
+            cols.map(|c| cell(&g, 1, c)).collect()
+        };
+        let (left, right) = (cell(&g, 1, 1), cell(&g, 1, 7));
+        // Agent 0 crosses left to right, agent 1 right to left; they meet on (1, 4).
+        let (a, b) = (row(&mut (0..=8)), row(&mut (0..=8).rev()));
+        // k = 5: agent 0 off its exit up to 10 + 5 + 1, agent 1 off its own up to 6 + 6.
+        let split = Corridor {
+            a_exit: right,
+            a_until: 16,
+            b_exit: left,
+            b_until: 12,
+        };
+        assert_eq!(split_of(&g, &a, &b, 4), Some(Place::Corridor(split)));
+        // Starting inside, behind the other, is the same corridor conflict.
+        let (a, b) = (row(&mut (3..=8)), row(&mut (0..=5).rev()));
+        assert_eq!(split_of(&g, &a, &b, 1), Some(Place::Corridor(split)));
+        // Agents going the same way, or starting past each other, need not pass.
+        let (a, b) = (
+            row(&mut (0..=8)),
+            row(&mut [8, 7, 6, 5, 4, 5, 6, 7, 8].into_iter()),
+        );
+        assert_eq!(split_of(&g, &a, &b, 4), None);
+        let (a, b) = (row(&mut (5..=8)), row(&mut (0..=3).rev()));
+        assert_eq!(split_of(&g, &a, &b, 1), None);
+    }
 }

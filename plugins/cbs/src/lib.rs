@@ -167,7 +167,7 @@ mod tests {
     /// Nodes generated with one lever off and on (the other three off), each without
     /// a heuristic and with CG; every run must find the optimum `soc`. Asserts that the
     /// lever cuts the tree at least fourfold under both (the counts: 16 -> 1 for target
-    /// reasoning, 6,398 -> 2 for rectangles, 1,022 -> 38 for the corridor, no heuristic).
+    /// reasoning, 6,144 -> 2 for rectangles, 1,022 -> 2 for the corridor, no heuristic).
     fn lever_cuts_the_tree(i: &Instance, soc: u64, lever: fn(&mut Options, bool)) {
         let mut runs = [0; 4];
         let settings = [(false, Heuristic::None), (false, Heuristic::Cg)];

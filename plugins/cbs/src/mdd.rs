@@ -2,7 +2,7 @@
 //! under its constraints. A level of width one means the agent has no choice there,
 //! which is what makes a conflict cardinal.
 
-use crate::constraint::Constraints;
+use crate::constraint::{Constraint, Constraints};
 use dtzoo_mapf::CellGraph;
 use dtzoo_mapf::hash::FastSet;
 
@@ -94,6 +94,22 @@ impl Mdd {
             }
         }
         true
+    }
+
+    /// Whether some path of the diagram breaks `k` (a vertex or barred constraint; the
+    /// others are never laid on a diagram's agent from outside).
+    pub fn meets(&self, k: Constraint) -> bool {
+        let has = |level: &Vec<u32>, cell: u32| level.binary_search(&cell).is_ok();
+        match k {
+            Constraint::Vertex { cell, t, .. } => self
+                .levels
+                .get(t as usize)
+                .map_or(cell == self.goal, |level| has(level, cell)),
+            Constraint::Barred { cell, t, .. } => {
+                cell == self.goal || self.levels.iter().skip(t as usize).any(|l| has(l, cell))
+            }
+            _ => true,
+        }
     }
 
     /// The only cell at time `t`, if the agent has no choice there.

@@ -14,6 +14,7 @@ use crate::mdd::Mdd;
 use crate::paths::{ConflictTable, Path, at, cost};
 use crate::rectangle;
 use crate::wdg;
+use dtzoo_mapf::hash::FastMap;
 use dtzoo_mapf::{CellGraph, Clock, SolveError};
 use std::cell::OnceCell;
 use std::cmp::Reverse;
@@ -147,7 +148,7 @@ impl<'a> Search<'a> {
             let node = &self.nodes[id as usize];
             for &c in &node.added {
                 if c.agent() == agent || visits {
-                    list.extend(on(agent, c));
+                    list.extend(on(agent, c, &self.goals));
                 }
             }
             id = node.parent;
@@ -159,7 +160,7 @@ impl<'a> Search<'a> {
     /// on it.
     fn constraints(&self, id: u32, agent: u32, extra: &[Constraint]) -> Constraints {
         let list = self.constraint_list(id, agent, true);
-        let extra = extra.iter().filter_map(|&c| on(agent, c));
+        let extra = extra.iter().filter_map(|&c| on(agent, c, &self.goals));
         Constraints::new(self.goals[agent as usize], list.into_iter().chain(extra))
     }
 
@@ -232,8 +233,23 @@ impl<'a> Search<'a> {
         // Corridors need no diagrams: they apply whether or not conflicts are classified.
         if options.corridor {
             let mut distances = std::mem::take(&mut self.distances);
+            let mut constraints: FastMap<u32, Constraints> = FastMap::default();
+            let mut arrival = |agent: u32, to: u32, without: Option<(u32, u32)>, cap: u32| {
+                let start = self.starts[agent as usize];
+                let k = constraints
+                    .entry(agent)
+                    .or_insert_with(|| self.constraints(id, agent, &[]));
+                let dist = distances.to(self.graph, to, without);
+                // Unconstrained, the distance is the graph's.
+                if k.is_empty() {
+                    let d = dist[start as usize];
+                    (d != u32::MAX).then(|| d.min(cap))
+                } else {
+                    corridor::arrival(self.graph, start, to, without, k, dist, cap)
+                }
+            };
             for c in &mut conflicts {
-                if let Some(place) = corridor::find(self.graph, &mut distances, &node.paths, c) {
+                if let Some(place) = corridor::find(self.graph, &node.paths, c, &mut arrival) {
                     c.place = place; // as hard as the conflict it stands for
                 }
             }
@@ -441,13 +457,25 @@ impl<'a> Search<'a> {
             let (mut paths, mut total) = (node.paths.clone(), node.cost);
             let parent_f = node.cost + node.h;
             let mut mdds = node.mdds.clone();
-            // The agent the split constrains, then any other a visit keeps off its cell.
+            // The agent the split constrains, then any other that a visit keeps off its
+            // cell or an agent settled on its goal keeps off that goal.
             let mut replanned = vec![agent];
             for k in &added {
-                if let Constraint::Visit { agent: p, cell, t } = *k {
-                    replanned.extend((0..paths.len() as u32).filter(|&x| {
-                        x != p && x != agent && at(&paths[x as usize], t as usize) == cell
-                    }));
+                let others = (0..paths.len() as u32).filter(|&x| x != k.agent() && x != agent);
+                match *k {
+                    Constraint::Visit { cell, t, .. } => replanned
+                        .extend(others.filter(|&x| at(&paths[x as usize], t as usize) == cell)),
+                    // Settled by t, its agent keeps every other off its goal from t on.
+                    Constraint::Finished { agent: s, t } => {
+                        let goal = self.goals[s as usize];
+                        replanned.extend(others.filter(|&x| {
+                            paths[x as usize]
+                                .iter()
+                                .skip(t as usize)
+                                .any(|&v| v == goal)
+                        }))
+                    }
+                    _ => {}
                 }
             }
             for &x in &replanned {
@@ -462,6 +490,16 @@ impl<'a> Search<'a> {
             self.generated += 1;
             for c in &added {
                 mdds[c.agent() as usize] = Rc::new(OnceCell::new());
+                // Another agent's diagram is shared with the parent and the sibling:
+                // it is kept only if built and not narrowed by what `c` bars it from.
+                for x in 0..mdds.len() as u32 {
+                    let Some(k) = on(x, *c, &self.goals).filter(|_| x != c.agent()) else {
+                        continue;
+                    };
+                    if mdds[x as usize].get().is_none_or(|m| m.meets(k)) {
+                        mdds[x as usize] = Rc::new(OnceCell::new());
+                    }
+                }
             }
             let child_id = self.nodes.len() as u32;
             self.nodes.push(Node {
@@ -509,11 +547,17 @@ fn touched(added: &[Constraint], agents: usize) -> Vec<u32> {
     added.iter().map(Constraint::agent).collect()
 }
 
-/// `c` as a constraint on `agent`, if it is one: a visit by another agent keeps it off.
-fn on(agent: u32, c: Constraint) -> Option<Constraint> {
+/// `c` as a constraint on `agent`, if it is one: a visit by another agent keeps it off
+/// the cell then, and another settled on its goal by t keeps it off that goal from t on.
+fn on(agent: u32, c: Constraint, goals: &[u32]) -> Option<Constraint> {
     match c {
         _ if c.agent() == agent => Some(c),
         Constraint::Visit { cell, t, .. } => Some(Constraint::Vertex { agent, cell, t }),
+        Constraint::Finished { agent: s, t } => Some(Constraint::Barred {
+            agent,
+            cell: goals[s as usize],
+            t,
+        }),
         _ => None,
     }
 }
@@ -607,5 +651,38 @@ fn split(
                 ),
             ]
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_settled_agent_keeps_every_other_off_its_goal() {
+        let goals = [7, 9, 4];
+        let finished = Constraint::Finished { agent: 0, t: 3 };
+        assert_eq!(on(0, finished, &goals), Some(finished));
+        for agent in [1, 2] {
+            let barred = Constraint::Barred {
+                agent,
+                cell: 7,
+                t: 3,
+            };
+            assert_eq!(on(agent, finished, &goals), Some(barred));
+        }
+        // A vertex constraint stays its own agent's.
+        assert_eq!(
+            on(
+                1,
+                Constraint::Vertex {
+                    agent: 0,
+                    cell: 7,
+                    t: 3
+                },
+                &goals
+            ),
+            None
+        );
     }
 }

@@ -18,7 +18,8 @@ Each suite is exported once as instance JSON (for dtzoo) and as MovingAI map + s
 a time. Every plan of lacam3 and every plan of dtzoo goes through dtzoo's validator,
 which also gives the sum of costs; CBSH2-RTC's optimum must equal dtzoo's CBS optimum
 where both solve. Results go to OUT/results.jsonl (one line per solver and instance,
-so an interrupted run resumes) and to stdout, as Markdown, a table of solved counts and
+so an interrupted run resumes; `--repeat N` times each solved instance N times and
+keeps the median) and to stdout, as Markdown, a table of solved counts and
 median times, and the book's two tables (experts.md, "Side by side"): CBS beside
 CBSH2-RTC, LaCAM beside lacam3.
 """
@@ -146,7 +147,7 @@ def export(args, spec):
     return instances
 
 
-def solve(args, solver, inst):
+def solve_once(args, solver, inst):
     kind, what, budget = SOLVERS[solver]
     budget = budget or args.time_limit
     if kind == "dtzoo":
@@ -154,6 +155,17 @@ def solve(args, solver, inst):
     if kind == "cbsh2":
         return run_cbsh2(args, what, budget, inst)
     return run_lacam3(args, what, budget, inst)
+
+
+def solve(args, solver, inst):
+    """One run, or for a solved instance --repeat runs and the median of their times
+    (this machine's timings vary by a third from run to run)."""
+    r = solve_once(args, solver, inst)
+    if r["solved"] and args.repeat > 1:
+        times = [r["ms"]] + [solve_once(args, solver, inst).get("ms") for _ in range(args.repeat - 1)]
+        times = [t for t in times if t is not None]
+        r["ms"], r["runs"] = statistics.median(times), len(times)
+    return r
 
 
 def ms(v):
@@ -229,6 +241,8 @@ def main():
     ap.add_argument("--suite", action="append", required=True, help="a dtzoo suite spec, repeatable")
     ap.add_argument("--solvers", default=",".join(SOLVERS), help="comma-separated, of: " + ", ".join(SOLVERS))
     ap.add_argument("--time-limit", type=float, default=10.0, help="seconds an instance (CBS, first plans)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs of each solved instance, the median time kept (SoC from the first)")
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -28,7 +28,14 @@ pub struct ConflictTable {
 
 impl ConflictTable {
     pub fn new<'a>(paths: impl Iterator<Item = &'a Path>) -> ConflictTable {
-        let mut table = ConflictTable::default();
+        let paths: Vec<&Path> = paths.collect();
+        // Sized once: growing the maps cost as much as filling them.
+        let entries = paths.iter().map(|p| p.len()).sum();
+        let mut table = ConflictTable {
+            cells: FastMap::with_capacity_and_hasher(entries, Default::default()),
+            moves: FastMap::with_capacity_and_hasher(entries, Default::default()),
+            parked: FastMap::with_capacity_and_hasher(paths.len(), Default::default()),
+        };
         for path in paths {
             for t in 0..path.len() {
                 *table.cells.entry((path[t], t as u32)).or_default() += 1;

@@ -208,6 +208,32 @@ mod tests {
     }
 
     #[test]
+    fn a_goal_settled_early_is_kept_from_every_agent_at_once() {
+        // Agent 0 waits in the pocket above (1, 7), its goal, while agents 1 to 6 pass
+        // along row 1 or 2 to the far end; the optimum is 62. Where a split settles
+        // agent 0 early, every agent is kept off its goal and replanned in that one
+        // child: 12 nodes with no heuristic. Keeping only the pair's other agent off
+        // took 32, one more split for each agent that passes there later.
+        let (k, top, lane) = (6, "#######.#######", "...............");
+        let starts: Vec<(u16, u16)> = std::iter::once((0, 7))
+            .chain((0..k).map(|j| (1, j)))
+            .collect();
+        let goals: Vec<(u16, u16)> = std::iter::once((1, 7))
+            .chain((0..k).map(|j| (1, 14 - (k - 1 - j))))
+            .collect();
+        let i = inst(&[top, lane, lane], &starts, &goals);
+        let options = Options {
+            heuristic: Heuristic::None,
+            ..Cbs::default().options
+        };
+        let s = Cbs { options }.solve(&i, &Budget::seconds(5.0)).unwrap();
+        validate(&i, &s).unwrap();
+        let (nodes, soc) = nodes_and_soc(&i, options);
+        assert_eq!((s.soc, soc), (62, 62));
+        assert!(nodes <= 16, "{nodes} nodes");
+    }
+
+    #[test]
     fn rectangle_reasoning_splits_once_where_every_pair_of_shortest_paths_collides() {
         // On an open 8x8 grid agent 0 crosses columns 1..6 within rows 1..6 and agent 1
         // crosses rows 1..6 within columns 1..6: whatever shortest paths they take, they

@@ -85,27 +85,27 @@ impl Chain {
         self.cells.iter().position(|&c| c == cell).map(|i| i + 1)
     }
 
-    /// The corridor's edge into end `side`: from its cell next to that end.
-    fn edge_into(&self, side: usize) -> (u32, u32) {
-        let next = if side == 0 {
+    /// The corridor's cell next to end `side`: the last step into that end from inside.
+    fn next_to(&self, side: usize) -> u32 {
+        if side == 0 {
             self.cells[0]
         } else {
             self.cells[self.cells.len() - 1]
-        };
-        (next, self.ends[side])
+        }
     }
 }
 
-/// Breadth-first distances to a cell, with or without one edge into it (a corridor's
-/// last), kept per search: the same exits meet the same corridors node after node.
+/// Breadth-first distances to a cell, with or without the step into it from one
+/// neighbour (a corridor's last), kept per search: the same exits meet the same
+/// corridors node after node.
 #[derive(Debug, Default)]
 pub struct Distances(FastMap<(u32, u32), Vec<u32>>);
 
 impl Distances {
-    /// Every cell's distance to `to`, never over the edge `without` into it; `u32::MAX`
+    /// Every cell's distance to `to`, never stepping onto it from `not_from`; `u32::MAX`
     /// where there is no such way.
-    pub fn to(&mut self, graph: &CellGraph, to: u32, without: Option<(u32, u32)>) -> &[u32] {
-        let from = without.map_or(u32::MAX, |(from, _)| from);
+    pub fn to(&mut self, graph: &CellGraph, to: u32, not_from: Option<u32>) -> &[u32] {
+        let from = not_from.unwrap_or(u32::MAX);
         self.0
             .entry((to, from))
             .or_insert_with(|| distances(graph, to, from))
@@ -130,13 +130,13 @@ fn distances(graph: &CellGraph, to: u32, from: u32) -> Vec<u32> {
 }
 
 /// The earliest time at which an agent from `start` under `constraints` can be on `to`
-/// never over the edge `without`, or `cap` if that is later; `None` if never. `dist`:
-/// the distances to `to` without that edge, as A*'s heuristic.
+/// without stepping onto it from `not_from`, or `cap` if that is later; `None` if
+/// never. `dist`: the distances to `to` without that step, as A*'s heuristic.
 pub fn arrival(
     graph: &CellGraph,
     start: u32,
     to: u32,
-    without: Option<(u32, u32)>,
+    not_from: Option<u32>,
     constraints: &Constraints,
     dist: &[u32],
     cap: u32,
@@ -161,9 +161,9 @@ pub fn arrival(
         let t2 = t + 1;
         for &v in graph.neighbours(u).iter().chain(std::iter::once(&u)) {
             let h = dist[v as usize];
-            let open_edge = without != Some((u, v));
+            let denied = v == to && not_from == Some(u);
             if h != FAR
-                && open_edge
+                && !denied
                 && constraints.allows(u, v, t2)
                 && seen.insert((v, t2.min(steady)))
             {
@@ -197,13 +197,13 @@ fn pass(path: &Path, t: usize, chain: &Chain) -> Option<Pass> {
 
 /// The corridor conflict behind vertex or edge conflict `c`, when its agents must pass
 /// each other in a corridor to reach the ends they leave it by, and both children cut
-/// the current paths. `arrival(agent, to, without, cap)`: as [`arrival`], under the
+/// the current paths. `arrival(agent, to, not_from, cap)`: as [`arrival`], under the
 /// agent's constraints at the node.
 pub fn find(
     graph: &CellGraph,
     paths: &[std::rc::Rc<Path>],
     c: &Conflict,
-    mut arrival: impl FnMut(u32, u32, Option<(u32, u32)>, u32) -> Option<u32>,
+    mut arrival: impl FnMut(u32, u32, Option<u32>, u32) -> Option<u32>,
 ) -> Option<Place> {
     let t = c.t as usize;
     // A cell of the conflict inside a corridor, and when each agent is on it.
@@ -232,7 +232,7 @@ pub fn find(
         // Past other + k + 2 the way round no longer sets the bound. A start on its exit
         // leaves nothing to forbid.
         let to = chain.ends[side];
-        let around = arrival(agent, to, Some(chain.edge_into(side)), other + k + 2);
+        let around = arrival(agent, to, Some(chain.next_to(side)), other + k + 2);
         Some(
             around
                 .unwrap_or(u32::MAX)
@@ -277,7 +277,7 @@ mod tests {
         assert_eq!(chain.cells, (2..=6).map(row).collect::<Vec<_>>());
         assert_eq!(chain.ends, [row(1), row(7)]);
         assert_eq!(chain.position(row(3)), Some(2));
-        assert_eq!(chain.edge_into(1), (row(6), row(7)));
+        assert_eq!((chain.next_to(1), chain.ends[1]), (row(6), row(7)));
         assert!(Chain::through(&g, row(1)).is_none());
     }
 
@@ -306,7 +306,7 @@ mod tests {
         );
         // A cap ends the search early; without the corridor's last edge there is no way.
         assert_eq!(arrival(&g, start, end, None, &held, &through, 8), Some(8));
-        let edge = Some((cell(&g, 1, 6), end));
+        let edge = Some(cell(&g, 1, 6));
         let around = distances.to(&g, end, edge).to_vec();
         assert_eq!(
             arrival(&g, start, end, edge, &free, &around, u32::MAX),
@@ -329,7 +329,7 @@ mod tests {
             class: crate::conflict::Class::Cardinal,
         };
         let left = cell(g, 1, 1);
-        let arrival = |agent: u32, to: u32, without: Option<(u32, u32)>, cap: u32| match without {
+        let arrival = |agent: u32, to: u32, not_from: Option<u32>, cap: u32| match not_from {
             None => Some(if (agent, to) == (1, left) { 10 } else { 6 }),
             Some(_) => Some(cap),
         };

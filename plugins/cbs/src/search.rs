@@ -234,18 +234,18 @@ impl<'a> Search<'a> {
         if options.corridor {
             let mut distances = std::mem::take(&mut self.distances);
             let mut constraints: FastMap<u32, Constraints> = FastMap::default();
-            let mut arrival = |agent: u32, to: u32, without: Option<(u32, u32)>, cap: u32| {
+            let mut arrival = |agent: u32, to: u32, not_from: Option<u32>, cap: u32| {
                 let start = self.starts[agent as usize];
                 let k = constraints
                     .entry(agent)
                     .or_insert_with(|| self.constraints(id, agent, &[]));
-                let dist = distances.to(self.graph, to, without);
+                let dist = distances.to(self.graph, to, not_from);
                 // Unconstrained, the distance is the graph's.
                 if k.is_empty() {
                     let d = dist[start as usize];
                     (d != u32::MAX).then(|| d.min(cap))
                 } else {
-                    corridor::arrival(self.graph, start, to, without, k, dist, cap)
+                    corridor::arrival(self.graph, start, to, not_from, k, dist, cap)
                 }
             };
             for c in &mut conflicts {
@@ -521,13 +521,11 @@ impl<'a> Search<'a> {
                 // The child's paths obey the parent's constraints too: the parent takes
                 // them, and is judged again under its own constraints.
                 let child = self.nodes.pop().expect("the child just pushed");
-                // Diagrams built under the child's constraints are not the parent's.
+                // Its diagrams fit the parent too: the child, never evaluated, built none
+                // under its own constraints, and kept only the parent's untouched ones.
                 let parent = &mut self.nodes[id as usize];
                 parent.paths = child.paths;
                 parent.mdds = child.mdds;
-                for agent in touched(&child.added, parent.mdds.len()) {
-                    parent.mdds[agent as usize] = Rc::new(OnceCell::new());
-                }
                 // Its h still bounds its subtree: the same constraints, the same cost.
                 self.detect(id);
                 return Ok(Expansion::Bypassed);
@@ -536,15 +534,6 @@ impl<'a> Search<'a> {
         }
         Ok(Expansion::Children(children))
     }
-}
-
-/// The agents whose constraints `added` changes: each one's own, and every agent for a
-/// visit (it keeps the others off its cell).
-fn touched(added: &[Constraint], agents: usize) -> Vec<u32> {
-    if added.iter().any(|c| matches!(c, Constraint::Visit { .. })) {
-        return (0..agents as u32).collect();
-    }
-    added.iter().map(Constraint::agent).collect()
 }
 
 /// `c` as a constraint on `agent`, if it is one: a visit by another agent keeps it off

@@ -317,6 +317,58 @@ fn a_target_offset_needs_a_shortest_path_target() {
     );
 }
 
+/// The return-to-go on a goal is a `replan` target's; the run keeps it as its text.
+#[test]
+fn an_on_goal_target_needs_replanned_targets() {
+    let data = tempfile::tempdir().unwrap();
+    dtzoo(data.path())
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-10",
+            "--acting",
+            "paper",
+        ])
+        .args(["--on-goal-target", "crowded:19.7"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--target replan"));
+    dtzoo(data.path())
+        .args(["eval", "--model", "small", "--suite", "random-10"])
+        .args(["--target", "replan", "--on-goal-target", "sometimes:3"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("rest, crowded:R or always:R"));
+    let out = dtzoo(data.path())
+        .args([
+            "eval",
+            "--model",
+            "small",
+            "--suite",
+            "random-10",
+            "--limit",
+            "2",
+        ])
+        .args([
+            "--target",
+            "replan",
+            "--on-goal-target",
+            "crowded:19.7",
+            "--json",
+        ])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(
+        json(&out)["options"]["acting"]["target"]["on_goal_target"],
+        "crowded:19.7"
+    );
+}
+
 /// Cancelled moves in a run, from `runs --steps`.
 fn cancelled(data: &Path, run: &Value) -> u64 {
     let out = dtzoo(data)

@@ -6,7 +6,7 @@
 //! A lever implements the points it needs; each holds its own per-agent state.
 
 use super::pick::Pick;
-use crate::env::Observation;
+use crate::env::{Observation, Observations};
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::{Action, Grid, Pos};
 use rand_chacha::ChaCha8Rng;
@@ -96,6 +96,8 @@ pub struct Prepare<'a> {
 pub struct Aim<'a> {
     pub scene: Scene<'a>,
     pub fields: &'a mut Fields,
+    /// What each agent sees this step.
+    pub views: &'a Observations,
     /// What [`Lever::prepare`] left.
     pub ways: &'a [Option<u32>],
     /// Per agent: the return-to-go to set, where a lever sets one.
@@ -172,8 +174,15 @@ mod tests {
 
     /// Agent 0 rests on its goal in a corridor with agent 1, off its own, beside it.
     fn corridor() -> (dtzoo_mapf::Instance, Observations) {
-        let text = r#"{"name": "c", "grid": ["@@.@@", ".....", "@@@@@"], "starts": [[1, 2], [1, 1]], "goals": [[1, 2], [1, 4]], "max_steps": 16}"#;
-        let instance = dtzoo_mapf::format::json::parse_instance(text, "c").unwrap();
+        observed("[1, 1]")
+    }
+
+    /// The corridor with agent 1 starting at `start`, and what each agent sees there.
+    fn observed(start: &str) -> (dtzoo_mapf::Instance, Observations) {
+        let text = format!(
+            r#"{{"name": "c", "grid": ["@@.@@", ".....", "@@@@@"], "starts": [[1, 2], {start}], "goals": [[1, 2], [1, 4]], "max_steps": 16}}"#
+        );
+        let instance = dtzoo_mapf::format::json::parse_instance(&text, "c").unwrap();
         let mut obs = Observations::new(2, 10);
         Observer::new(instance.grid(), 10)
             .unwrap()
@@ -285,5 +294,44 @@ mod tests {
         acting.sample.temperature = 0.5;
         assert_eq!(turns(&acting, 1, &logits, 0, 1)[0].0.temperature, Some(0.5));
         assert_eq!(turns(&acting, 1, &logits, 4, 1)[0].0.temperature, Some(1.5));
+    }
+
+    /// The returns-to-go `acting`'s levers aim at in the first step, agent 1 at `start`.
+    fn aimed(acting: &Acting, start: &str) -> Vec<Option<f32>> {
+        let (instance, obs) = observed(start);
+        let mut fields = Fields::default();
+        let mut returns = vec![None; 2];
+        let mut ctx = Aim {
+            scene: Scene {
+                grid: instance.grid(),
+                positions: instance.starts(),
+                goals: instance.goals(),
+                step: 0,
+                stalled: &[0, 0],
+            },
+            fields: &mut fields,
+            views: &obs,
+            ways: &[None, None],
+            returns: &mut returns,
+        };
+        for l in &mut acting.levers(&instance) {
+            l.aim(&mut ctx);
+        }
+        returns
+    }
+
+    #[test]
+    fn a_crowded_agent_on_its_goal_is_asked_to_make_way() {
+        use crate::acting::target::{OnGoal, Target, shortest_path_return};
+        let mut acting = Acting::default();
+        acting.target.target = Target::Replan;
+        let walk = Some(shortest_path_return(Some(3)));
+        assert_eq!(aimed(&acting, "[1, 1]"), vec![Some(0.0), walk]);
+        acting.target.on_goal_target = OnGoal::Crowded(19.7);
+        assert_eq!(aimed(&acting, "[1, 1]"), vec![Some(19.7), walk]);
+        // Two cells away, agent 1 crowds nobody.
+        assert_eq!(aimed(&acting, "[1, 0]")[0], Some(0.0));
+        acting.target.on_goal_target = OnGoal::Always(5.0);
+        assert_eq!(aimed(&acting, "[1, 0]")[0], Some(5.0));
     }
 }

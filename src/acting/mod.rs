@@ -340,5 +340,9 @@ mod tests {
         assert!(ranked.check().is_err());
         let narrow = over(&Acting::default(), &["--detour-narrow", "2"]);
         assert!(narrow.check().is_err());
+        let resting = over(&Acting::default(), &["--on-goal-target", "crowded:19.7"]);
+        assert!(resting.check().is_err());
+        let replanned = over(&resting, &["--target", "replan"]);
+        assert!(replanned.check().is_ok());
     }
 }

@@ -2,6 +2,7 @@
 //! shortest path's return (`--target-offset`).
 
 use super::lever::{Aim, Lever, Stepped};
+use super::pick::is_crowded;
 use super::value::{finite, text_serde};
 use super::{Acting, LeverOptions};
 use crate::env::RewardScheme;
@@ -24,7 +25,72 @@ pub struct TargetOptions {
     /// than the shortest path earns [paper: 0].
     #[arg(long, value_name = "R", required = false, allow_negative_numbers = true, value_parser = finite)]
     pub target_offset: f32,
+    /// The `replan` return-to-go of an agent on its goal: `rest` (0: it stays there for
+    /// good), `crowded:R` (R while it sees an agent beside it that stands on no goal it
+    /// sees, else 0), or `always:R`. In the data an agent on its goal that will leave it
+    /// and come back holds what that earns (+20 − 0.3 per move: 19.7 for one step
+    /// aside), so R asks the model itself to make way [paper: rest].
+    #[arg(long, value_name = "WHEN", required = false)]
+    pub on_goal_target: OnGoal,
 }
+
+/// The return-to-go of an agent on its goal under `replan` (`--on-goal-target`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum OnGoal {
+    /// 0: the return of an agent that stays.
+    #[default]
+    Rest,
+    /// R while the agent is crowded (an agent beside it off every goal it sees).
+    Crowded(f32),
+    /// R at every step on the goal.
+    Always(f32),
+}
+
+impl OnGoal {
+    /// The return-to-go of an agent on its goal; `crowded`: whether it is.
+    fn value(self, crowded: impl FnOnce() -> bool) -> f32 {
+        match self {
+            OnGoal::Rest => 0.0,
+            OnGoal::Always(r) => r,
+            OnGoal::Crowded(r) => {
+                if crowded() {
+                    r
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+}
+
+impl FromStr for OnGoal {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let unknown = || format!("on-goal target `{s}`: rest, crowded:R or always:R");
+        if s == "rest" {
+            return Ok(OnGoal::Rest);
+        }
+        let (when, value) = s.split_once(':').ok_or_else(unknown)?;
+        let r = finite(value).map_err(|_| unknown())?;
+        match when {
+            "crowded" => Ok(OnGoal::Crowded(r)),
+            "always" => Ok(OnGoal::Always(r)),
+            _ => Err(unknown()),
+        }
+    }
+}
+
+impl fmt::Display for OnGoal {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OnGoal::Rest => f.write_str("rest"),
+            OnGoal::Crowded(r) => write!(f, "crowded:{r}"),
+            OnGoal::Always(r) => write!(f, "always:{r}"),
+        }
+    }
+}
+
+text_serde!(OnGoal);
 
 /// Where each agent's return-to-go starts.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -107,6 +173,7 @@ impl Target {
 pub struct Aiming {
     target: Target,
     offset: f32,
+    on_goal: OnGoal,
 }
 
 impl LeverOptions for TargetOptions {
@@ -116,6 +183,9 @@ impl LeverOptions for TargetOptions {
                 "--target-offset raises `auto` or `replan` targets, not a fixed --target".into(),
             );
         }
+        if self.on_goal_target != OnGoal::Rest && self.target != Target::Replan {
+            return Err("--on-goal-target sets `replan` targets (--target replan)".into());
+        }
         Ok(())
     }
 
@@ -124,6 +194,7 @@ impl LeverOptions for TargetOptions {
         Some(Box::new(Aiming {
             target: self.target,
             offset: self.target_offset,
+            on_goal: self.on_goal_target,
         }))
     }
 }
@@ -144,7 +215,10 @@ impl Lever for Aiming {
                 Some(d) => Some(d),
                 None => ctx.fields.distance(s.grid, s.goals[i], s.positions[i]),
             };
-            ctx.returns[i] = Some(shortest_path_target(d, self.offset));
+            ctx.returns[i] = Some(match d {
+                Some(0) => self.on_goal.value(|| is_crowded(&ctx.views.agent(i))),
+                d => shortest_path_target(d, self.offset),
+            });
         }
     }
 
@@ -170,5 +244,11 @@ mod tests {
             assert_eq!(text.parse::<Target>().unwrap().to_string(), text);
         }
         assert!("nan".parse::<Target>().is_err() && "far".parse::<Target>().is_err());
+        for text in ["rest", "crowded:19.7", "always:20"] {
+            assert_eq!(text.parse::<OnGoal>().unwrap().to_string(), text);
+        }
+        for text in ["crowded", "always:x", "often:1", "crowded:nan"] {
+            assert!(text.parse::<OnGoal>().is_err(), "{text}");
+        }
     }
 }

@@ -123,6 +123,7 @@ impl<'a> Play<'a> {
         let mut ctx = Aim {
             scene,
             fields: &mut self.fields,
+            views: &self.obs,
             ways: &self.ways,
             returns: &mut self.returns,
         };

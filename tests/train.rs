@@ -147,6 +147,7 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
     let read = ReadOptions {
         context: Some(variant.model.context),
         scheme: variant.reward,
+        on_goal: variant.on_goal_return,
         split: Split::Validation {
             validation: variant.validation,
         },
@@ -358,6 +359,7 @@ fn figures(data: &Path, variant: &Path, name: &str) -> (f64, f64) {
     let read = ReadOptions {
         context: Some(v.model.context),
         scheme: v.reward,
+        on_goal: v.on_goal_return,
         split: Split::All,
         observation: v.observation(),
     };

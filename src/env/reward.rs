@@ -92,6 +92,38 @@ pub fn returns_to_go(rewards: &[f32], out: &mut [f32]) {
     }
 }
 
+/// What the returns-to-go a model learns from say while the agent stands on its goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OnGoalReturn {
+    /// What the agent goes on to earn: more than 0 when it will leave and come back, so
+    /// the return tells it whether to make way.
+    #[default]
+    Earned,
+    /// 0, as `--target replan` says at acting time: whether to make way is learnt from
+    /// what the agent sees, not read from its return.
+    Rest,
+}
+
+impl OnGoalReturn {
+    /// Applies the convention to one trajectory's returns-to-go (`events[t]` is step
+    /// t+1). At step 0 the agent counts as on its goal if it waited there.
+    pub fn apply(self, events: &[StepEvent], rtg: &mut [f32]) {
+        if self == OnGoalReturn::Earned {
+            return;
+        }
+        for (t, g) in rtg.iter_mut().enumerate() {
+            let on_goal = match t {
+                0 => events.first().is_some_and(|e| e.on_goal() && !e.moved()),
+                t => events[t - 1].on_goal(),
+            };
+            if on_goal {
+                *g = 0.0;
+            }
+        }
+    }
+}
+
 impl FromStr for RewardScheme {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
@@ -128,6 +160,32 @@ mod tests {
     }
     fn bump() -> StepEvent {
         StepEvent::new(false, false, Some(Cancel::Contested))
+    }
+
+    #[test]
+    fn resting_returns_are_zero_on_the_goal_and_earned_elsewhere() {
+        // Starts on its goal, steps aside, comes back, waits there.
+        let events = [mv(), arrive(), stay_on()];
+        let mut rewards = [0.0; 3];
+        RewardScheme::Standard.rewards(&events, true, &mut rewards);
+        let mut earned = [0.0; 3];
+        returns_to_go(&rewards, &mut earned);
+        assert_eq!(earned, [19.7, 20.0, 0.0]);
+        let mut rest = earned;
+        OnGoalReturn::Rest.apply(&events, &mut rest);
+        // Step 0: it moved at once, so whether it stood on its goal is not known.
+        assert_eq!(rest, [19.7, 20.0, 0.0]);
+        let events = [stay_on(), mv(), arrive(), stay_on()];
+        let mut rewards = [0.0; 4];
+        RewardScheme::Standard.rewards(&events, true, &mut rewards);
+        let mut rtg = [0.0; 4];
+        returns_to_go(&rewards, &mut rtg);
+        assert_eq!(rtg, [19.7, 19.7, 20.0, 0.0]);
+        OnGoalReturn::Rest.apply(&events, &mut rtg);
+        assert_eq!(rtg, [0.0, 0.0, 20.0, 0.0]);
+        let mut same = earned;
+        OnGoalReturn::Earned.apply(&[mv(), arrive(), stay_on()], &mut same);
+        assert_eq!(same, earned);
     }
 
     #[test]

@@ -5,7 +5,7 @@
 
 use super::schema::{self, Context, StoreError};
 use crate::env::{
-    Descent, HEURISTIC_PLANES, ObsKind, Observation, PLANES, RewardScheme, StepEvent,
+    Descent, HEURISTIC_PLANES, ObsKind, Observation, OnGoalReturn, PLANES, RewardScheme, StepEvent,
     returns_to_go, rows_f32, unpack_f32,
 };
 use dtzoo_mapf::hash::FastHasher;
@@ -51,6 +51,8 @@ pub struct ReadOptions {
     /// Chunk length; the store's `context` when `None`.
     pub context: Option<usize>,
     pub scheme: RewardScheme,
+    /// The returns-to-go of steps on the agent's goal.
+    pub on_goal: OnGoalReturn,
     pub split: Split,
     /// What a step's observation holds; heuristic planes are derived from the stored
     /// instance and the agent's moves, so one store serves both kinds.
@@ -62,6 +64,7 @@ impl Default for ReadOptions {
         ReadOptions {
             context: None,
             scheme: RewardScheme::Standard,
+            on_goal: OnGoalReturn::Earned,
             split: Split::All,
             observation: ObsKind::Paper,
         }
@@ -103,6 +106,7 @@ pub struct TrajectoryStore {
     obs_size: usize,
     max_steps: u32,
     scheme: RewardScheme,
+    on_goal: OnGoalReturn,
     observation: ObsKind,
     entries: Vec<Entry>,
     chunks: u64,
@@ -168,6 +172,7 @@ impl TrajectoryStore {
             obs_size,
             max_steps,
             scheme: options.scheme,
+            on_goal: options.on_goal,
             observation: options.observation,
             entries,
             chunks,
@@ -252,6 +257,7 @@ impl TrajectoryStore {
         self.scheme.rewards(&events, e.success, &mut rewards);
         let mut rtg = vec![0.0; len];
         returns_to_go(&rewards, &mut rtg);
+        self.on_goal.apply(&events, &mut rtg);
         let (k, n) = (self.context, self.obs_len());
         let mut chunk = Chunk {
             observations: vec![0.0; k * n],

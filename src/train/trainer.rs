@@ -403,6 +403,7 @@ impl Data {
         let read = |split| ReadOptions {
             context: Some(v.model.context),
             scheme: v.reward,
+            on_goal: v.on_goal_return,
             split,
             observation: v.observation(),
         };

@@ -1,7 +1,7 @@
 //! Variants (`zoo/variants/NAME.toml`): everything that makes one trained model differ
 //! from another — encoder, reward scheme, context, size, optimiser, schedule, seed.
 
-use crate::env::{ObsKind, RewardScheme};
+use crate::env::{ObsKind, OnGoalReturn, RewardScheme};
 use crate::model::ModelConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -84,6 +84,9 @@ pub struct Variant {
     pub recipe: String,
     #[serde(default)]
     pub reward: RewardScheme,
+    /// The returns-to-go it learns on its goal: `earned` (the data's) or `rest` (0).
+    #[serde(default)]
+    pub on_goal_return: OnGoalReturn,
     #[serde(default)]
     pub model: ModelConfig,
     #[serde(default)]

@@ -341,30 +341,21 @@ fn an_on_goal_target_needs_replanned_targets() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("rest, crowded:R or always:R"));
-    let out = dtzoo(data.path())
-        .args([
-            "eval",
-            "--model",
-            "small",
+    let run = eval(
+        data.path(),
+        &[
             "--suite",
             "random-10",
             "--limit",
             "2",
-        ])
-        .args([
             "--target",
             "replan",
             "--on-goal-target",
             "crowded:19.7",
-            "--json",
-        ])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
+        ],
+    );
     assert_eq!(
-        json(&out)["options"]["acting"]["target"]["on_goal_target"],
+        run["options"]["acting"]["target"]["on_goal_target"],
         "crowded:19.7"
     );
 }

@@ -50,15 +50,9 @@ impl OnGoal {
     /// The return-to-go of an agent on its goal; `crowded`: whether it is.
     fn value(self, crowded: impl FnOnce() -> bool) -> f32 {
         match self {
-            OnGoal::Rest => 0.0,
             OnGoal::Always(r) => r,
-            OnGoal::Crowded(r) => {
-                if crowded() {
-                    r
-                } else {
-                    0.0
-                }
-            }
+            OnGoal::Crowded(r) if crowded() => r,
+            OnGoal::Rest | OnGoal::Crowded(_) => 0.0,
         }
     }
 }

@@ -3,8 +3,8 @@
 
 use assert_cmd::Command;
 use burn::tensor::Device;
-use dtzoo::store::{ReadOptions, Split, TrajectoryStore};
-use dtzoo::train::evaluate;
+use dtzoo::store::{Split, TrajectoryStore};
+use dtzoo::train::{evaluate, read_options};
 use dtzoo::zoo::{Variant, checkpoint};
 use predicates::prelude::*;
 use serde_json::Value;
@@ -144,15 +144,12 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
     let variant = Variant::find(Path::new("zoo/variants"), "tiny").unwrap();
     let (model, card) = checkpoint::load(&ckpt, Some(&variant), &device).unwrap();
     assert_eq!(card.params, s["params"].as_u64().unwrap() as usize);
-    let read = ReadOptions {
-        context: Some(variant.model.context),
-        scheme: variant.reward,
-        on_goal: variant.on_goal_return,
-        split: Split::Validation {
+    let read = read_options(
+        &variant,
+        Split::Validation {
             validation: variant.validation,
         },
-        observation: variant.observation(),
-    };
+    );
     let val = TrajectoryStore::open(&data.path().join("stores/tiny.db"), read).unwrap();
     let (loss, acc) = evaluate(
         &model,
@@ -356,13 +353,7 @@ fn resumable_variant(data: &Path) -> PathBuf {
 fn figures(data: &Path, variant: &Path, name: &str) -> (f64, f64) {
     let device = Device::flex();
     let v = Variant::read(variant).unwrap();
-    let read = ReadOptions {
-        context: Some(v.model.context),
-        scheme: v.reward,
-        on_goal: v.on_goal_return,
-        split: Split::All,
-        observation: v.observation(),
-    };
+    let read = read_options(&v, Split::All);
     let store = TrajectoryStore::open(&data.join("stores/tiny.db"), read).unwrap();
     let (model, _) = checkpoint::load(
         &data.join(format!("runs/train/{name}/final")),

@@ -5,7 +5,6 @@ use super::lever::{Aim, Lever, Stepped};
 use super::pick::is_crowded;
 use super::value::{finite, text_serde};
 use super::{Acting, LeverOptions};
-use crate::env::RewardScheme;
 use clap::Args;
 use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
@@ -125,14 +124,7 @@ impl fmt::Display for Target {
 
 text_serde!(Target);
 
-/// What an agent `d` steps from its goal earns by walking there: +20 for the arrival,
-/// −0.3 for each of the other moves; 0 on its goal (or with no way there).
-pub fn shortest_path_return(d: Option<u32>) -> f32 {
-    match d {
-        Some(0) | None => 0.0,
-        Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
-    }
-}
+pub use crate::env::shortest_path_return;
 
 /// A shortest-path target for an agent `d` steps from its goal: what the path earns,
 /// plus `offset` for an agent off its goal (`--target-offset`); 0 on its goal.

@@ -38,7 +38,7 @@ pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
     in_window, unpack_f32,
 };
-pub use reward::{OnGoalReturn, RewardScheme, returns_to_go};
+pub use reward::{OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return};
 pub use world::{OnTarget, StepError, World};
 
 #[cfg(test)]

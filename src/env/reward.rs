@@ -124,6 +124,44 @@ impl OnGoalReturn {
     }
 }
 
+/// What the returns-to-go a model learns from say while the agent is off its goal.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum OffGoalReturn {
+    /// What the agent goes on to earn: its waits, detours and steps aside included.
+    #[default]
+    Earned,
+    /// What `--target replan --target-offset R` tells it at acting time: its shortest
+    /// path's return from where it stands, plus R. The return then says nothing the
+    /// window does not, so the model learns what was done under the return it will be
+    /// given (a rule's step aside included) instead of reading it from a lower return.
+    Replan(f32),
+}
+
+impl OffGoalReturn {
+    /// Applies the convention to one trajectory's returns-to-go. `distances[t]`: the
+    /// agent's distance to its goal at the start of step t (`None` once it is gone).
+    pub fn apply(self, distances: &[Option<u32>], rtg: &mut [f32]) {
+        let OffGoalReturn::Replan(offset) = self else {
+            return;
+        };
+        for (&d, g) in distances.iter().zip(rtg) {
+            if d.is_some_and(|d| d > 0) {
+                *g = shortest_path_return(d) + offset;
+            }
+        }
+    }
+}
+
+/// What an agent `d` steps from its goal earns by walking there: +20 for the arrival,
+/// −0.3 for each of the other moves; 0 on its goal (or with no way there).
+pub fn shortest_path_return(d: Option<u32>) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
+    }
+}
+
 impl FromStr for RewardScheme {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
@@ -186,6 +224,34 @@ mod tests {
         let mut same = earned;
         OnGoalReturn::Earned.apply(&[mv(), arrive(), stay_on()], &mut same);
         assert_eq!(same, earned);
+    }
+
+    fn close(a: &[f32], b: &[f32]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-5)
+    }
+
+    #[test]
+    fn replanned_returns_are_the_shortest_path_s_off_the_goal() {
+        // Steps aside from its goal (distance 0 → 1), waits, comes back.
+        let events = [mv(), stay_off(), arrive(), stay_on()];
+        let mut rewards = [0.0; 4];
+        RewardScheme::Standard.rewards(&events, true, &mut rewards);
+        let mut rtg = [0.0; 4];
+        returns_to_go(&rewards, &mut rtg);
+        let distances = [Some(0), Some(1), Some(1), Some(0)];
+        let mut earned = rtg;
+        OffGoalReturn::Earned.apply(&distances, &mut earned);
+        assert_eq!(earned, rtg);
+        OffGoalReturn::Replan(5.0).apply(&distances, &mut rtg);
+        let want = [19.2, 25.0, 25.0, 0.0];
+        assert!(
+            close(&rtg, &want),
+            "{rtg:?}: on the goal the return is left"
+        );
+        // Three cells away: 20 − 0.3 · 2, plus the offset; gone, left as it was.
+        let mut far = [1.0, 2.0];
+        OffGoalReturn::Replan(0.5).apply(&[Some(3), None], &mut far);
+        assert!(close(&far, &[19.9, 2.0]), "{far:?}");
     }
 
     #[test]

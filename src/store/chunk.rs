@@ -5,11 +5,12 @@
 
 use super::schema::{self, Context, StoreError};
 use crate::env::{
-    Descent, HEURISTIC_PLANES, ObsKind, Observation, OnGoalReturn, PLANES, RewardScheme, StepEvent,
-    returns_to_go, rows_f32, unpack_f32,
+    Descent, HEURISTIC_PLANES, ObsKind, Observation, OffGoalReturn, OnGoalReturn, PLANES,
+    RewardScheme, StepEvent, returns_to_go, rows_f32, unpack_f32,
 };
+use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::hash::FastHasher;
-use dtzoo_mapf::{Action, format::json};
+use dtzoo_mapf::{Action, Instance, Pos, format::json};
 use rusqlite::{Connection, params};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
@@ -53,6 +54,8 @@ pub struct ReadOptions {
     pub scheme: RewardScheme,
     /// The returns-to-go of steps on the agent's goal.
     pub on_goal: OnGoalReturn,
+    /// The returns-to-go of steps off it.
+    pub off_goal: OffGoalReturn,
     pub split: Split,
     /// What a step's observation holds; heuristic planes are derived from the stored
     /// instance and the agent's moves, so one store serves both kinds.
@@ -65,6 +68,7 @@ impl Default for ReadOptions {
             context: None,
             scheme: RewardScheme::Standard,
             on_goal: OnGoalReturn::Earned,
+            off_goal: OffGoalReturn::Earned,
             split: Split::All,
             observation: ObsKind::Paper,
         }
@@ -107,6 +111,7 @@ pub struct TrajectoryStore {
     max_steps: u32,
     scheme: RewardScheme,
     on_goal: OnGoalReturn,
+    off_goal: OffGoalReturn,
     observation: ObsKind,
     entries: Vec<Entry>,
     chunks: u64,
@@ -173,6 +178,7 @@ impl TrajectoryStore {
             max_steps,
             scheme: options.scheme,
             on_goal: options.on_goal,
+            off_goal: options.off_goal,
             observation: options.observation,
             entries,
             chunks,
@@ -229,9 +235,10 @@ impl TrajectoryStore {
         let conn = self.connections[slot]
             .lock()
             .unwrap_or_else(|p| p.into_inner());
-        // One row read; the heuristic planes also need the agent and its instance.
+        // One row read; the heuristic planes and replanned returns also need the agent
+        // and its instance.
         let heuristic = self.observation == ObsKind::Heuristic;
-        let query = if heuristic {
+        let query = if heuristic || self.off_goal != OffGoalReturn::Earned {
             "SELECT t.actions, t.events, t.observations, t.agent, i.instance
              FROM trajectories t JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1"
         } else {
@@ -258,6 +265,15 @@ impl TrajectoryStore {
         let mut rtg = vec![0.0; len];
         returns_to_go(&rewards, &mut rtg);
         self.on_goal.apply(&events, &mut rtg);
+        let walk = match (agent, text) {
+            (Some(agent), Some(text)) => {
+                Some(self.walk(e.id, agent as usize, &text, (&actions, &events))?)
+            }
+            _ => None,
+        };
+        if let Some(w) = &walk {
+            self.off_goal.apply(&w.distances(&events), &mut rtg);
+        }
         let (k, n) = (self.context, self.obs_len());
         let mut chunk = Chunk {
             observations: vec![0.0; k * n],
@@ -267,16 +283,9 @@ impl TrajectoryStore {
             mask: vec![false; k],
         };
         let steps = start..len.min(start + k);
-        let heuristic = match (agent, text) {
-            (Some(agent), Some(text)) => Some(self.heuristic_planes(
-                e.id,
-                agent as usize,
-                &text,
-                (&actions, &events),
-                steps.clone(),
-            )?),
-            _ => None,
-        };
+        let heuristic = walk
+            .filter(|_| heuristic)
+            .map(|w| w.heuristic_planes(self.obs_size, &events, steps.clone()));
         let (f, paper) = (self.obs_size, PLANES * self.obs_size * self.obs_size);
         for (j, t) in steps.enumerate() {
             let out = &mut chunk.observations[j * n..(j + 1) * n];
@@ -297,17 +306,15 @@ impl TrajectoryStore {
         Ok(chunk)
     }
 
-    /// The heuristic planes of steps `steps` of one agent's trajectory (4 × F rows per
-    /// step, from `steps.start`): its positions follow from its start, actions and moved
-    /// flags.
-    fn heuristic_planes(
+    /// Where one agent stands at each step of its trajectory: from its start, actions
+    /// and moved flags.
+    fn walk(
         &self,
         id: i64,
         agent: usize,
         text: &str,
         (actions, events): (&[u8], &[StepEvent]),
-        steps: std::ops::Range<usize>,
-    ) -> Result<Vec<u64>, StoreError> {
+    ) -> Result<Walk, StoreError> {
         let bad =
             |problem: String| StoreError::bad(&self.path, format!("trajectory {id}: {problem}"));
         let instance = json::parse_instance(text, "stored").map_err(|e| bad(e.to_string()))?;
@@ -316,31 +323,66 @@ impl TrajectoryStore {
         else {
             return Err(bad(format!("agent {agent} is not in its instance")));
         };
-        let grid = instance.grid();
-        let descent = Descent::new(grid, goal);
-        let (f, h) = (self.obs_size, HEURISTIC_PLANES * self.obs_size);
-        let mut rows = vec![0u64; steps.len() * h];
+        let field = DistanceField::new(instance.grid(), goal);
+        let mut cells = Vec::with_capacity(actions.len());
         let mut pos = start;
-        for (t, (&a, e)) in actions.iter().zip(events).enumerate().take(steps.end) {
-            if steps.contains(&t) && !e.gone() {
-                let j = t - steps.start;
-                descent.write(pos, f, &mut rows[j * h..(j + 1) * h]);
-            }
+        for (t, (&a, e)) in actions.iter().zip(events).enumerate() {
+            cells.push(pos);
             if e.moved() {
                 let action = Action::from_index(a).ok_or_else(|| bad(format!("action {a}")))?;
-                pos = grid
+                pos = instance
+                    .grid()
                     .step(pos, action)
                     .ok_or_else(|| bad(format!("a move off the free cells at step {t}")))?;
             }
         }
-        Ok(rows)
+        Ok(Walk {
+            instance,
+            field,
+            cells,
+        })
+    }
+}
+
+/// One agent's trajectory on its grid: the cell it stands in at the start of each step.
+struct Walk {
+    instance: Instance,
+    field: DistanceField,
+    cells: Vec<Pos>,
+}
+
+impl Walk {
+    /// Its distance to its goal at each step (`None` where it has left the grid).
+    fn distances(&self, events: &[StepEvent]) -> Vec<Option<u32>> {
+        let cells = self.cells.iter().zip(events);
+        cells
+            .map(|(&p, e)| if e.gone() { None } else { self.field.get(p) })
+            .collect()
+    }
+
+    /// The heuristic planes of steps `steps` (4 × F rows per step, from `steps.start`).
+    fn heuristic_planes(
+        &self,
+        f: usize,
+        events: &[StepEvent],
+        steps: std::ops::Range<usize>,
+    ) -> Vec<u64> {
+        let descent = Descent::from_field(self.instance.grid(), &self.field);
+        let h = HEURISTIC_PLANES * f;
+        let mut rows = vec![0u64; steps.len() * h];
+        for (j, t) in steps.enumerate() {
+            if !events[t].gone() {
+                descent.write(self.cells[t], f, &mut rows[j * h..(j + 1) * h]);
+            }
+        }
+        rows
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{OnTarget, World};
+    use crate::env::{OnTarget, World, shortest_path_return};
     use crate::store::{CollectOptions, Recipe, collect};
 
     const RECIPE: &str = "name = \"t\"\nkind = \"random\"\nsizes = [9]\ndensities = [0.2]\nagents = [3]\nmaps_per_combo = 3\nseed = 2\nmax_steps = 48\ntime_limit = 0.2\ncontext = 8\n";
@@ -367,20 +409,27 @@ mod tests {
 
     /// The heuristic planes derived when reading (from the agent's start, actions and
     /// moved flags) are those of the cells the simulator puts the agent in, step by
-    /// step; the paper's planes are unchanged beside them.
+    /// step; the paper's planes are unchanged beside them. Replanned returns are the
+    /// shortest path's from those cells off the goal, and the earned ones on it.
     #[test]
     fn heuristic_planes_follow_the_agent_through_the_simulator() {
         let dir = tempfile::tempdir().unwrap();
         let db = store(dir.path());
-        let open = |observation| {
+        let open = |observation, off_goal| {
             let read = ReadOptions {
                 context: Some(1000),
                 observation,
+                off_goal,
                 ..ReadOptions::default()
             };
             TrajectoryStore::open(&db, read).unwrap()
         };
-        let (paper, guided) = (open(ObsKind::Paper), open(ObsKind::Heuristic));
+        let (paper, guided) = (
+            open(ObsKind::Paper, OffGoalReturn::Earned),
+            open(ObsKind::Heuristic, OffGoalReturn::Earned),
+        );
+        let replanned = open(ObsKind::Paper, OffGoalReturn::Replan(5.0));
+        let mut replanned_steps = 0;
         assert_eq!(guided.obs_len(), 2 * paper.obs_len());
         assert!(guided.len() >= 6, "one chunk per trajectory");
         let conn = schema::open(&db, true).unwrap();
@@ -419,6 +468,9 @@ mod tests {
                 }
             }
             let (p, g) = (paper.get(index).unwrap(), guided.get(index).unwrap());
+            let r = replanned.get(index).unwrap();
+            assert_eq!(r.observations, p.observations);
+            let field = DistanceField::new(instance.grid(), instance.goals()[agent as usize]);
             let descent = Descent::new(instance.grid(), instance.goals()[agent as usize]);
             let mut world = World::new(&instance, OnTarget::Nothing);
             let mut events = vec![StepEvent::default(); instance.agents()];
@@ -431,6 +483,16 @@ mod tests {
                     &g.observations[t * 2 * n_paper..(t + 1) * 2 * n_paper],
                 );
                 assert_eq!(&obs_g[..n_paper], obs_p, "the paper's planes come first");
+                let d = field.get(world.positions()[agent as usize]);
+                let want_return = match d {
+                    Some(0) => p.returns_to_go[t],
+                    d => shortest_path_return(d) + 5.0,
+                };
+                assert_eq!(
+                    r.returns_to_go[t], want_return,
+                    "step {t}, {d:?} from the goal"
+                );
+                replanned_steps += usize::from(d != Some(0));
                 descent.write(world.positions()[agent as usize], f, &mut rows_h);
                 rows_f32(&rows_h, f, &mut want);
                 assert_eq!(
@@ -444,6 +506,7 @@ mod tests {
             }
         }
         assert!(checked > 50, "{checked} steps checked");
+        assert!(replanned_steps > 20, "{replanned_steps} steps off the goal");
     }
 
     /// Chunks of K steps carry the same planes as the one chunk of a whole trajectory.

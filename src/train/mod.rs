@@ -7,5 +7,6 @@ mod trainer;
 
 pub use backend::Backend;
 pub use trainer::{
-    Mix, TrainError, TrainOptions, TrainSummary, evaluate, peak_rss_mb, store_fingerprint, train,
+    Mix, TrainError, TrainOptions, TrainSummary, evaluate, peak_rss_mb, read_options,
+    store_fingerprint, train,
 };

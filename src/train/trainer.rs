@@ -397,16 +397,23 @@ struct Mixed {
     take: usize,
 }
 
+/// How a variant reads its stores: its chunk length, reward scheme, return conventions
+/// and observation.
+pub fn read_options(v: &Variant, split: Split) -> ReadOptions {
+    ReadOptions {
+        context: Some(v.model.context),
+        scheme: v.reward,
+        on_goal: v.on_goal_return,
+        off_goal: v.off_goal_return,
+        split,
+        observation: v.observation(),
+    }
+}
+
 impl Data {
     fn open(opts: &TrainOptions) -> Result<Data, TrainError> {
         let v = &opts.variant;
-        let read = |split| ReadOptions {
-            context: Some(v.model.context),
-            scheme: v.reward,
-            on_goal: v.on_goal_return,
-            split,
-            observation: v.observation(),
-        };
+        let read = |split| read_options(v, split);
         let validation = v.validation;
         let train = TrajectoryStore::open(&opts.db, read(Split::Train { validation }))?;
         let val = TrajectoryStore::open(&opts.db, read(Split::Validation { validation }))?;

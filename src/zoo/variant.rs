@@ -1,7 +1,7 @@
 //! Variants (`zoo/variants/NAME.toml`): everything that makes one trained model differ
 //! from another — encoder, reward scheme, context, size, optimiser, schedule, seed.
 
-use crate::env::{ObsKind, OnGoalReturn, RewardScheme};
+use crate::env::{ObsKind, OffGoalReturn, OnGoalReturn, RewardScheme};
 use crate::model::ModelConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -87,6 +87,10 @@ pub struct Variant {
     /// The returns-to-go it learns on its goal: `earned` (the data's) or `rest` (0).
     #[serde(default)]
     pub on_goal_return: OnGoalReturn,
+    /// The returns-to-go it learns off its goal: `earned` (the data's) or
+    /// `{ replan = R }` (what `--target replan --target-offset R` will tell it).
+    #[serde(default)]
+    pub off_goal_return: OffGoalReturn,
     #[serde(default)]
     pub model: ModelConfig,
     #[serde(default)]
@@ -208,6 +212,11 @@ impl Variant {
                     .into(),
             );
         }
+        if let OffGoalReturn::Replan(r) = self.off_goal_return
+            && !r.is_finite()
+        {
+            return Err(format!("off_goal_return: replan = {r} is not a number"));
+        }
         if !(0.0..1.0).contains(&self.validation) {
             return Err(format!("validation {} is outside [0, 1)", self.validation));
         }
@@ -247,10 +256,17 @@ mod tests {
     #[test]
     fn shipped_variants_parse_and_bad_ones_say_why() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("zoo/variants");
-        for name in ["base", "bonus", "linear", "tiny", "small"] {
+        let names = Variant::names(&dir);
+        assert!(names.len() >= 10, "{names:?}");
+        for name in &names {
             let v = Variant::find(&dir, name).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(v.name, name);
+            assert_eq!(&v.name, name);
         }
+        let told = Variant::find(&dir, "medium-replan").unwrap();
+        assert_eq!(told.off_goal_return, OffGoalReturn::Replan(5.0));
+        assert_eq!(told.on_goal_return, OnGoalReturn::Rest);
+        let earned = Variant::find(&dir, "medium-heuristic").unwrap();
+        assert_eq!(earned.off_goal_return, OffGoalReturn::Earned);
         let base = Variant::find(&dir, "base").unwrap();
         assert_eq!(
             base.model,
@@ -276,6 +292,14 @@ mod tests {
             ),
             ("name = \"x\"\nvalidation = 1.5\n", "validation"),
             ("name = \"x\"\nreward = \"gold\"\n", "unknown variant"),
+            (
+                "name = \"x\"\noff_goal_return = { replan = nan }\n",
+                "not a number",
+            ),
+            (
+                "name = \"x\"\noff_goal_return = \"told\"\n",
+                "unknown variant",
+            ),
         ] {
             let p = t.path().join("v.toml");
             std::fs::write(&p, text).unwrap();

@@ -124,16 +124,7 @@ impl fmt::Display for Target {
 
 text_serde!(Target);
 
-pub use crate::env::shortest_path_return;
-
-/// A shortest-path target for an agent `d` steps from its goal: what the path earns,
-/// plus `offset` for an agent off its goal (`--target-offset`); 0 on its goal.
-pub fn shortest_path_target(d: Option<u32>, offset: f32) -> f32 {
-    match d {
-        Some(0) | None => 0.0,
-        d => shortest_path_return(d) + offset,
-    }
-}
+pub use crate::env::{shortest_path_return, shortest_path_target};
 
 impl Target {
     /// Each agent's starting return-to-go; `offset` is added to the shortest-path

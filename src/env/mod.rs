@@ -38,7 +38,10 @@ pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
     in_window, unpack_f32,
 };
-pub use reward::{OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return};
+pub use reward::{
+    OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return,
+    shortest_path_target,
+};
 pub use world::{OnTarget, StepError, World};
 
 #[cfg(test)]

@@ -147,7 +147,7 @@ impl OffGoalReturn {
         };
         for (&d, g) in distances.iter().zip(rtg) {
             if d.is_some_and(|d| d > 0) {
-                *g = shortest_path_return(d) + offset;
+                *g = shortest_path_target(d, offset);
             }
         }
     }
@@ -159,6 +159,16 @@ pub fn shortest_path_return(d: Option<u32>) -> f32 {
     match d {
         Some(0) | None => 0.0,
         Some(d) => RewardScheme::ARRIVAL + RewardScheme::MOVE * (d - 1) as f32,
+    }
+}
+
+/// A shortest-path target for an agent `d` steps from its goal (`--target replan`):
+/// what the path earns, plus `offset` for an agent off its goal (`--target-offset`);
+/// 0 on its goal.
+pub fn shortest_path_target(d: Option<u32>, offset: f32) -> f32 {
+    match d {
+        Some(0) | None => 0.0,
+        d => shortest_path_return(d) + offset,
     }
 }
 

@@ -271,7 +271,10 @@ impl TrajectoryStore {
             }
             _ => None,
         };
-        if let Some(w) = &walk {
+        if let Some(w) = walk
+            .as_ref()
+            .filter(|_| self.off_goal != OffGoalReturn::Earned)
+        {
             self.off_goal.apply(&w.distances(&events), &mut rtg);
         }
         let (k, n) = (self.context, self.obs_len());

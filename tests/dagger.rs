@@ -151,6 +151,52 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
         "{tuned} vs {scratch}"
     );
 
+    // A variant's [mix] table reads the mixed-in store with its own returns: the same
+    // batches as tiny-dagger's, told the shortest path's return plus 5, score otherwise.
+    let told = d.join("tiny-told.toml");
+    let text = std::fs::read_to_string("zoo/variants/tiny.toml")
+        .unwrap()
+        .replace("name = \"tiny\"", "name = \"tiny-told\"");
+    std::fs::write(
+        &told,
+        text + "\n[mix]\noff_goal_return = { replan = 5.0 }\n",
+    )
+    .unwrap();
+    let told_s = told.to_str().unwrap();
+    let fine_tune = ["--init", "tiny", "--mix-ratio", "0.5", "--steps", "10"];
+    let mut args = vec!["train", "--variant", told_s, "--mix", relabel_s];
+    args.extend(fine_tune);
+    let told_run = run_json(d, &args);
+    assert_ne!(told_run["initial_loss"], tuned["initial_loss"]);
+    let card: Value = serde_json::from_str(
+        &std::fs::read_to_string(d.join("runs/train/tiny-told/final/card.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(card["variant"]["mix"]["off_goal_return"]["replan"], 5.0);
+    let alone = [
+        "train",
+        "--variant",
+        told_s,
+        "--name",
+        "z",
+        "--init",
+        "tiny",
+        "--steps",
+        "10",
+    ];
+    let refused = dtzoo(d)
+        .args(alone)
+        .assert()
+        .code(2)
+        .get_output()
+        .stderr
+        .clone();
+    let refused = String::from_utf8_lossy(&refused);
+    assert!(
+        refused.contains("[mix]") && refused.contains("--mix"),
+        "{refused}"
+    );
+
     // The heuristic planes come from the same stores: train, mix and evaluate.
     let variant = d.join("tiny-heuristic.toml");
     let text = std::fs::read_to_string("zoo/variants/tiny.toml")

@@ -410,6 +410,17 @@ pub fn read_options(v: &Variant, split: Split) -> ReadOptions {
     }
 }
 
+/// How a variant reads the store mixed into its batches: as its main store, with the
+/// return conventions of its `[mix]` table where it has them.
+pub fn mix_read_options(v: &Variant) -> ReadOptions {
+    let main = read_options(v, Split::All);
+    ReadOptions {
+        on_goal: v.mix.on_goal_return.unwrap_or(main.on_goal),
+        off_goal: v.mix.off_goal_return.unwrap_or(main.off_goal),
+        ..main
+    }
+}
+
 impl Data {
     fn open(opts: &TrainOptions) -> Result<Data, TrainError> {
         let v = &opts.variant;
@@ -425,8 +436,14 @@ impl Data {
         }
         same_window(&train, &opts.db, v)?;
         let mix = match &opts.mix {
+            None if !v.mix.is_same() => {
+                return Err(TrainError::Input(format!(
+                    "variant `{}` says how a mixed-in store is read ([mix]), and no --mix was given",
+                    v.name
+                )));
+            }
             None => None,
-            Some(m) => Some(Mixed::open(m, read(Split::All), v)?),
+            Some(m) => Some(Mixed::open(m, mix_read_options(v), v)?),
         };
         Ok(Data {
             train,
@@ -860,6 +877,33 @@ fn summary(s: &Session<'_>, steps_run: usize, seconds: f64, checkpoint: PathBuf)
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::{OffGoalReturn, OnGoalReturn};
+
+    #[test]
+    fn the_mixed_in_store_takes_the_mix_tables_returns_and_the_rest_from_the_variant() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("zoo/variants");
+        let plain = Variant::find(&dir, "medium-heuristic").unwrap();
+        assert_eq!(mix_read_options(&plain), read_options(&plain, Split::All));
+        let mut told = plain.clone();
+        told.on_goal_return = OnGoalReturn::Rest;
+        told.mix.off_goal_return = Some(OffGoalReturn::Replan(5.0));
+        let mix = mix_read_options(&told);
+        assert_eq!(
+            mix.on_goal,
+            OnGoalReturn::Rest,
+            "the variant's, the table has none"
+        );
+        assert_eq!(mix.off_goal, OffGoalReturn::Replan(5.0));
+        assert_eq!(
+            read_options(&told, Split::All).off_goal,
+            OffGoalReturn::Earned
+        );
+        told.mix.on_goal_return = Some(OnGoalReturn::Earned);
+        assert_eq!(mix_read_options(&told).on_goal, OnGoalReturn::Earned);
+        assert_eq!(mix.context, Some(plain.model.context));
+        assert_eq!(mix.observation, plain.observation());
+        assert_eq!(mix.split, Split::All);
+    }
 
     #[test]
     fn batches_cover_each_epoch_once_and_any_step_is_reproducible() {

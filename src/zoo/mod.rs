@@ -8,4 +8,4 @@ mod variant;
 
 pub use checkpoint::{Card, CheckpointError};
 pub use registry::{Entry, Registry, ZooError};
-pub use variant::{OptimConfig, Variant, VariantError};
+pub use variant::{MixReading, OptimConfig, Variant, VariantError};

@@ -91,6 +91,9 @@ pub struct Variant {
     /// `{ replan = R }` (what `--target replan --target-offset R` will tell it).
     #[serde(default)]
     pub off_goal_return: OffGoalReturn,
+    /// How the store mixed into every batch (`train --mix`) is read, where it differs.
+    #[serde(default, skip_serializing_if = "MixReading::is_same")]
+    pub mix: MixReading,
     #[serde(default)]
     pub model: ModelConfig,
     #[serde(default)]
@@ -113,6 +116,25 @@ pub struct Variant {
     /// A resumable checkpoint every this many steps (and at the end).
     #[serde(default = "default_checkpoint_every")]
     pub checkpoint_every: usize,
+}
+
+/// The return conventions of the mixed-in store, each the main store's when absent: the
+/// preset's own episodes can be read with the returns their agents were told while
+/// LaCAM's plans keep the returns they earned.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MixReading {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on_goal_return: Option<OnGoalReturn>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub off_goal_return: Option<OffGoalReturn>,
+}
+
+impl MixReading {
+    /// Reads the mixed-in store as the main one.
+    pub fn is_same(&self) -> bool {
+        *self == MixReading::default()
+    }
 }
 
 fn default_recipe() -> String {
@@ -212,15 +234,23 @@ impl Variant {
                     .into(),
             );
         }
-        if let OffGoalReturn::Replan(r) = self.off_goal_return
-            && !r.is_finite()
-        {
-            return Err(format!("off_goal_return: replan = {r} is not a number"));
+        check_off_goal("off_goal_return", self.off_goal_return)?;
+        if let Some(off) = self.mix.off_goal_return {
+            check_off_goal("mix.off_goal_return", off)?;
         }
         if !(0.0..1.0).contains(&self.validation) {
             return Err(format!("validation {} is outside [0, 1)", self.validation));
         }
         Ok(())
+    }
+}
+
+fn check_off_goal(field: &str, off: OffGoalReturn) -> Result<(), String> {
+    match off {
+        OffGoalReturn::Replan(r) if !r.is_finite() => {
+            Err(format!("{field}: replan = {r} is not a number"))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -267,6 +297,15 @@ mod tests {
         assert_eq!(told.on_goal_return, OnGoalReturn::Rest);
         let earned = Variant::find(&dir, "medium-heuristic").unwrap();
         assert_eq!(earned.off_goal_return, OffGoalReturn::Earned);
+        assert!(earned.mix.is_same());
+        let own_told = Variant::find(&dir, "medium-told").unwrap();
+        assert_eq!(own_told.off_goal_return, OffGoalReturn::Earned);
+        assert_eq!(own_told.on_goal_return, OnGoalReturn::Earned);
+        assert_eq!(
+            own_told.mix.off_goal_return,
+            Some(OffGoalReturn::Replan(5.0))
+        );
+        assert_eq!(own_told.mix.on_goal_return, Some(OnGoalReturn::Rest));
         let base = Variant::find(&dir, "base").unwrap();
         assert_eq!(
             base.model,
@@ -300,6 +339,11 @@ mod tests {
                 "name = \"x\"\noff_goal_return = \"told\"\n",
                 "unknown variant",
             ),
+            (
+                "name = \"x\"\n[mix]\noff_goal_return = { replan = inf }\n",
+                "mix.off_goal_return: replan = inf",
+            ),
+            ("name = \"x\"\n[mix]\nratio = 0.5\n", "unknown field"),
         ] {
             let p = t.path().join("v.toml");
             std::fs::write(&p, text).unwrap();

@@ -44,6 +44,22 @@ fn json(out: &[u8]) -> Value {
 }
 
 /// The `zoo list --json` entry of `name`.
+/// A number of a JSON document as it is written, to the last bit: serde_json's default
+/// float parser may land one unit in the last place off a 17-digit number.
+fn exact_f64(doc: &[u8], key: &str) -> f64 {
+    let text = std::str::from_utf8(doc).unwrap();
+    let tag = format!("\"{key}\":");
+    let at = text
+        .find(&tag)
+        .unwrap_or_else(|| panic!("no {key} in {text}"))
+        + tag.len();
+    let rest = text[at..].trim_start();
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || "+-.eE".contains(c)))
+        .unwrap_or(rest.len());
+    rest[..end].parse().unwrap()
+}
+
 fn listed(data: &Path, name: &str) -> Value {
     let out = dtzoo(data)
         .args(["zoo", "list", "--json"])
@@ -159,8 +175,8 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         &device,
     )
     .unwrap();
-    assert_eq!(loss, s["final_val_loss"].as_f64().unwrap());
-    assert_eq!(acc, s["final_val_accuracy"].as_f64().unwrap());
+    assert_eq!(loss, exact_f64(&out, "final_val_loss"));
+    assert_eq!(acc, exact_f64(&out, "final_val_accuracy"));
 
     // Its agents act: the same episodes from the registry name and from the folder,
     // every run (greedy acting from reloaded weights is deterministic).

@@ -152,7 +152,8 @@ fn a_runs_states_are_relabelled_mixed_in_and_fine_tuned_from() {
     );
 
     // A variant's [mix] table reads the mixed-in store with its own returns: the same
-    // batches as tiny-dagger's, told the shortest path's return plus 5, score otherwise.
+    // batches as tiny-dagger's, told the shortest path's return plus 5, start from
+    // another loss.
     let told = d.join("tiny-told.toml");
     let text = std::fs::read_to_string("zoo/variants/tiny.toml")
         .unwrap()

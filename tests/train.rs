@@ -43,7 +43,6 @@ fn json(out: &[u8]) -> Value {
     serde_json::from_slice(out).expect("one JSON document")
 }
 
-/// The `zoo list --json` entry of `name`.
 /// A number of a JSON document as it is written, to the last bit: serde_json's default
 /// float parser may land one unit in the last place off a 17-digit number.
 fn exact_f64(doc: &[u8], key: &str) -> f64 {
@@ -60,6 +59,7 @@ fn exact_f64(doc: &[u8], key: &str) -> f64 {
     rest[..end].parse().unwrap()
 }
 
+/// The `zoo list --json` entry of `name`.
 fn listed(data: &Path, name: &str) -> Value {
     let out = dtzoo(data)
         .args(["zoo", "list", "--json"])

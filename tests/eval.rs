@@ -180,11 +180,13 @@ fn a_run_is_stored_reproducible_and_reported() {
         .clone();
     let text = String::from_utf8(out).unwrap();
     assert!(text.starts_with("| agents"), "{text}");
-    assert_eq!(
-        text.lines().filter(|l| l.contains("small paper")).count(),
-        4,
-        "{text}"
-    );
+    // A line per agent count and run, then each run's line over all its episodes.
+    let lines = |all: bool| {
+        text.lines()
+            .filter(|l| l.contains("small paper") && l.starts_with("| all") == all)
+            .count()
+    };
+    assert_eq!((lines(false), lines(true)), (4, 2), "{text}");
     let plot = data.path().join("plot.svg");
     dtzoo(data.path())
         .args(["compare", &id, "--json", "--plot"])
@@ -793,6 +795,39 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
     for s in &suites {
         assert_eq!(s["comparison"]["runs"].as_array().unwrap().len(), 2);
     }
+    // Each model's runs joined over the suites: one column of 8 episodes, paired.
+    let joined = &both["joined"];
+    let groups = joined["runs"].as_array().unwrap().clone();
+    let group = |i: usize| -> Vec<Value> {
+        suites
+            .iter()
+            .map(|s| s["comparison"]["runs"][i].clone())
+            .collect()
+    };
+    assert_eq!(groups, [Value::from(group(0)), Value::from(group(1))]);
+    assert_eq!(joined["columns"][1]["all"]["episodes"], 8);
+    assert_eq!(joined["paired"][0]["comparison"]["episodes"], 8);
+    // The same from run ids joined with `+`, in any order; one model's runs only.
+    let ids = |i: usize| -> Vec<String> { group(i).iter().map(|v| v.to_string()).collect() };
+    let by_hand = succeeds(dtzoo(data.path()).args([
+        "compare",
+        &ids(0).join("+"),
+        &format!("{}+{}", ids(1)[1], ids(1)[0]),
+        "--json",
+    ]));
+    assert_eq!(
+        by_hand["paired"][0]["comparison"],
+        joined["paired"][0]["comparison"]
+    );
+    for key in ["rows", "all"] {
+        assert_eq!(by_hand["columns"][1][key], joined["columns"][1][key]);
+    }
+    let mixed = dtzoo(data.path())
+        .args(["compare", &format!("{}+{}", ids(0)[0], ids(1)[1])])
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&mixed.get_output().stderr).into_owned();
+    assert!(err.contains("one model"), "{err}");
     let out = dtzoo(data.path())
         .args(["runs", "--json"])
         .output()

@@ -2,9 +2,11 @@
 //! baselines as extra rows, the paper's plots; `--variants A,B --suite S ...` evaluates
 //! what is missing first, a table for each suite (the paper's reward-scheme comparison
 //! is `dtzoo compare --variants base,bonus --suite pogema-random --suite pogema-mazes
-//! --suite dynamic`).
+//! --suite dynamic`). Runs joined with `+` make one column, so a model is compared over
+//! several suites at once, episode by episode.
 
-use super::eval::{ActingArgs, evaluate_model, report_of, run_store, stored_options};
+use super::eval::{ActingArgs, evaluate_model, run_store, stored_options};
+use super::run_group::RunGroup;
 use super::{Failure, Output, input, output};
 use crate::eval::paired::paired;
 use crate::eval::plot;
@@ -18,8 +20,10 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// Run ids (`dtzoo runs` lists them).
-    runs: Vec<i64>,
+    /// Run ids (`dtzoo runs` lists them); ids joined with `+` (`71+72`: one model's
+    /// runs on different suites) make one column of their episodes, paired with the
+    /// first column's over the same suites.
+    runs: Vec<RunGroup>,
     /// Zoo variants (or model names) to compare on each --suite: each variant's model,
     /// with its newest run on the suite with the same acting options, evaluated now if
     /// none.
@@ -77,7 +81,8 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     if args.suite.len() <= 1 {
         let mut ids = args.runs.clone();
         if let Some(suite) = args.suite.first() {
-            ids.extend(variant_runs(&args, suite, data_dir)?);
+            let runs = variant_runs(&args, suite, data_dir)?;
+            ids.extend(runs.into_iter().map(RunGroup::single));
         }
         if ids.is_empty() {
             return Err(input(anyhow!("give run ids, or --variants A,B --suite S")));
@@ -87,14 +92,35 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     }
     let mut values = Vec::new();
     let mut texts = Vec::new();
+    let mut per_variant: Vec<Vec<i64>> = vec![Vec::new(); args.variants.len()];
     for suite in &args.suite {
         let ids = variant_runs(&args, suite, data_dir)?;
+        for (runs, id) in per_variant.iter_mut().zip(&ids) {
+            runs.push(*id);
+        }
+        let ids: Vec<RunGroup> = ids.into_iter().map(RunGroup::single).collect();
         let plot = args.plot.as_deref().map(|p| per_suite(p, suite));
         let (value, text) = compare(&args, &ids, plot.as_deref(), data_dir)?;
         values.push(json!({ "suite": suite.to_string(), "comparison": value }));
         texts.push(format!("== {suite} ==\n{text}"));
     }
-    output(args.json, json!({ "suites": values }), || texts.join("\n"))
+    // Each variant's runs joined: the suites as one, episode by episode.
+    let joined: Vec<RunGroup> = per_variant
+        .into_iter()
+        .map(|ids| {
+            RunGroup::joined(ids)
+                .ok_or_else(|| input(anyhow!("each --suite once: a suite given twice")))
+        })
+        .collect::<Result<_, _>>()?;
+    let (all, text) = compare(&args, &joined, None, data_dir)?;
+    texts.push(format!(
+        "== all suites, each model's runs joined ==\n{text}"
+    ));
+    output(
+        args.json,
+        json!({ "suites": values, "joined": all }),
+        || texts.join("\n"),
+    )
 }
 
 /// `FILE.svg` for one of several suites: `FILE-SUITE.svg`.
@@ -155,10 +181,11 @@ fn variant_runs(
     Ok(ids)
 }
 
-/// The runs `ids` side by side: the JSON document and the text.
+/// The runs `ids` side by side (each group one column of its runs' episodes): the JSON
+/// document and the text.
 fn compare(
     args: &CompareArgs,
-    ids: &[i64],
+    ids: &[RunGroup],
     plot_file: Option<&Path>,
     data_dir: &Path,
 ) -> Result<(serde_json::Value, String), Failure> {
@@ -168,34 +195,50 @@ fn compare(
     let mut short = Vec::new();
     let mut dynamic = Vec::new();
     let mut pogema = None;
-    let mut reports = Vec::new();
+    let mut suites = Vec::new();
     let mut pairs = Vec::new();
-    let first_episodes = match ids.first() {
-        Some(&id) => store.episodes(id).map_err(input)?,
-        None => Vec::new(),
-    };
-    for &id in ids {
-        let info = store.run(id).map_err(input)?;
-        if id != ids[0]
-            && let Some(p) = paired(&first_episodes, &store.episodes(id).map_err(input)?)
+    let mut first_episodes = None;
+    for group in ids {
+        let joined = group.join(&store).map_err(|e| input(anyhow!(e)))?;
+        let info = &joined.runs[0];
+        let first = first_episodes.get_or_insert_with(|| joined.episodes.clone());
+        if group != &ids[0]
+            && let Some(p) = paired(first, &joined.episodes)
         {
-            pairs.push((id, p));
+            pairs.push((group, p));
         }
-        let r = report_of(&store, &info)?;
-        let options = stored_options(&info)?;
-        let label = format!("{} {} (run {id})", info.model, options.label());
-        short.push(format!("{} {} (run {id})", info.model, options.preset));
-        if info.pogema.is_some() {
-            pogema = info.pogema.clone();
+        let options = stored_options(info)?;
+        let label = format!("{} {} ({})", info.model, options.label(), group.name());
+        short.push(format!(
+            "{} {} ({})",
+            info.model,
+            options.preset,
+            group.name()
+        ));
+        // Published rows are per suite: only beside a run of one POGEMA suite.
+        if let [one] = joined.runs.as_slice()
+            && one.pogema.is_some()
+        {
+            pogema = one.pogema.clone();
         }
-        if !r.dynamic.is_empty() {
-            dynamic.push((label.clone(), r.dynamic.clone()));
+        let rows = report::dynamic_rows(&joined.episodes);
+        if !rows.is_empty() {
+            dynamic.push((label.clone(), rows));
         }
+        let (rows, all) = report::by_agents(&joined.episodes);
         columns.push(Column {
             label,
-            rows: r.by_agents.clone(),
+            rows,
+            all: Some(all),
         });
-        reports.push(r);
+        suites.push(
+            joined
+                .runs
+                .iter()
+                .map(|r| r.suite.as_str())
+                .collect::<Vec<_>>()
+                .join("+"),
+        );
     }
     let mut baseline_cols = Vec::new();
     if let Some(kind) = pogema.as_ref().filter(|_| !args.no_baselines) {
@@ -207,7 +250,6 @@ fn compare(
     }
     let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
     if let Some(path) = plot_file {
-        let mut suites: Vec<&str> = reports.iter().map(|r| r.suite.as_str()).collect();
         suites.dedup();
         let runs = columns.iter().zip(&short).map(|(c, label)| plot::Series {
             label: label.clone(),
@@ -233,7 +275,7 @@ fn compare(
         "baselines": baseline_cols,
         "dynamic": dynamic.iter().map(|(l, rows)| json!({"label": l, "rows": rows})).collect::<Vec<_>>(),
         "plot": plot_file,
-        "paired": pairs.iter().map(|(id, p)| json!({"run": id, "against": ids[0], "comparison": p})).collect::<Vec<_>>(),
+        "paired": pairs.iter().map(|(group, p)| json!({"run": group, "against": &ids[0], "comparison": p})).collect::<Vec<_>>(),
     });
     let text = {
         let mut t = report::comparison_table(&all, args.markdown);
@@ -250,18 +292,16 @@ fn compare(
             t += &report::dynamic_table(&rows, args.markdown);
         }
         if !pairs.is_empty() {
-            t += &format!(
-                "\nepisode by episode against run {} (the same episodes):\n",
-                ids[0]
-            );
-            for (id, p) in &pairs {
+            let against = ids[0].name();
+            t += &format!("\nepisode by episode against {against} (the same episodes):\n");
+            for (group, p) in &pairs {
+                let name = group.name();
                 t += &format!(
-                    "  run {id}: CSR {:+.3} (95 % {:+.3} to {:+.3}); {} episodes solved by run {} alone, {} by run {id} alone, of {}\n",
+                    "  {name}: CSR {:+.3} (95 % {:+.3} to {:+.3}); {} episodes solved by {against} alone, {} by {name} alone, of {}\n",
                     p.difference,
                     p.difference_95[0],
                     p.difference_95[1],
                     p.first_only,
-                    ids[0],
                     p.second_only,
                     p.episodes
                 );

@@ -339,10 +339,13 @@ pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: u
 pub struct Column {
     pub label: String,
     pub rows: Vec<Row>,
+    /// The means over all its episodes (a run's; a published column has none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub all: Option<Row>,
 }
 
 /// Runs and baselines side by side: a line per (agent count, entry), CSR, ISR, SoC,
-/// makespan, CR.
+/// makespan, CR; then a line `all` for each column with its means over all episodes.
 pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
     let mut agents: Vec<usize> = columns
         .iter()
@@ -350,22 +353,30 @@ pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
         .collect();
     agents.sort_unstable();
     agents.dedup();
+    let line = |agents: String, c: &Column, r: &Row| {
+        vec![
+            agents,
+            c.label.clone(),
+            r.episodes.to_string(),
+            format!("{:.3}", r.csr),
+            interval(r.csr_95),
+            r.isr.map_or("-".into(), |v| format!("{v:.3}")),
+            format!("{:.1}", r.soc),
+            format!("{:.1}", r.makespan),
+            r.cr.map_or("-".into(), |v| format!("{v:.3}")),
+        ]
+    };
     let mut body = Vec::new();
     for a in agents {
         for c in columns {
             if let Some(r) = c.rows.iter().find(|r| r.agents == a) {
-                body.push(vec![
-                    a.to_string(),
-                    c.label.clone(),
-                    r.episodes.to_string(),
-                    format!("{:.3}", r.csr),
-                    interval(r.csr_95),
-                    r.isr.map_or("-".into(), |v| format!("{v:.3}")),
-                    format!("{:.1}", r.soc),
-                    format!("{:.1}", r.makespan),
-                    r.cr.map_or("-".into(), |v| format!("{v:.3}")),
-                ]);
+                body.push(line(a.to_string(), c, r));
             }
+        }
+    }
+    for c in columns {
+        if let Some(r) = &c.all {
+            body.push(line("all".into(), c, r));
         }
     }
     table_left(
@@ -398,6 +409,7 @@ pub fn baseline_columns(baselines: &[Baseline], suite: &str) -> Vec<Column> {
         .map(|(a, rows)| Column {
             label: format!("{a} (published)"),
             rows,
+            all: None,
         })
         .collect()
 }
@@ -478,10 +490,32 @@ mod tests {
             &[Column {
                 label: "m".into(),
                 rows,
+                all: None,
             }],
             true,
         );
         insta::assert_snapshot!(text);
+    }
+
+    #[test]
+    fn a_run_column_ends_with_its_means_over_all_episodes() {
+        let es = vec![episode(8, 0, true, 30), episode(16, 0, false, 128)];
+        let (rows, all) = by_agents(&es);
+        let run = Column {
+            label: "run".into(),
+            rows: rows.clone(),
+            all: Some(all),
+        };
+        let published = Column {
+            label: "published".into(),
+            rows,
+            all: None,
+        };
+        let text = comparison_table(&[run, published], false);
+        let last: Vec<&str> = text.lines().last().unwrap().split_whitespace().collect();
+        // Two episodes, one solved: CSR 0.5 over both counts, and only the run has it.
+        assert_eq!(&last[..4], ["all", "run", "2", "0.500"], "{text}");
+        assert_eq!(text.matches("all").count(), 1, "{text}");
     }
 
     #[test]

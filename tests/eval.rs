@@ -835,6 +835,23 @@ fn variants_compare_in_one_command_and_reuse_their_runs() {
     assert_eq!(json(&out.stdout).as_array().unwrap().len(), 6);
 }
 
+/// A suite given twice to `compare --variants` is refused before anything is evaluated.
+#[test]
+fn a_suite_given_twice_is_refused_before_any_evaluation() {
+    let data = tempfile::tempdir().unwrap();
+    let out = dtzoo(data.path())
+        .args(["compare", "--variants", "small", "--suite", "random-12"])
+        .args(["--suite", "random-12", "--limit", "2"])
+        .assert()
+        .code(2);
+    let err = String::from_utf8_lossy(&out.get_output().stderr).into_owned();
+    assert!(err.contains("--suite random-12 is given twice"), "{err}");
+    assert!(
+        !data.path().join("runs.db").exists(),
+        "nothing was evaluated"
+    );
+}
+
 /// On a POGEMA suite, compare shows the published rows that ship with dtzoo, with no
 /// file from outside the repository; --baselines adds rows, --no-baselines hides them.
 #[test]

@@ -73,6 +73,12 @@ fn model_of(registry: &Registry, variant: &str) -> Result<String, Failure> {
 }
 
 pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
+    if let Some(twice) = (1..args.suite.len()).find(|&i| args.suite[..i].contains(&args.suite[i])) {
+        return Err(input(anyhow!(
+            "--suite {} is given twice: each suite gets one table",
+            args.suite[twice]
+        )));
+    }
     if args.suite.len() > 1 && !args.runs.is_empty() {
         return Err(input(anyhow!(
             "run ids go with one --suite at most: each suite gets its own table"
@@ -108,8 +114,9 @@ pub fn run(args: CompareArgs, data_dir: &Path) -> Result<Output, Failure> {
     let joined: Vec<RunGroup> = per_variant
         .into_iter()
         .map(|ids| {
-            RunGroup::joined(ids)
-                .ok_or_else(|| input(anyhow!("each --suite once: a suite given twice")))
+            RunGroup::joined(ids).ok_or_else(|| {
+                Failure::Work(anyhow!("a variant's runs on different suites repeat"))
+            })
         })
         .collect::<Result<_, _>>()?;
     let (all, text) = compare(&args, &joined, None, data_dir)?;
@@ -197,12 +204,12 @@ fn compare(
     let mut pogema = None;
     let mut suites = Vec::new();
     let mut pairs = Vec::new();
-    let mut first_episodes = None;
+    let mut first_episodes: Option<Vec<_>> = None;
     for group in ids {
         let joined = group.join(&store).map_err(|e| input(anyhow!(e)))?;
         let info = &joined.runs[0];
-        let first = first_episodes.get_or_insert_with(|| joined.episodes.clone());
-        if group != &ids[0]
+        if let Some(first) = &first_episodes
+            && group != &ids[0]
             && let Some(p) = paired(first, &joined.episodes)
         {
             pairs.push((group, p));
@@ -239,6 +246,9 @@ fn compare(
                 .collect::<Vec<_>>()
                 .join("+"),
         );
+        if first_episodes.is_none() {
+            first_episodes = Some(joined.episodes);
+        }
     }
     let mut baseline_cols = Vec::new();
     if let Some(kind) = pogema.as_ref().filter(|_| !args.no_baselines) {

@@ -104,10 +104,11 @@ impl FromStr for RunGroup {
             .map(|p| p.trim().parse::<i64>())
             .collect::<Result<Vec<_>, _>>()
             .map_err(|_| GroupError::Syntax(s.to_string()))?;
-        if let Some(id) = repeated(&ids) {
-            return Err(GroupError::Repeated(id, s.to_string()));
+        // `split` yields at least one part, so `ids` is never empty here.
+        match repeated(&ids) {
+            Some(id) => Err(GroupError::Repeated(id, s.to_string())),
+            None => Ok(RunGroup(ids)),
         }
-        RunGroup::joined(ids).ok_or_else(|| GroupError::Syntax(s.to_string()))
     }
 }
 

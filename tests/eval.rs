@@ -887,10 +887,28 @@ fn compare_shows_the_shipped_published_rows_on_pogema_suites() {
         labels(&shipped),
         [
             "DCC (published)",
+            "EPH (published)",
             "LaCAM (published)",
             "MAMBA (published)",
+            "MAPF-GPT-2M (published)",
+            "MAPF-GPT-85M (published)",
+            "MAPF-GPT-DDG-2M (published)",
             "SCRIMP (published)"
         ]
+    );
+    // Each column says what its agents share: the run's preset has no shield or LLM.
+    let setting = |v: &Value, key: &str, i: usize| v[key][i]["setting"].as_str().map(String::from);
+    assert_eq!(
+        setting(&shipped, "columns", 0).as_deref(),
+        Some("decentralised")
+    );
+    assert_eq!(
+        setting(&shipped, "baselines", 2).as_deref(),
+        Some("centralised")
+    );
+    assert_eq!(
+        setting(&shipped, "baselines", 7).as_deref(),
+        Some("neighbours")
     );
     assert!(labels(&compare(&["--no-baselines"])).is_empty());
     let extra = data.path().join("mine.csv");
@@ -905,7 +923,7 @@ fn compare_shows_the_shipped_published_rows_on_pogema_suites() {
         "{:?}",
         labels(&more)
     );
-    assert_eq!(labels(&more).len(), 5);
+    assert_eq!(labels(&more).len(), 9);
 }
 
 /// Each stored episode's actions of a run.

@@ -12,6 +12,7 @@ pub mod lever;
 mod overrides;
 pub mod pick;
 mod preset;
+mod setting;
 pub mod value;
 
 pub use back_off::BackOffOptions;
@@ -23,6 +24,7 @@ pub use moves::{MovesOptions, Proposer};
 pub use overrides::Overrides;
 pub use preset::{Figures, PAPER, Preset, RunOptions, StoredOptionsError};
 pub use sample::SampleOptions;
+pub use setting::Setting;
 pub use shield::{Ranked, Shield, ShieldOptions};
 pub use takeover::{Llm, TakeoverOptions};
 pub use target::{Target, TargetOptions, shortest_path_return, shortest_path_target};
@@ -43,6 +45,10 @@ pub trait LeverOptions: Clone + Default {
     /// Whether the lever samples moves at `--unstick-temperature`.
     fn steps_aside(&self) -> bool {
         false
+    }
+    /// What the lever lets the agents share when it is on.
+    fn setting(&self) -> Setting {
+        Setting::Decentralised
     }
     /// The same options with the values that change nothing (a switched-off lever's
     /// settings) at their defaults, so that runs that play alike compare equal.
@@ -90,6 +96,13 @@ macro_rules! levers {
             /// Whether any lever samples moves at `--unstick-temperature`.
             pub fn steps_aside(&self) -> bool {
                 false $( || self.$field.steps_aside() )*
+            }
+
+            /// What the agents share when they act so: the most of any lever's.
+            pub fn setting(&self) -> Setting {
+                let mut most = Setting::Decentralised;
+                $( most = most.max(self.$field.setting()); )*
+                most
             }
 
             /// The rules of the levers that are on, in the list's order, for one episode.

@@ -3,7 +3,7 @@
 
 use super::lever::{Lever, Scene, Stepped};
 use super::value::{Price, text_serde};
-use super::{Acting, LeverOptions};
+use super::{Acting, LeverOptions, Setting};
 use clap::Args;
 use dtzoo_mapf::Instance;
 use serde::{Deserialize, Serialize};
@@ -144,6 +144,14 @@ impl LeverOptions for TakeoverOptions {
             return Err("--llm-timeout (at least 0.1) and --llm-backoff are seconds".into());
         }
         Ok(())
+    }
+
+    /// The LLM (or the oracle) sees every agent and moves them all.
+    fn setting(&self) -> Setting {
+        match self.llm {
+            Llm::None => Setting::Decentralised,
+            _ => Setting::Centralised,
+        }
     }
 
     fn canonical(&self) -> Self {

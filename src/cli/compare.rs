@@ -9,9 +9,9 @@ use super::eval::{ActingArgs, evaluate_model, run_store, stored_options};
 use super::run_group::RunGroup;
 use super::{Failure, Output, input, output};
 use crate::eval::paired::paired;
-use crate::eval::plot;
 use crate::eval::report::{self, Column};
 use crate::eval::suite::SuiteSpec;
+use crate::eval::{plot, published};
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
@@ -33,7 +33,8 @@ pub struct CompareArgs {
     #[arg(long, requires = "variants")]
     suite: Vec<SuiteSpec>,
     /// More published rows for POGEMA suites, beside the shipped ones (LaCAM, SCRIMP,
-    /// DCC, MAMBA): a CSV of suite,algorithm,num_agents,maps,CSR,SoC,makespan.
+    /// DCC, EPH, MAMBA, MAPF-GPT): a CSV with the columns suite, algorithm, num_agents,
+    /// instances (or maps), CSR, SoC, makespan, and optionally ISR, source, setting.
     #[arg(long, env = "DTZOO_BASELINES", hide_env_values = true)]
     baselines: Option<PathBuf>,
     /// Leave out the published rows on POGEMA suites.
@@ -235,6 +236,7 @@ fn compare(
         let (rows, all) = report::by_agents(&joined.episodes);
         columns.push(Column {
             label,
+            setting: Some(options.acting.setting()),
             rows,
             all: Some(all),
         });
@@ -252,22 +254,27 @@ fn compare(
     }
     let mut baseline_cols = Vec::new();
     if let Some(kind) = pogema.as_ref().filter(|_| !args.no_baselines) {
-        let mut b = report::published_baselines();
+        let mut b = published::published_baselines();
         if let Some(path) = &args.baselines {
-            b.extend(report::read_baselines(path).map_err(|e| input(anyhow!(e)))?);
+            b.extend(published::read_baselines(path).map_err(|e| input(anyhow!(e)))?);
         }
-        baseline_cols = report::baseline_columns(&b, kind);
+        baseline_cols = published::baseline_columns(&b, kind);
     }
     let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
     if let Some(path) = plot_file {
         suites.dedup();
+        // The legend says each line's setting, so that like is read beside like.
+        let named = |label: &str, c: &Column| match c.setting {
+            Some(setting) => format!("{label} · {setting}"),
+            None => label.to_string(),
+        };
         let runs = columns.iter().zip(&short).map(|(c, label)| plot::Series {
-            label: label.clone(),
+            label: named(label, c),
             rows: &c.rows,
             published: false,
         });
         let published = baseline_cols.iter().map(|c| plot::Series {
-            label: c.label.clone(),
+            label: named(&c.label, c),
             rows: &c.rows,
             published: true,
         });

@@ -137,7 +137,8 @@ pub struct EvalArgs {
     /// A model of the zoo (`dtzoo zoo list`), or a checkpoint folder (RUN/best, ...).
     #[arg(long, required_unless_present = "resume")]
     model: Option<String>,
-    /// A built-in: pogema-random, pogema-mazes (POGEMA's benchmark), dynamic (the
+    /// A built-in: pogema-random, pogema-mazes, pogema-warehouse, pogema-movingai,
+    /// pogema-puzzles (POGEMA's benchmark), dynamic (the
     /// paper's goal changes), random-N, maze-N (N×N maps, 4 to 32 agents); or a folder
     /// of instance files (*.json) or MovingAI maps and scenarios (*.map, *.scen). `:N`
     /// keeps N maps per combination, `:aN,M` these agent counts (pogema-random:a32).

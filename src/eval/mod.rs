@@ -5,6 +5,7 @@
 pub mod paired;
 pub mod plot;
 mod policy;
+pub mod published;
 pub mod render;
 pub mod report;
 mod rollout;

@@ -1,12 +1,12 @@
 //! Reports: a run's figures by agent count (the paper's CSR, ISR, SoC, makespan, CR),
-//! the dynamic protocol's table, POGEMA's published baselines, and tables of several
-//! runs side by side (terminal or Markdown).
+//! the dynamic protocol's table, and tables of several runs side by side (terminal or
+//! Markdown).
 
+use crate::acting::Setting;
 use crate::runs::EpisodeRow;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::fmt::Write;
-use std::path::Path;
 
 /// Means over a group of episodes.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -211,65 +211,6 @@ fn episodes_of(cell: &[Option<&DynamicRow>]) -> String {
     }
 }
 
-/// One published result of POGEMA's benchmark.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Baseline {
-    pub suite: String,
-    pub algorithm: String,
-    pub agents: usize,
-    pub maps: usize,
-    #[serde(rename = "CSR")]
-    pub csr: f64,
-    #[serde(rename = "SoC")]
-    pub soc: f64,
-    pub makespan: f64,
-}
-
-/// POGEMA's published results, shipped in `datasets/pogema/` and embedded.
-const PUBLISHED: &str = include_str!("../../datasets/pogema/published-baselines.csv");
-
-/// The published baselines that ship with dtzoo.
-pub fn published_baselines() -> Vec<Baseline> {
-    parse_baselines(PUBLISHED, "datasets/pogema/published-baselines.csv")
-        .expect("the shipped baselines parse (a unit test reads them)")
-}
-
-/// Reads a baselines file (suite,algorithm,num_agents,maps,CSR,SoC,makespan).
-pub fn read_baselines(path: &Path) -> Result<Vec<Baseline>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    parse_baselines(&text, &path.display().to_string())
-}
-
-/// Parses baselines text; `source` names it in errors.
-fn parse_baselines(text: &str, source: &str) -> Result<Vec<Baseline>, String> {
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate().skip(1) {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        let bad = || {
-            format!(
-                "{source} line {}: expected suite,algorithm,num_agents,maps,CSR,SoC,makespan",
-                n + 1
-            )
-        };
-        if f.len() != 7 {
-            return Err(bad());
-        }
-        out.push(Baseline {
-            suite: f[0].to_string(),
-            algorithm: f[1].to_string(),
-            agents: f[2].parse().map_err(|_| bad())?,
-            maps: f[3].parse().map_err(|_| bad())?,
-            csr: f[4].parse().map_err(|_| bad())?,
-            soc: f[5].parse().map_err(|_| bad())?,
-            makespan: f[6].parse().map_err(|_| bad())?,
-        });
-    }
-    Ok(out)
-}
-
 /// A table: aligned columns for the terminal, or a Markdown table; the first column is
 /// left-aligned, the others (figures) right-aligned.
 pub fn table(header: &[&str], body: &[Vec<String>], markdown: bool) -> String {
@@ -338,6 +279,8 @@ pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: u
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Column {
     pub label: String,
+    /// What its agents share when they act, where known.
+    pub setting: Option<Setting>,
     pub rows: Vec<Row>,
     /// The means over all its episodes (a run's; a published column has none).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -357,6 +300,7 @@ pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
         vec![
             agents,
             c.label.clone(),
+            c.setting.map_or("-", Setting::name).to_string(),
             r.episodes.to_string(),
             format!("{:.3}", r.csr),
             interval(r.csr_95),
@@ -381,37 +325,13 @@ pub fn comparison_table(columns: &[Column], markdown: bool) -> String {
     }
     table_left(
         &[
-            "agents", "model", "episodes", "CSR", "CSR 95 %", "ISR", "SoC", "makespan", "CR",
+            "agents", "model", "setting", "episodes", "CSR", "CSR 95 %", "ISR", "SoC", "makespan",
+            "CR",
         ],
         &body,
         markdown,
-        2,
+        3,
     )
-}
-
-/// Published baselines of `suite` as comparison columns.
-pub fn baseline_columns(baselines: &[Baseline], suite: &str) -> Vec<Column> {
-    let mut by_algo: BTreeMap<&str, Vec<Row>> = BTreeMap::new();
-    for b in baselines.iter().filter(|b| b.suite == suite) {
-        by_algo.entry(&b.algorithm).or_default().push(Row {
-            agents: b.agents,
-            episodes: b.maps,
-            csr: b.csr,
-            csr_95: None,
-            isr: None,
-            soc: b.soc,
-            makespan: b.makespan,
-            cr: None,
-        });
-    }
-    by_algo
-        .into_iter()
-        .map(|(a, rows)| Column {
-            label: format!("{a} (published)"),
-            rows,
-            all: None,
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -489,6 +409,7 @@ mod tests {
         let text = comparison_table(
             &[Column {
                 label: "m".into(),
+                setting: Some(Setting::Neighbours),
                 rows,
                 all: None,
             }],
@@ -503,18 +424,24 @@ mod tests {
         let (rows, all) = by_agents(&es);
         let run = Column {
             label: "run".into(),
+            setting: Some(Setting::Decentralised),
             rows: rows.clone(),
             all: Some(all),
         };
         let published = Column {
             label: "published".into(),
+            setting: None,
             rows,
             all: None,
         };
         let text = comparison_table(&[run, published], false);
         let last: Vec<&str> = text.lines().last().unwrap().split_whitespace().collect();
         // Two episodes, one solved: CSR 0.5 over both counts, and only the run has it.
-        assert_eq!(&last[..4], ["all", "run", "2", "0.500"], "{text}");
+        assert_eq!(
+            &last[..5],
+            ["all", "run", "decentralised", "2", "0.500"],
+            "{text}"
+        );
         assert_eq!(text.matches("all").count(), 1, "{text}");
     }
 
@@ -533,30 +460,5 @@ mod tests {
         // lacks is `-`, its episodes 0.
         let other = dynamic_rows(&es[..2]);
         insta::assert_snapshot!("side_by_side", dynamic_table(&[&rows, &other], false));
-    }
-
-    #[test]
-    fn the_shipped_baselines_parse_for_both_suites() {
-        let b = published_baselines();
-        for suite in ["random", "mazes"] {
-            let cols = baseline_columns(&b, suite);
-            for algorithm in ["LaCAM", "SCRIMP", "DCC", "MAMBA"] {
-                let c = cols
-                    .iter()
-                    .find(|c| c.label.starts_with(algorithm))
-                    .unwrap_or_else(|| panic!("{algorithm} on {suite}"));
-                assert_eq!(c.rows.len(), 6, "{algorithm} on {suite}: 8 to 64 agents");
-            }
-        }
-        let scrimp = baseline_columns(&b, "random")
-            .into_iter()
-            .find(|c| c.label.starts_with("SCRIMP"))
-            .unwrap();
-        assert_eq!(scrimp.rows[0].csr, 1.0);
-        assert!(
-            parse_baselines("h\nrandom,X,8", "f.csv")
-                .unwrap_err()
-                .contains("f.csv line 2")
-        );
     }
 }

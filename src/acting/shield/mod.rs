@@ -4,7 +4,7 @@
 
 use super::lever::{Lever, Resolve, Turn};
 use super::value::text_serde;
-use super::{Acting, LeverOptions};
+use super::{Acting, LeverOptions, Setting};
 mod pibt;
 
 use clap::Args;
@@ -168,6 +168,14 @@ impl LeverOptions for ShieldOptions {
 
     fn draws(&self) -> bool {
         self.shield_ranking == Ranked::Distance
+    }
+
+    /// A pushed neighbour moves first: the agents communicate.
+    fn setting(&self) -> Setting {
+        match self.shield {
+            Shield::None => Setting::Decentralised,
+            _ => Setting::Neighbours,
+        }
     }
 
     fn lever(&self, _: &Acting, instance: &Instance) -> Option<Box<dyn Lever>> {

@@ -27,7 +27,7 @@ pub enum SuiteError {
     #[error("suite `{0}`: {1}")]
     Pick(String, String),
     #[error(
-        "unknown suite `{0}`: a folder of instance files or MovingAI scenarios, random-N, maze-N, pogema-random, pogema-mazes or dynamic (each with :N maps and :aN,M agents)"
+        "unknown suite `{0}`: a folder of instance files or MovingAI scenarios, random-N, maze-N, pogema-random, pogema-mazes, pogema-warehouse, pogema-movingai, pogema-puzzles or dynamic (each with :N maps and :aN,M agents)"
     )]
     Unknown(String),
 }
@@ -37,8 +37,8 @@ pub enum SuiteError {
 pub struct Suite {
     /// What the user named (a built-in's name, or the folder as given).
     pub name: String,
-    /// `random` or `mazes` when these are POGEMA's benchmark maps: published baselines
-    /// exist for them.
+    /// The POGEMA suite's name (`random`, `mazes`, `warehouse`, `movingai`, `puzzles`)
+    /// when these are POGEMA's benchmark instances: published baselines exist for them.
     pub pogema: Option<String>,
     pub instances: Vec<Instance>,
 }

@@ -1,13 +1,13 @@
 //! A folder of MovingAI `.map` and `.scen` files as a suite, by the standard protocol:
 //! for each scenario and each agent count N, the scenario's first N agents.
 
-use super::{SuiteError, SuiteSpec, generated::budget, pogema};
+use super::{SuiteError, SuiteSpec, generated::budget};
 use dtzoo_mapf::Instance;
 use dtzoo_mapf::format::scenarios::read_scenarios;
 use std::path::Path;
 
 /// Agent counts when the suite names none: POGEMA's, those a scenario has lines for.
-pub const AGENTS: [usize; 6] = pogema::AGENTS;
+pub const AGENTS: [usize; 6] = [8, 16, 24, 32, 48, 64];
 
 /// Every scenario of `dir` (the first `spec.maps`) at each count; the step budget is the
 /// generated suites' for the map's longer side.

@@ -8,7 +8,7 @@ mod random;
 
 pub use maze::maze_grid;
 pub use placement::{PlacementError, place_agents};
-pub use pogema::pogema_placement;
+pub use pogema::{Marks, pogema_marked_placement, pogema_placement};
 pub use random::random_grid;
 
 use crate::grid::Grid;

@@ -3,7 +3,8 @@
 //! made without POGEMA: the free cells in row order, shuffled by numpy's `default_rng`,
 //! then walked once. A cell becomes a start while its component has two unclaimed
 //! cells left; the next cell of that component in the walk is the goal of the most
-//! recent start still waiting there.
+//! recent start still waiting there. Maps that mark where starts and goals may go
+//! (POGEMA's warehouse) are placed by [`pogema_marked_placement`] instead.
 
 use super::numpy::Pcg64;
 use super::placement::PlacementError;
@@ -60,10 +61,62 @@ pub fn pogema_placement(
     }
 }
 
+/// The cells a POGEMA map lets starts and goals go on, where it marks them: `.` and
+/// `@` take starts, `.` and `$` take goals, `!` neither; each list in row order, as
+/// POGEMA's `str_map_to_list` collects them.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Marks {
+    pub starts: Vec<Pos>,
+    pub goals: Vec<Pos>,
+}
+
+/// POGEMA 1.4's `generate_from_possible_positions`: one `default_rng(seed)` shuffles the
+/// start cells, then the goal cells; agent `i` gets the `i`-th of each. An agent's goal
+/// may be its own start, as in POGEMA.
+pub fn pogema_marked_placement(
+    marks: &Marks,
+    agents: usize,
+    seed: u64,
+) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
+    let fit = marks.starts.len().min(marks.goals.len());
+    if agents == 0 || agents > fit {
+        return Err(PlacementError::TooManyAgents {
+            agents,
+            placed: fit,
+        });
+    }
+    let mut rng = Pcg64::from_seed(seed);
+    let mut starts = marks.starts.clone();
+    let mut goals = marks.goals.clone();
+    rng.shuffle(&mut starts);
+    rng.shuffle(&mut goals);
+    starts.truncate(agents);
+    goals.truncate(agents);
+    Ok((starts, goals))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::distance::Components;
+
+    /// POGEMA 1.4 on a map with marks (`pogema_export.py --placement-seeds 0:2`, 3
+    /// agents): `.@$` rows `"@.$", ".#.", "$.@"`.
+    #[test]
+    fn marked_maps_are_placed_as_pogema_does() {
+        let cells = |v: &[(u16, u16)]| v.iter().map(|&(r, c)| Pos::new(r, c)).collect();
+        let marks = Marks {
+            starts: cells(&[(0, 0), (0, 1), (1, 0), (1, 2), (2, 1), (2, 2)]),
+            goals: cells(&[(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]),
+        };
+        for (seed, starts, goals) in MARKED {
+            let (s, g) = pogema_marked_placement(&marks, 3, seed).unwrap();
+            assert_eq!(s, cells(&starts), "starts, seed {seed}");
+            assert_eq!(g, cells(&goals), "goals, seed {seed}");
+        }
+        assert!(pogema_marked_placement(&marks, 7, 0).is_err());
+        assert!(pogema_marked_placement(&marks, 0, 0).is_err());
+    }
 
     /// POGEMA 1.4 (`pogema_v0(GridConfig(map=…, num_agents=4, seed=s, …))`, then
     /// `get_agents_xy` / `get_targets_xy` with `ignore_borders=True`) on this map.
@@ -97,6 +150,13 @@ mod tests {
             Err(PlacementError::TooManyAgents { agents: 12, .. })
         ));
     }
+
+    type Three = [(u16, u16); 3];
+    const MARKED: [(u64, Three, Three); 3] = [
+        (0, [(1, 2), (1, 0), (2, 2)], [(2, 0), (2, 1), (0, 2)]),
+        (1, [(2, 1), (0, 0), (1, 0)], [(1, 0), (1, 2), (2, 1)]),
+        (5, [(0, 1), (2, 1), (1, 0)], [(2, 0), (0, 1), (0, 2)]),
+    ];
 
     type Cells = [(u16, u16); 4];
     const POGEMA: [(u64, Cells, Cells); 4] = [

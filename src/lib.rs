@@ -1,12 +1,14 @@
 //! dtzoo: learned multi-agent path finding.
 //!
 //! The pipeline: instances → expert plans → a trajectory store → Decision Transformer
-//! training → a zoo of checkpoints → evaluation with an LLM fallback. This crate holds
-//! the simulator ([`env`]) and the command-line interface's library side ([`cli`]);
-//! the MAPF core is the crate [`dtzoo_mapf`].
+//! training → a zoo of checkpoints → evaluation with an LLM fallback. Programs call
+//! [`api`] (typed requests in, typed results out); the command line ([`cli`]) parses
+//! flags into those calls. The simulator is [`env`]; the MAPF core is the crate
+//! [`dtzoo_mapf`].
 
 pub mod acting;
 pub mod allocator;
+pub mod api;
 pub mod cli;
 pub mod env;
 pub mod eval;

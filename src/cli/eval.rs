@@ -2,27 +2,20 @@
 
 use super::zoo::ZooFolder;
 use super::{Failure, Output, input, output};
-use crate::acting::{Acting, Llm, Overrides, PAPER, Preset, RunOptions, TakeoverOptions};
-use crate::eval::evaluate;
-use crate::eval::report::{self, Row};
-use crate::eval::suite::{self, SuiteSpec};
-use crate::llm::cache::ResponseCache;
-use crate::llm::prompt::Prompts;
-use crate::llm::{ChatClient, ClientConfig, LlmSteer, OracleSteer, Steer};
-use crate::runs::Tally;
-use crate::runs::{NewRun, RunInfo, RunStore};
+use crate::acting::{Acting, Overrides, RunOptions};
+use crate::api::{self, ApiError, EvalRequest, Progress, Start, Workspace};
+use crate::eval::report;
+use crate::eval::suite::SuiteSpec;
+use crate::runs::{RunInfo, RunStore};
 use crate::shard::Shard;
 use crate::train::Backend;
-use crate::zoo::checkpoint;
-use crate::zoo::{Entry, Registry};
 use anyhow::anyhow;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::time::Duration;
+use std::path::Path;
+
+pub use crate::api::EvalReport;
 
 /// How to act and where to look: what `eval`, `compare` and `quickstart` share.
 #[derive(Debug, Clone, Args)]
@@ -42,42 +35,39 @@ pub struct ActingArgs {
     limit: usize,
     /// flex, tch, tch-cuda or cuda (those compiled in).
     #[arg(long, default_value = "flex")]
-    backend: String,
+    backend: Backend,
     #[command(flatten)]
     pub(crate) zoo: ZooFolder,
 }
 
 impl ActingArgs {
+    /// Where `model` is read from and runs go.
+    pub(crate) fn workspace(&self, data_dir: &Path) -> Workspace {
+        Workspace {
+            zoo: self.zoo.given().map(Path::to_path_buf),
+            ..Workspace::new(data_dir)
+        }
+    }
+
     /// How `model` acts: its preset (`--acting`, else its card's recommended one) with
     /// the flags given over it.
     pub(crate) fn run_options(&self, model: &str, data_dir: &Path) -> Result<RunOptions, Failure> {
-        let entry = self.zoo_entry(model, data_dir)?;
-        let name = match (&self.acting, &entry) {
-            (Some(name), _) => name.clone(),
-            (None, Some(e)) => e.default_preset().to_string(),
-            (None, None) => PAPER.to_string(),
-        };
-        let preset = match &entry {
-            Some(e) => e.preset(&name).map_err(input)?,
-            None if name == PAPER => Preset::paper(),
-            None => {
-                return Err(input(anyhow!(
-                    "`{model}` is a checkpoint folder: its only preset is `{PAPER}` (zoo models have their card's)"
-                )));
-            }
-        };
-        let acting = self.flags.over(&preset.options).map_err(input)?;
-        acting.check().map_err(|e| input(anyhow!(e)))?;
-        Ok(RunOptions::new(&name, &preset.options, &acting, self.limit))
+        let workspace = self.workspace(data_dir);
+        let model = api::model(&workspace, model).map_err(|e| failure(e, data_dir))?;
+        let over = |base: &Acting| self.flags.over(base).map_err(|e| e.to_string());
+        api::run_options(&model, self.acting.as_deref(), over, self.limit)
+            .map_err(|e| failure(e, data_dir))
     }
 
-    /// `model`'s zoo entry; none where it names a checkpoint folder.
-    fn zoo_entry(&self, model: &str, data_dir: &Path) -> Result<Option<Entry>, Failure> {
-        if Path::new(model).join(checkpoint::CARD_FILE).is_file() {
-            return Ok(None);
+    /// The request to evaluate `model` on `suite` as `options` say.
+    fn request(&self, model: &str, suite: &SuiteSpec, options: &RunOptions) -> EvalRequest {
+        EvalRequest {
+            model: model.to_string(),
+            suite: suite.clone(),
+            options: options.clone(),
+            wave: self.wave,
+            backend: self.backend,
         }
-        let registry = Registry::open(&self.zoo.dir(data_dir)?, data_dir).map_err(input)?;
-        Ok(Some(registry.get(model).map_err(input)?.clone()))
     }
 
     /// The acting flags given (refused with `--resume`, which plays the run's own).
@@ -87,43 +77,6 @@ impl ActingArgs {
             given.insert(0, "--acting".into());
         }
         given
-    }
-}
-
-/// The steerer `takeover` names (none for `none`).
-fn steerer(takeover: &TakeoverOptions, data_dir: &Path) -> Result<Option<Box<dyn Steer>>, Failure> {
-    match takeover.llm {
-        Llm::None => Ok(None),
-        Llm::Oracle => {
-            let expert = crate::experts::Registry::load(Path::new("plugins"))
-                .map_err(input)?
-                .get("lacam-first")
-                .map_err(input)?;
-            Ok(Some(Box::new(OracleSteer::new(expert, 1.0))))
-        }
-        Llm::Openai => {
-            let t = takeover;
-            let config = ClientConfig {
-                base_url: t.llm_base_url.clone(),
-                model: t.llm_model.clone(),
-                key: std::env::var("OPENAI_API_KEY")
-                    .ok()
-                    .filter(|k| !k.is_empty())
-                    .map(crate::llm::ApiKey::new),
-                timeout: Duration::from_secs_f64(t.llm_timeout),
-                retries: t.llm_retries,
-                backoff: Duration::from_secs_f64(t.llm_backoff),
-                concurrency: t.llm_concurrency as usize,
-                temperature: 0.0,
-                max_prompt_tokens: t.llm_max_prompt_tokens,
-            };
-            let client = ChatClient::new(config).map_err(input)?;
-            let prompts = Prompts::load(&t.prompts).map_err(input)?;
-            let cache = ResponseCache::open(&data_dir.join("llm-cache.db")).map_err(input)?;
-            let steer =
-                LlmSteer::new(client, prompts, cache).map_err(|e| Failure::Work(e.into()))?;
-            Ok(Some(Box::new(steer)))
-        }
     }
 }
 
@@ -158,81 +111,56 @@ pub struct EvalArgs {
     json: bool,
 }
 
-/// What `eval --json` prints.
-#[derive(Debug, Serialize)]
-pub struct EvalReport {
-    pub run: i64,
-    pub model: String,
-    pub suite: String,
-    pub episodes: usize,
-    #[serde(rename = "CSR")]
-    pub csr: f64,
-    #[serde(rename = "CSR_95")]
-    pub csr_95: Option<[f64; 2]>,
-    #[serde(rename = "ISR")]
-    pub isr: Option<f64>,
-    #[serde(rename = "SoC")]
-    pub soc: f64,
-    pub makespan: f64,
-    #[serde(rename = "CR")]
-    pub cr: Option<f64>,
-    pub by_agents: Vec<Row>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub dynamic: Vec<report::DynamicRow>,
-    /// The preset, the flags that changed it, and the options played.
-    pub options: RunOptions,
-    pub seconds: f64,
-    /// The LLM's part, summed over the episodes.
-    #[serde(flatten)]
-    pub llm: Tally,
-    pub llm_tokens: u64,
-    /// What the tokens cost at --llm-price (0 for the oracle).
-    pub llm_cost_usd: f64,
-}
-
 /// The run store of a data folder.
 pub(crate) fn run_store(data_dir: &Path) -> Result<RunStore, Failure> {
     RunStore::open(&data_dir.join("runs.db")).map_err(input)
 }
 
-/// The report of a stored run.
+/// The report of a stored run (which never stops half-way).
 pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, Failure> {
-    let episodes = store.episodes(info.id).map_err(input)?;
-    let (rows, all) = report::by_agents(&episodes);
-    let mut llm = Tally::default();
-    for e in &episodes {
-        llm.add(&e.llm);
-    }
-    let options = stored_options(info)?;
-    let t = &options.acting.takeover;
-    let cost = match t.llm {
-        Llm::Openai => t
-            .llm_price
-            .cost(llm.llm_prompt_tokens, llm.llm_completion_tokens),
-        Llm::None | Llm::Oracle => 0.0,
-    };
-    Ok(EvalReport {
-        run: info.id,
-        model: info.model.clone(),
-        suite: info.suite.clone(),
-        episodes: all.episodes,
-        csr: all.csr,
-        csr_95: all.csr_95,
-        isr: all.isr,
-        soc: all.soc,
-        makespan: all.makespan,
-        cr: all.cr,
-        by_agents: rows,
-        dynamic: report::dynamic_rows(&episodes),
-        options,
-        seconds: info.seconds,
-        llm_tokens: llm.tokens(),
-        llm,
-        llm_cost_usd: cost,
+    api::evaluate::report_of(store, info).map_err(|e| match e {
+        ApiError::Work(e) => Failure::Work(anyhow!(e)),
+        e => Failure::Input(anyhow!(e)),
     })
 }
 
-/// Evaluates `model` on `suite_name` as `options` say (or resumes run `resume`, whose
+/// A library failure as the command line reports it; an interrupted run names the
+/// command that resumes it.
+pub(crate) fn failure(e: ApiError, data_dir: &Path) -> Failure {
+    match e {
+        ApiError::Request(e) => Failure::Input(anyhow!(e)),
+        ApiError::Work(e) => Failure::Work(anyhow!(e)),
+        ApiError::Interrupted { run } => {
+            let data = if data_dir == Path::new("data") {
+                String::new()
+            } else {
+                format!(
+                    " --data-dir {}",
+                    crate::interrupt::quote(&data_dir.display().to_string())
+                )
+            };
+            Failure::Interrupted {
+                resume: format!("dtzoo{data} eval --resume {run}"),
+            }
+        }
+    }
+}
+
+/// The terminal's progress bar over a run's episodes (hidden off a terminal or quiet).
+struct Bar(ProgressBar, String);
+
+impl Progress for Bar {
+    fn begin(&self, run: i64, episodes: usize) {
+        self.0.set_length(episodes as u64);
+        self.0.set_prefix(format!("run {run}: {}", self.1));
+    }
+
+    fn advance(&self, episodes: usize) {
+        self.0.inc(episodes as u64);
+    }
+}
+
+/// Evaluates `model` on `suite_spec` as `options` say (or resumes run `resume`, whose
 /// options they are), storing every episode; returns the run's id.
 pub(crate) fn evaluate_model(
     model_name: &str,
@@ -243,51 +171,8 @@ pub(crate) fn evaluate_model(
     data_dir: &Path,
     quiet: bool,
 ) -> Result<i64, Failure> {
-    let checkpoint_dir = match args.zoo_entry(model_name, data_dir)? {
-        Some(entry) => entry.path,
-        None => PathBuf::from(model_name),
-    };
-    let backend: Backend = args
-        .backend
-        .parse()
-        .map_err(|e: String| input(anyhow!(e)))?;
-    let device = backend.device().map_err(|e| input(anyhow!(e)))?;
-    let (model, card) = checkpoint::load(&checkpoint_dir, None, &device).map_err(input)?;
-    let mut suite = suite::resolve(suite_spec).map_err(input)?;
-    if options.limit > 0 {
-        suite.instances.truncate(options.limit);
-    }
-    let steer = steerer(&options.acting.takeover, data_dir)?;
-    let mut store = run_store(data_dir)?;
-    let mine: Vec<usize> = (0..suite.instances.len())
-        .filter(|&i| options.shard.is_none_or(|s| s.takes(i)))
-        .collect();
-    let (run, todo) = match resume {
-        Some(id) => {
-            let done = store.done_episodes(id).map_err(input)?;
-            let todo: Vec<usize> = mine
-                .into_iter()
-                .filter(|i| done.binary_search(i).is_err())
-                .collect();
-            (id, todo)
-        }
-        None => {
-            let id = store
-                .create(&NewRun {
-                    model: model_name,
-                    checkpoint: &checkpoint_dir.display().to_string(),
-                    variant: &card.variant.name,
-                    suite: &suite.name,
-                    pogema: suite.pogema.as_deref(),
-                    options: &options.to_json(),
-                    episodes: mine.len(),
-                })
-                .map_err(input)?;
-            (id, mine)
-        }
-    };
     let bar = if !quiet && std::io::stderr().is_terminal() {
-        ProgressBar::new(todo.len() as u64)
+        ProgressBar::new(0)
     } else {
         ProgressBar::hidden()
     };
@@ -297,56 +182,13 @@ pub(crate) fn evaluate_model(
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_prefix(format!("run {run}: {model_name} on {suite_spec}"));
-    let started = std::time::Instant::now();
-    let config = card.variant.model.clone();
-    let instances = suite.instances.clone();
-    let store_lock = Mutex::new(&mut store);
-    let on_wave = |episodes: &[crate::runs::Episode]| -> Result<(), String> {
-        let mut s = store_lock
-            .lock()
-            .map_err(|_| "run store lock".to_string())?;
-        s.put(run, &instances, episodes)
-            .map_err(|e| e.to_string())?;
-        crate::fault::point("eval:wave");
-        bar.inc(episodes.len() as u64);
-        Ok(())
-    };
-    evaluate(
-        &suite.instances,
-        &todo,
-        &model,
-        &device,
-        &config,
-        card.variant.reward,
-        &options.acting,
-        args.wave,
-        steer.as_deref(),
-        &on_wave,
-    )
-    .map_err(|e| {
-        Failure::Work(anyhow!(
-            "run {run}: {e} (resume with `dtzoo eval --resume {run}`)"
-        ))
-    })?;
-    bar.finish_and_clear();
-    if crate::interrupt::requested() {
-        let data = if data_dir == Path::new("data") {
-            String::new()
-        } else {
-            format!(
-                " --data-dir {}",
-                crate::interrupt::quote(&data_dir.display().to_string())
-            )
-        };
-        return Err(Failure::Interrupted {
-            resume: format!("dtzoo{data} eval --resume {run}"),
-        });
-    }
-    store
-        .finish(run, started.elapsed().as_secs_f64())
-        .map_err(|e| Failure::Work(e.into()))?;
-    Ok(run)
+    let progress = Bar(bar, format!("{model_name} on {suite_spec}"));
+    let start = resume.map_or(Start::Fresh, Start::Resume);
+    let request = args.request(model_name, suite_spec, options);
+    let run = api::evaluate(&args.workspace(data_dir), &request, start, &progress)
+        .map_err(|e| failure(e, data_dir));
+    progress.0.finish_and_clear();
+    run
 }
 
 /// The text of a run's report.
@@ -439,8 +281,7 @@ pub fn run(args: EvalArgs, data_dir: &Path) -> Result<Output, Failure> {
         data_dir,
         args.json,
     )?;
-    let store = run_store(data_dir)?;
-    let info = store.run(id).map_err(input)?;
-    let report = report_of(&store, &info)?;
+    let report =
+        api::report(&args.acting.workspace(data_dir), id).map_err(|e| failure(e, data_dir))?;
     output(args.json, &report, || report_text(&report))
 }

@@ -1,0 +1,15 @@
+//! The library's entry points: what the command line (and the Python package) call to
+//! do dtzoo's work with typed options and typed results. The CLI parses flags into
+//! these requests, calls, and prints what comes back; nothing here prints.
+
+mod error;
+pub(crate) mod evaluate;
+mod steer;
+mod workspace;
+
+pub use error::ApiError;
+pub use evaluate::{
+    EvalReport, EvalRequest, ModelRef, Progress, Start, evaluate, model, report, run_options,
+};
+pub use steer::{LLM_TEMPERATURE, ORACLE_EXPERT, ORACLE_SECONDS, steerer};
+pub use workspace::Workspace;

@@ -1,0 +1,49 @@
+//! Where a program's work goes and what it reads: the data folder's layout in one type.
+
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// The data folder (stores, runs, trained models, caches), the zoo read in place of the
+/// shipped one, and the folder of external experts' manifests.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Workspace {
+    pub data: PathBuf,
+    /// A zoo folder to read in place of the shipped one (`--zoo`); `None`: the shipped.
+    pub zoo: Option<PathBuf>,
+    /// External experts' manifests (`--plugins`).
+    pub plugins: PathBuf,
+}
+
+impl Workspace {
+    /// The data folder `data`, the shipped zoo, `plugins/` for external experts.
+    pub fn new(data: impl Into<PathBuf>) -> Workspace {
+        Workspace {
+            data: data.into(),
+            zoo: None,
+            plugins: PathBuf::from("plugins"),
+        }
+    }
+
+    /// The run store's file.
+    pub fn runs_db(&self) -> PathBuf {
+        self.data.join("runs.db")
+    }
+
+    /// The LLM's response cache.
+    pub fn llm_cache(&self) -> PathBuf {
+        self.data.join("llm-cache.db")
+    }
+
+    /// The zoo folder: the one given, or the shipped zoo (unpacked into the data folder).
+    pub fn zoo_dir(&self) -> io::Result<PathBuf> {
+        match &self.zoo {
+            Some(dir) => Ok(dir.clone()),
+            None => Ok(crate::shipped::root(&self.data)?.join("zoo")),
+        }
+    }
+
+    /// The data folder as the user named it.
+    pub fn data(&self) -> &Path {
+        &self.data
+    }
+}

@@ -2,11 +2,13 @@
 //! do dtzoo's work with typed options and typed results. The CLI parses flags into
 //! these requests, calls, and prints what comes back; nothing here prints.
 
+mod compare;
 mod error;
 pub(crate) mod evaluate;
 mod steer;
 mod workspace;
 
+pub use compare::{Baselines, Comparison, compare};
 pub use error::ApiError;
 pub use evaluate::{
     EvalReport, EvalRequest, ModelRef, Progress, Start, evaluate, model, report, run_options,

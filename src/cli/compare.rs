@@ -5,13 +5,13 @@
 //! --suite dynamic`). Runs joined with `+` make one column, so a model is compared over
 //! several suites at once, episode by episode.
 
-use super::eval::{ActingArgs, evaluate_model, run_store, stored_options};
-use super::run_group::RunGroup;
+use super::eval::{ActingArgs, evaluate_model, failure, run_store};
 use super::{Failure, Output, input, output};
-use crate::eval::paired::paired;
+use crate::api::{self, Baselines, Comparison};
+use crate::eval::plot;
 use crate::eval::report::{self, Column};
 use crate::eval::suite::SuiteSpec;
-use crate::eval::{plot, published};
+use crate::runs::RunGroup;
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
@@ -197,137 +197,97 @@ fn compare(
     plot_file: Option<&Path>,
     data_dir: &Path,
 ) -> Result<(serde_json::Value, String), Failure> {
-    let store = run_store(data_dir)?;
-    let mut columns = Vec::new();
-    // The plot's legend: model, preset and run, the flags left to the table.
-    let mut short = Vec::new();
-    let mut dynamic = Vec::new();
-    let mut pogema = None;
-    let mut suites = Vec::new();
-    let mut pairs = Vec::new();
-    let mut first_episodes: Option<Vec<_>> = None;
-    for group in ids {
-        let joined = group.join(&store).map_err(|e| input(anyhow!(e)))?;
-        let info = &joined.runs[0];
-        if let Some(first) = &first_episodes
-            && group != &ids[0]
-            && let Some(p) = paired(first, &joined.episodes)
-        {
-            pairs.push((group, p));
-        }
-        let options = stored_options(info)?;
-        let label = format!("{} {} ({})", info.model, options.label(), group.name());
-        short.push(format!(
-            "{} {} ({})",
-            info.model,
-            options.preset,
-            group.name()
-        ));
-        // Published rows are per suite: only beside a run of one POGEMA suite.
-        if let [one] = joined.runs.as_slice()
-            && one.pogema.is_some()
-        {
-            pogema = one.pogema.clone();
-        }
-        let rows = report::dynamic_rows(&joined.episodes);
-        if !rows.is_empty() {
-            dynamic.push((label.clone(), rows));
-        }
-        let (rows, all) = report::by_agents(&joined.episodes);
-        columns.push(Column {
-            label,
-            setting: Some(options.acting.setting()),
-            rows,
-            all: Some(all),
-        });
-        suites.push(
-            joined
-                .runs
-                .iter()
-                .map(|r| r.suite.as_str())
-                .collect::<Vec<_>>()
-                .join("+"),
-        );
-        if first_episodes.is_none() {
-            first_episodes = Some(joined.episodes);
-        }
-    }
-    let mut baseline_cols = Vec::new();
-    if let Some(kind) = pogema.as_ref().filter(|_| !args.no_baselines) {
-        let mut b = published::published_baselines();
-        if let Some(path) = &args.baselines {
-            b.extend(published::read_baselines(path).map_err(|e| input(anyhow!(e)))?);
-        }
-        baseline_cols = published::baseline_columns(&b, kind);
-    }
-    let all: Vec<Column> = columns.iter().chain(&baseline_cols).cloned().collect();
+    let baselines = match (&args.baselines, args.no_baselines) {
+        (_, true) => Baselines::Off,
+        (Some(path), false) => Baselines::ShippedAnd(path.clone()),
+        (None, false) => Baselines::Shipped,
+    };
+    let workspace = args.acting.workspace(data_dir);
+    let c = api::compare(&workspace, ids, &baselines).map_err(|e| failure(e, data_dir))?;
     if let Some(path) = plot_file {
-        suites.dedup();
-        // The legend says each line's setting, so that like is read beside like.
-        let named = |label: &str, c: &Column| match c.setting {
-            Some(setting) => format!("{label} · {setting}"),
-            None => label.to_string(),
-        };
-        let runs = columns.iter().zip(&short).map(|(c, label)| plot::Series {
-            label: named(label, c),
-            rows: &c.rows,
-            published: false,
-        });
-        let published = baseline_cols.iter().map(|c| plot::Series {
-            label: named(&c.label, c),
-            rows: &c.rows,
-            published: true,
-        });
-        let series: Vec<plot::Series> = runs.chain(published).collect();
-        plot::write(
-            path,
-            &format!("dtzoo compare: {}", suites.join(", ")),
-            &series,
-        )
-        .map_err(|e| Failure::Work(anyhow!(e)))?;
+        plot_comparison(&c, path)?;
     }
     let value = json!({
         "runs": ids,
-        "columns": columns,
-        "baselines": baseline_cols,
-        "dynamic": dynamic.iter().map(|(l, rows)| json!({"label": l, "rows": rows})).collect::<Vec<_>>(),
+        "columns": c.columns,
+        "baselines": c.baselines,
+        "dynamic": c.dynamic.iter().map(|(l, rows)| json!({"label": l, "rows": rows})).collect::<Vec<_>>(),
         "plot": plot_file,
-        "paired": pairs.iter().map(|(group, p)| json!({"run": group, "against": &ids[0], "comparison": p})).collect::<Vec<_>>(),
+        "paired": c.paired.iter().map(|(group, p)| json!({"run": group, "against": &ids[0], "comparison": p})).collect::<Vec<_>>(),
     });
-    let text = {
-        let mut t = report::comparison_table(&all, args.markdown);
-        if !dynamic.is_empty() {
-            // The paper's Table 2: the runs' goal-change cells side by side.
-            t += "\ngoal changes (MS: makespan, SR: success rate, CR: collision rate)\n";
-            if dynamic.len() > 1 {
-                for (i, (label, _)) in dynamic.iter().enumerate() {
-                    t += &format!("{}: {label}\n", char::from(b'A' + (i % 26) as u8));
-                }
-            }
-            let rows: Vec<&[report::DynamicRow]> =
-                dynamic.iter().map(|(_, r)| r.as_slice()).collect();
-            t += &report::dynamic_table(&rows, args.markdown);
-        }
-        if !pairs.is_empty() {
-            let against = ids[0].name();
-            t += &format!("\nepisode by episode against {against} (the same episodes):\n");
-            for (group, p) in &pairs {
-                let name = group.name();
-                t += &format!(
-                    "  {name}: CSR {:+.3} (95 % {:+.3} to {:+.3}); {} episodes solved by {against} alone, {} by {name} alone, of {}\n",
-                    p.difference,
-                    p.difference_95[0],
-                    p.difference_95[1],
-                    p.first_only,
-                    p.second_only,
-                    p.episodes
-                );
-            }
-        }
-        if let Some(p) = plot_file {
-            t += &format!("\nplot: {}\n", p.display());
-        }
-        t
+    Ok((
+        value,
+        comparison_text(&c, &ids[0], plot_file, args.markdown),
+    ))
+}
+
+/// The comparison's plots, each line's legend with its setting so that like is read
+/// beside like.
+fn plot_comparison(c: &Comparison, path: &Path) -> Result<(), Failure> {
+    let named = |label: &str, col: &Column| match col.setting {
+        Some(setting) => format!("{label} · {setting}"),
+        None => label.to_string(),
     };
-    Ok((value, text))
+    let runs = c
+        .columns
+        .iter()
+        .zip(&c.short)
+        .map(|(col, label)| plot::Series {
+            label: named(label, col),
+            rows: &col.rows,
+            published: false,
+        });
+    let published = c.baselines.iter().map(|col| plot::Series {
+        label: named(&col.label, col),
+        rows: &col.rows,
+        published: true,
+    });
+    let series: Vec<plot::Series> = runs.chain(published).collect();
+    let mut suites = c.suites.clone();
+    suites.dedup();
+    let title = format!("dtzoo compare: {}", suites.join(", "));
+    plot::write(path, &title, &series).map_err(|e| Failure::Work(anyhow!(e)))
+}
+
+/// The comparison as text: the table, the goal-change tables, the pairs.
+fn comparison_text(
+    c: &Comparison,
+    first: &RunGroup,
+    plot_file: Option<&Path>,
+    markdown: bool,
+) -> String {
+    let all: Vec<Column> = c.columns.iter().chain(&c.baselines).cloned().collect();
+    let mut t = report::comparison_table(&all, markdown);
+    if !c.dynamic.is_empty() {
+        // The paper's Table 2: the runs' goal-change cells side by side.
+        t += "\ngoal changes (MS: makespan, SR: success rate, CR: collision rate)\n";
+        if c.dynamic.len() > 1 {
+            for (i, (label, _)) in c.dynamic.iter().enumerate() {
+                t += &format!("{}: {label}\n", char::from(b'A' + (i % 26) as u8));
+            }
+        }
+        let rows: Vec<&[report::DynamicRow]> =
+            c.dynamic.iter().map(|(_, r)| r.as_slice()).collect();
+        t += &report::dynamic_table(&rows, markdown);
+    }
+    if !c.paired.is_empty() {
+        let against = first.name();
+        t += &format!("\nepisode by episode against {against} (the same episodes):\n");
+        for (group, p) in &c.paired {
+            let name = group.name();
+            t += &format!(
+                "  {name}: CSR {:+.3} (95 % {:+.3} to {:+.3}); {} episodes solved by {against} alone, {} by {name} alone, of {}\n",
+                p.difference,
+                p.difference_95[0],
+                p.difference_95[1],
+                p.first_only,
+                p.second_only,
+                p.episodes
+            );
+        }
+    }
+    if let Some(p) = plot_file {
+        t += &format!("\nplot: {}\n", p.display());
+    }
+    t
 }

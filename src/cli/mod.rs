@@ -9,7 +9,6 @@ mod map;
 mod merge;
 mod mine;
 mod quickstart;
-mod run_group;
 mod runs;
 mod store;
 mod suite;

@@ -5,10 +5,12 @@
 
 mod copy;
 mod episode;
+mod group;
 mod store;
 
 pub use copy::RunRows;
 pub use episode::{AgentOutcome, Episode, Tally};
+pub use group::{GroupError, Joined, RunGroup};
 pub use store::{
     EpisodeRow, NewRun, RUNS_SCHEMA_VERSION, ReplayState, RunInfo, RunStore, RunsError,
     replay_states,

@@ -528,7 +528,14 @@ mod tests {
             }
         }
         names.sort();
-        assert_eq!(names, ["crowds", "mazes", "paper", "small", "tiny"]);
+        assert_eq!(
+            names,
+            ["crowds", "gpt-mazes", "gpt-random", "mazes", "paper", "small", "tiny"]
+        );
+        // MAPF-GPT's regime: nine maze instances to one random, 16 to 32 agents.
+        let gpt = |name: &str| Recipe::read(&dir.join(name)).unwrap().plan().unwrap();
+        assert_eq!(gpt("gpt-mazes.toml").specs.len(), 18_000);
+        assert_eq!(gpt("gpt-random.toml").specs.len(), 1_998);
         let mazes = Recipe::read(&dir.join("mazes.toml"))
             .unwrap()
             .plan()

@@ -2,7 +2,7 @@
 //! options on different suites joined with `+` (`71+72`), their episodes pooled, so that
 //! a model is compared over a whole benchmark (POGEMA's two suites) or development set.
 
-use crate::runs::{EpisodeRow, RunInfo, RunStore, RunsError};
+use super::{EpisodeRow, RunInfo, RunStore, RunsError};
 use serde::{Serialize, Serializer};
 use std::fmt;
 use std::str::FromStr;

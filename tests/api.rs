@@ -84,3 +84,31 @@ fn bad_requests_say_so_by_their_kind() {
     let missing = api::report(&workspace, 42).unwrap_err();
     assert!(matches!(missing, ApiError::Request(_)), "{missing}");
 }
+
+#[test]
+fn a_training_request_is_checked_before_it_trains() {
+    use dtzoo::api::{TrainRequest, TrainStart, VariantRef};
+    let data = tempfile::tempdir().unwrap();
+    let workspace = Workspace::new(data.path());
+    let request = |variant: &str, steps: Option<usize>| TrainRequest {
+        variant: VariantRef::parse(variant),
+        db: None,
+        steps,
+        seed: None,
+        name: None,
+        backend: Backend::Flex,
+        start: TrainStart::Fresh,
+        mix: None,
+        init: None,
+        acting_from: None,
+        progress: false,
+    };
+    let said = |r: TrainRequest| match api::train(&workspace, &r) {
+        Err(ApiError::Request(e)) => e.to_string(),
+        other => panic!("a bad request, not {other:?}"),
+    };
+    assert!(said(request("no-such-variant", None)).contains("no-such-variant"));
+    assert!(said(request("tiny", Some(0))).contains("--steps"));
+    // No store yet: the message says how to make it.
+    assert!(said(request("tiny", None)).contains("dtzoo collect --recipe datasets/tiny.toml"));
+}

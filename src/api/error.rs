@@ -14,9 +14,29 @@ pub enum ApiError {
     /// The work itself failed (exit 1).
     #[error("{0}")]
     Work(Source),
-    /// Stopped by Ctrl-C after the write in flight; the run goes on from there.
-    #[error("run {run} was interrupted")]
-    Interrupted { run: i64 },
+    /// Stopped by Ctrl-C after the write in flight; it goes on from there.
+    #[error("{what} was interrupted")]
+    Interrupted { what: Stopped },
+}
+
+/// What a Ctrl-C stopped, kept so that it can be resumed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Stopped {
+    /// An evaluation run of the run store.
+    Run(i64),
+    /// A training, checkpointed at `step`.
+    Training { name: String, step: usize },
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stopped::Run(run) => write!(f, "run {run}"),
+            Stopped::Training { name, step } => {
+                write!(f, "training `{name}` (checkpointed at step {step})")
+            }
+        }
+    }
 }
 
 impl ApiError {

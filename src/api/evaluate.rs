@@ -177,7 +177,9 @@ pub fn evaluate(
         ))
     })?;
     if crate::interrupt::requested() {
-        return Err(ApiError::Interrupted { run });
+        return Err(ApiError::Interrupted {
+            what: super::Stopped::Run(run),
+        });
     }
     store
         .finish(run, started.elapsed().as_secs_f64())

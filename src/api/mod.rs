@@ -6,12 +6,14 @@ mod compare;
 mod error;
 pub(crate) mod evaluate;
 mod steer;
+mod train;
 mod workspace;
 
 pub use compare::{Baselines, Comparison, compare};
-pub use error::ApiError;
+pub use error::{ApiError, Stopped};
 pub use evaluate::{
     EvalReport, EvalRequest, ModelRef, Progress, Start, evaluate, model, report, run_options,
 };
 pub use steer::{LLM_TEMPERATURE, ORACLE_EXPERT, ORACLE_SECONDS, steerer};
+pub use train::{TrainRequest, TrainStart, Trained, VariantRef, train};
 pub use workspace::Workspace;

@@ -29,6 +29,16 @@ impl Workspace {
         self.data.join("runs.db")
     }
 
+    /// The store collected from `recipe` (`DATA/stores/RECIPE.db`).
+    pub fn store(&self, recipe: &str) -> PathBuf {
+        self.data.join("stores").join(format!("{recipe}.db"))
+    }
+
+    /// The folder of the training run of the model `name`.
+    pub fn training_run(&self, name: &str) -> PathBuf {
+        self.data.join("runs").join("train").join(name)
+    }
+
     /// The LLM's response cache.
     pub fn llm_cache(&self) -> PathBuf {
         self.data.join("llm-cache.db")

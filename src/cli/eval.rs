@@ -3,7 +3,7 @@
 use super::zoo::ZooFolder;
 use super::{Failure, Output, input, output};
 use crate::acting::{Acting, Overrides, RunOptions};
-use crate::api::{self, ApiError, EvalRequest, Progress, Start, Workspace};
+use crate::api::{self, ApiError, EvalRequest, Progress, Start, Stopped, Workspace};
 use crate::eval::report;
 use crate::eval::suite::SuiteSpec;
 use crate::runs::{RunInfo, RunStore};
@@ -130,7 +130,9 @@ pub(crate) fn failure(e: ApiError, data_dir: &Path) -> Failure {
     match e {
         ApiError::Request(e) => Failure::Input(anyhow!(e)),
         ApiError::Work(e) => Failure::Work(anyhow!(e)),
-        ApiError::Interrupted { run } => {
+        ApiError::Interrupted {
+            what: Stopped::Run(run),
+        } => {
             let data = if data_dir == Path::new("data") {
                 String::new()
             } else {
@@ -143,6 +145,17 @@ pub(crate) fn failure(e: ApiError, data_dir: &Path) -> Failure {
                 resume: format!("dtzoo{data} eval --resume {run}"),
             }
         }
+        // The same command line again, resuming.
+        ApiError::Interrupted {
+            what: Stopped::Training { .. },
+        } => Failure::Interrupted {
+            resume: crate::interrupt::command_line(|args| {
+                args.retain(|a| a != "--force");
+                if !args.iter().any(|a| a == "--resume") {
+                    args.push("--resume".into());
+                }
+            }),
+        },
     }
 }
 

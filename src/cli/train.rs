@@ -1,11 +1,10 @@
 //! `dtzoo train`
 
+use super::eval::failure;
 use super::zoo::ZooFolder;
-use super::{Failure, Output, input, output};
-use crate::train::{self, Backend, TrainError, TrainOptions};
-use crate::zoo::Registry;
-use crate::zoo::{Variant, checkpoint};
-use anyhow::anyhow;
+use super::{Failure, Output, output};
+use crate::api::{self, TrainRequest, TrainStart, VariantRef, Workspace};
+use crate::train::{Backend, Mix};
 use clap::Args;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -30,7 +29,7 @@ pub struct TrainArgs {
     name: Option<String>,
     /// flex (pure-Rust CPU), tch / tch-cuda (LibTorch; --features tch), cuda (--features cuda).
     #[arg(long, default_value = "flex")]
-    backend: String,
+    backend: Backend,
     /// Continue the run from its last checkpoint.
     #[arg(long)]
     resume: bool,
@@ -59,119 +58,37 @@ pub struct TrainArgs {
     json: bool,
 }
 
-fn train_failure(e: TrainError) -> Failure {
-    match e {
-        TrainError::Interrupted { .. } => Failure::Interrupted {
-            resume: crate::interrupt::command_line(|args| {
-                args.retain(|a| a != "--force");
-                if !args.iter().any(|a| a == "--resume") {
-                    args.push("--resume".into());
-                }
-            }),
-        },
-        TrainError::Io { .. } => Failure::Work(e.into()),
-        TrainError::Store(crate::store::StoreError::Sqlite { .. }) => Failure::Work(e.into()),
-        _ => Failure::Input(e.into()),
-    }
-}
-
 pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
-    // A variant file is read as it is; only a name needs the zoo's variants.
-    let mut variant = if args.variant.ends_with(".toml") {
-        Variant::read(Path::new(&args.variant))
-    } else {
-        Variant::find(&args.zoo.dir(data_dir)?.join("variants"), &args.variant)
-    }
-    .map_err(input)?;
-    if let Some(steps) = args.steps {
-        if steps == 0 {
-            return Err(input(anyhow!("--steps must be positive")));
-        }
-        variant.steps = steps;
-    }
-    if let Some(seed) = args.seed {
-        variant.seed = seed;
-    }
-    let backend: Backend = args
-        .backend
-        .parse()
-        .map_err(|e: String| input(anyhow!(e)))?;
-    let mut registry = Registry::open(&args.zoo.dir(data_dir)?, data_dir).map_err(input)?;
-    // A variant that is also a shipped model's name (small) trains as NAME-trained.
-    let name = args.name.clone().unwrap_or_else(|| {
-        if registry.is_shipped(&variant.name) {
-            let n = format!("{}-trained", variant.name);
-            eprintln!(
-                "note: `{}` is a shipped model; this one is registered as `{n}` (--name to choose)",
-                variant.name
-            );
-            n
-        } else {
-            variant.name.clone()
-        }
-    });
-    if name.is_empty()
-        || !name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-    {
-        return Err(input(anyhow!(
-            "--name `{name}`: use letters, digits, '-', '_' and '.'"
-        )));
-    }
-    if registry.is_shipped(&name) {
-        return Err(input(anyhow!(
-            "`{name}` is a shipped model's name: pick another with --name"
-        )));
-    }
-    let db = args.db.clone().unwrap_or_else(|| {
-        data_dir
-            .join("stores")
-            .join(format!("{}.db", variant.recipe))
-    });
-    if !db.is_file() {
-        return Err(input(anyhow!(
-            "{}: no such store (make it with `dtzoo collect --recipe datasets/{}.toml --expert lacam`)",
-            db.display(),
-            variant.recipe
-        )));
-    }
-    let init = match &args.init {
-        None => None,
-        Some(m) if Path::new(m).is_dir() => Some(PathBuf::from(m)),
-        Some(m) => Some(registry.get(m).map_err(input)?.path.clone()),
+    let start = match (args.resume, args.force) {
+        (true, _) => TrainStart::Resume,
+        (false, true) => TrainStart::Restart,
+        (false, false) => TrainStart::Fresh,
     };
-    let presets = match &args.acting_from {
-        Some(m) => Some(registry.get(m).map_err(input)?.clone()),
-        None => None,
-    };
-    let mix = args.mix.as_ref().map(|db| train::Mix {
-        db: db.clone(),
-        ratio: args.mix_ratio,
-    });
-    if let Some(m) = &mix
-        && !m.db.is_file()
-    {
-        return Err(input(anyhow!("{}: no such store", m.db.display())));
-    }
-    let opts = TrainOptions {
-        variant,
-        db,
-        mix,
-        init,
-        run_dir: data_dir.join("runs").join("train").join(&name),
-        backend,
-        resume: args.resume,
-        force: args.force,
+    let request = TrainRequest {
+        variant: VariantRef::parse(&args.variant),
+        db: args.db.clone(),
+        steps: args.steps,
+        seed: args.seed,
+        name: args.name.clone(),
+        backend: args.backend,
+        start,
+        mix: args.mix.as_ref().map(|db| Mix {
+            db: db.clone(),
+            ratio: args.mix_ratio,
+        }),
+        init: args.init.clone(),
+        acting_from: args.acting_from.clone(),
         progress: std::io::stderr().is_terminal(),
     };
-    let summary = train::train(&opts).map_err(train_failure)?;
-    let card = checkpoint::read_card(&summary.checkpoint).map_err(|e| Failure::Work(e.into()))?;
-    let mut entry = summary.zoo_entry(&name, &card);
-    if let Some(other) = &presets {
-        entry.take_presets(other);
+    let workspace = Workspace {
+        zoo: args.zoo.given().map(Path::to_path_buf),
+        ..Workspace::new(data_dir)
+    };
+    let trained = api::train(&workspace, &request).map_err(|e| failure(e, data_dir))?;
+    if let Some(note) = &trained.note {
+        eprintln!("note: {note}");
     }
-    registry.put(entry).map_err(|e| Failure::Work(e.into()))?;
+    let summary = trained.summary;
     output(args.json, &summary, || {
         let val = summary
             .final_val_loss

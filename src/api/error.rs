@@ -26,6 +26,8 @@ pub enum Stopped {
     Run(i64),
     /// A training, checkpointed at `step`.
     Training { name: String, step: usize },
+    /// A collection into the store `db`, every transaction that began ended.
+    Collection { db: std::path::PathBuf },
 }
 
 impl std::fmt::Display for Stopped {
@@ -35,6 +37,7 @@ impl std::fmt::Display for Stopped {
             Stopped::Training { name, step } => {
                 write!(f, "training `{name}` (checkpointed at step {step})")
             }
+            Stopped::Collection { db } => write!(f, "collecting into {}", db.display()),
         }
     }
 }

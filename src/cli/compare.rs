@@ -5,8 +5,8 @@
 //! --suite dynamic`). Runs joined with `+` make one column, so a model is compared over
 //! several suites at once, episode by episode.
 
-use super::eval::{ActingArgs, evaluate_model, failure, run_store};
-use super::{Failure, Output, input, output};
+use super::eval::{ActingArgs, evaluate_model, run_store};
+use super::{Failure, Output, failure, input, output};
 use crate::api::{self, Baselines, Comparison};
 use crate::eval::plot;
 use crate::eval::report::{self, Column};

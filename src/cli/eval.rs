@@ -1,9 +1,9 @@
 //! `dtzoo eval`: a zoo model's agents on a suite, every episode into the run store.
 
 use super::zoo::ZooFolder;
-use super::{Failure, Output, input, output};
+use super::{Failure, Output, failure, input, output};
 use crate::acting::{Acting, Overrides, RunOptions};
-use crate::api::{self, ApiError, EvalRequest, Progress, Start, Stopped, Workspace};
+use crate::api::{self, ApiError, EvalRequest, Progress, Start, Workspace};
 use crate::eval::report;
 use crate::eval::suite::SuiteSpec;
 use crate::runs::{RunInfo, RunStore};
@@ -122,41 +122,6 @@ pub(crate) fn report_of(store: &RunStore, info: &RunInfo) -> Result<EvalReport, 
         ApiError::Work(e) => Failure::Work(anyhow!(e)),
         e => Failure::Input(anyhow!(e)),
     })
-}
-
-/// A library failure as the command line reports it; an interrupted run names the
-/// command that resumes it.
-pub(crate) fn failure(e: ApiError, data_dir: &Path) -> Failure {
-    match e {
-        ApiError::Request(e) => Failure::Input(anyhow!(e)),
-        ApiError::Work(e) => Failure::Work(anyhow!(e)),
-        ApiError::Interrupted {
-            what: Stopped::Run(run),
-        } => {
-            let data = if data_dir == Path::new("data") {
-                String::new()
-            } else {
-                format!(
-                    " --data-dir {}",
-                    crate::interrupt::quote(&data_dir.display().to_string())
-                )
-            };
-            Failure::Interrupted {
-                resume: format!("dtzoo{data} eval --resume {run}"),
-            }
-        }
-        // The same command line again, resuming.
-        ApiError::Interrupted {
-            what: Stopped::Training { .. },
-        } => Failure::Interrupted {
-            resume: crate::interrupt::command_line(|args| {
-                args.retain(|a| a != "--force");
-                if !args.iter().any(|a| a == "--resume") {
-                    args.push("--resume".into());
-                }
-            }),
-        },
-    }
 }
 
 /// The terminal's progress bar over a run's episodes (hidden off a terminal or quiet).

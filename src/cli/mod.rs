@@ -15,8 +15,10 @@ mod suite;
 mod train;
 mod zoo;
 
+use crate::api::{ApiError, Stopped};
 use clap::{Parser, Subcommand};
 use std::fmt;
+use std::path::Path;
 
 /// dtzoo: learned multi-agent path finding, from expert plans to Decision Transformers.
 #[derive(Debug, Parser)]
@@ -147,6 +149,48 @@ impl Failure {
 /// Bad input: `.map_err(input)?`.
 pub(crate) fn input(e: impl Into<anyhow::Error>) -> Failure {
     Failure::Input(e.into())
+}
+
+/// A library failure as the command line reports it; an interrupted run names the
+/// command that resumes it.
+pub(crate) fn failure(e: ApiError, data_dir: &Path) -> Failure {
+    match e {
+        ApiError::Request(e) => Failure::Input(anyhow::anyhow!(e)),
+        ApiError::Work(e) => Failure::Work(anyhow::anyhow!(e)),
+        ApiError::Interrupted {
+            what: Stopped::Run(run),
+        } => {
+            let data = if data_dir == Path::new("data") {
+                String::new()
+            } else {
+                format!(
+                    " --data-dir {}",
+                    crate::interrupt::quote(&data_dir.display().to_string())
+                )
+            };
+            Failure::Interrupted {
+                resume: format!("dtzoo{data} eval --resume {run}"),
+            }
+        }
+        // The same command line again, resuming.
+        // A collection resumes as the same command, less a --force that would start
+        // the store again.
+        ApiError::Interrupted {
+            what: Stopped::Collection { .. },
+        } => Failure::Interrupted {
+            resume: crate::interrupt::command_line(|args| args.retain(|a| a != "--force")),
+        },
+        ApiError::Interrupted {
+            what: Stopped::Training { .. },
+        } => Failure::Interrupted {
+            resume: crate::interrupt::command_line(|args| {
+                args.retain(|a| a != "--force");
+                if !args.iter().any(|a| a == "--resume") {
+                    args.push("--resume".into());
+                }
+            }),
+        },
+    }
 }
 
 pub fn run(cli: Cli) -> Result<Output, Failure> {

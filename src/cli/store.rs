@@ -1,13 +1,12 @@
 //! `dtzoo collect` and `dtzoo store ...`
 
-use super::{Failure, Output, input, output};
-use crate::experts::Registry;
+use super::{Failure, Output, failure, input, output};
+use crate::api::{self, CollectRequest, RelabelRequest, Workspace};
 use crate::shard::Shard;
-use crate::store::{self, CollectOptions, Recipe, StoreError};
+use crate::store::{self, StoreError};
 use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
@@ -123,55 +122,28 @@ fn store_failure(e: StoreError) -> Failure {
     }
 }
 
-/// `--jobs`, or the cores this process may use (a CPU set included).
-fn jobs(given: Option<usize>) -> usize {
-    given
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1)
-}
-
-/// The expert `--expert` names (`own` is no expert: it is for `--from-run` only).
-fn load_expert(a: &CollectArgs) -> Result<Arc<dyn dtzoo_mapf::Expert>, Failure> {
-    if a.expert == store::OWN {
-        return Err(input(anyhow!(
-            "--expert {}: a run's own episodes, for --from-run only",
-            store::OWN
-        )));
-    }
-    Registry::load(&a.plugins)
-        .map_err(input)?
-        .get(&a.expert)
-        .map_err(input)
-}
-
 pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
-    if let Some(t) = a.time_limit.filter(|t| !(*t > 0.0 && t.is_finite())) {
-        return Err(input(anyhow!(
-            "--time-limit {t} must be a positive number of seconds"
-        )));
-    }
+    let workspace = Workspace {
+        plugins: a.plugins.clone(),
+        ..Workspace::new(data_dir)
+    };
     if let Some(run) = a.from_run {
-        return relabel(a, run, data_dir);
+        return relabel(a, run, &workspace);
     }
-    let expert = load_expert(&a)?;
-    let Some(recipe_path) = &a.recipe else {
+    let Some(recipe) = a.recipe.clone() else {
         return Err(input(anyhow!("give --recipe FILE or --from-run RUN")));
     };
-    let recipe_path = crate::shipped::resolve(recipe_path, data_dir, "datasets", "toml")
-        .map_err(|e| Failure::Work(anyhow!("unpacking the shipped recipes: {e}")))?;
-    let recipe = Recipe::read(&recipe_path).map_err(input)?;
-    let db =
-        a.db.unwrap_or_else(|| data_dir.join("stores").join(format!("{}.db", recipe.name)));
-    let opts = CollectOptions {
-        db,
-        expert: a.expert,
-        jobs: jobs(a.jobs),
+    let request = CollectRequest {
+        recipe,
+        expert: a.expert.clone(),
+        db: a.db.clone(),
+        jobs: a.jobs,
         time_limit: a.time_limit,
         shard: a.shard,
         force: a.force,
         progress: !a.json,
     };
-    let r = store::collect(&recipe, expert.as_ref(), &opts).map_err(store_failure)?;
+    let r = api::collect(&workspace, &request).map_err(|e| failure(e, data_dir))?;
     for note in &r.skipped {
         eprintln!("note: skipped {note}");
     }
@@ -192,49 +164,28 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
 }
 
 /// `collect --from-run`: the run's states, solved again, into a relabelled store.
-fn relabel(a: CollectArgs, run: i64, data_dir: &Path) -> Result<Output, Failure> {
-    let expert = (a.expert != store::OWN)
-        .then(|| load_expert(&a))
-        .transpose()?;
-    let planner = expert
-        .as_deref()
-        .map_or(store::Planner::Own, store::Planner::Expert);
+fn relabel(a: CollectArgs, run: i64, workspace: &Workspace) -> Result<Output, Failure> {
     if a.shard.is_some() || a.force {
         return Err(input(anyhow!(
             "--shard and --force are for recipes; relabelled states append to --db"
         )));
     }
-    let runs = super::eval::run_store(data_dir)?;
-    let info = runs.run(run).map_err(input)?;
-    // The run's model gives the window and, by default, the spacing of the states.
-    let (obs_size, context) = match crate::zoo::checkpoint::read_card(Path::new(&info.checkpoint)) {
-        Ok(c) => (c.variant.model.obs_size, c.variant.model.context),
-        Err(e) => {
-            let size = crate::env::DEFAULT_SIZE;
-            eprintln!("note: {e}: relabelling with a {size}x{size} window and K = 50");
-            (size, 50)
-        }
-    };
-    let every = a.every.unwrap_or(context as u32);
-    if every == 0 {
-        return Err(input(anyhow!("--every must be at least 1")));
-    }
-    let opts = store::RelabelOptions {
-        db: a
-            .db
-            .unwrap_or_else(|| data_dir.join("stores").join("relabel.db")),
+    let request = RelabelRequest {
         run,
-        expert: a.expert,
-        every,
+        expert: a.expert.clone(),
+        db: a.db.clone(),
+        every: a.every,
         limit: a.limit,
         successes: a.successes,
-        jobs: jobs(a.jobs),
-        time_limit: a.time_limit.unwrap_or(1.0),
-        obs_size,
-        context,
+        jobs: a.jobs,
+        time_limit: a.time_limit,
         progress: !a.json,
     };
-    let r = store::relabel(&runs, planner, &opts).map_err(store_failure)?;
+    let done = api::relabel(workspace, &request).map_err(|e| failure(e, &workspace.data))?;
+    if let Some(note) = &done.note {
+        eprintln!("note: {note}");
+    }
+    let (r, every) = (done.report, done.every);
     output(a.json, &r, || {
         format!(
             "run {} ({} episodes, {} failed): {} states every {} steps ({} already stored), {} solved, {} unsolved, {} trajectories in {:.1} s\nstore: {}",

@@ -1,8 +1,7 @@
 //! `dtzoo train`
 
-use super::eval::failure;
 use super::zoo::ZooFolder;
-use super::{Failure, Output, output};
+use super::{Failure, Output, failure, output};
 use crate::api::{self, TrainRequest, TrainStart, VariantRef, Workspace};
 use crate::train::{Backend, Mix};
 use clap::Args;

@@ -530,7 +530,15 @@ mod tests {
         names.sort();
         assert_eq!(
             names,
-            ["crowds", "gpt-mazes", "gpt-random", "mazes", "paper", "small", "tiny"]
+            [
+                "crowds",
+                "gpt-mazes",
+                "gpt-random",
+                "mazes",
+                "paper",
+                "small",
+                "tiny"
+            ]
         );
         // MAPF-GPT's regime: nine maze instances to one random, 16 to 32 agents.
         let gpt = |name: &str| Recipe::read(&dir.join(name)).unwrap().plan().unwrap();

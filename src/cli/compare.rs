@@ -224,9 +224,13 @@ fn compare(
 /// The comparison's plots, each line's legend with its setting so that like is read
 /// beside like.
 fn plot_comparison(c: &Comparison, path: &Path) -> Result<(), Failure> {
-    let named = |label: &str, col: &Column| match col.setting {
-        Some(setting) => format!("{label} · {setting}"),
-        None => label.to_string(),
+    // Dashes mark the published lines, so their legend drops "(published)".
+    let named = |label: &str, col: &Column| {
+        let label = label.trim_end_matches(" (published)");
+        match col.setting {
+            Some(setting) => format!("{label} · {setting}"),
+            None => label.to_string(),
+        }
     };
     let runs = c
         .columns

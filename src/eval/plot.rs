@@ -12,9 +12,10 @@ use std::path::Path;
 /// The figure's size in pixels.
 pub const SIZE: (u32, u32) = (1200, 760);
 /// The legend's column, at the figure's right edge.
-pub const LEGEND_WIDTH: u32 = 270;
-/// The longest label the legend prints (the table has the whole of it).
-const LABEL_CHARS: usize = 30;
+pub const LEGEND_WIDTH: u32 = 330;
+/// The longest label the legend prints (the table has the whole of it): room for a
+/// model, its preset, its run and its setting.
+const LABEL_CHARS: usize = 38;
 
 /// One line of the figure.
 #[derive(Debug, Clone)]

@@ -1,7 +1,9 @@
 //! One training step of the Decision Transformer (forward, backward, AdamW) on random
-//! chunks, in samples per second: `base` (the paper's size) at batch 32 and `small`
-//! at batch 64, on flex and, when built with `--features tch`, on LibTorch's CPU.
-//! `DTZOO_BENCH_BACKENDS=flex,tch` picks the backends.
+//! chunks, in samples per second: `base` (the paper's size) at batch 32, `small` and
+//! `medium-heuristic` at batch 64, on flex and, when built with `--features tch`, on
+//! LibTorch's CPU. `DTZOO_BENCH_BACKENDS=flex,tch` picks the backends. Beside them,
+//! `matmul_peak`: what the same backend's f32 matrix products reach on this CPU (FLOP/s
+//! as criterion's elements/s), the peak a training step's own FLOP/s is a share of.
 
 use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams};
@@ -16,7 +18,7 @@ use std::time::Duration;
 
 fn batch(c: &ModelConfig, b: usize, device: &Device) -> (Input, Tensor<2, Bool>) {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let (k, n) = (c.context, 4 * c.obs_size * c.obs_size);
+    let (k, n) = (c.context, c.planes * c.obs_size * c.obs_size);
     let obs: Vec<f32> = (0..b * k * n)
         .map(|_| f32::from(rng.random_bool(0.2)))
         .collect();
@@ -56,7 +58,7 @@ fn train_step(c: &mut Criterion) {
         .sample_size(10)
         .measurement_time(Duration::from_secs(20))
         .warm_up_time(Duration::from_secs(3));
-    for name in ["base", "small"] {
+    for name in ["base", "small", "medium-heuristic"] {
         let v = Variant::find(Path::new("zoo/variants"), name).expect("a shipped variant");
         for &backend in &backends {
             let device = backend.device().expect("compiled").autodiff();
@@ -77,6 +79,30 @@ fn train_step(c: &mut Criterion) {
             );
             std::hint::black_box(model.num_params());
         }
+    }
+    group.finish();
+}
+
+/// f32 matrix products on flex: a square one, and the shape of `medium`'s widest layer
+/// over a batch (64 chunks × 3 × 32 tokens, d = 128 → 4d), in FLOP/s.
+fn matmul_peak(c: &mut Criterion) {
+    allocator();
+    let device = Device::flex();
+    let mut group = c.benchmark_group("matmul_peak");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(10));
+    for (m, k, n) in [(1024usize, 1024usize, 1024usize), (6144, 128, 512)] {
+        let a = Tensor::<2>::ones([m, k], &device);
+        let b = Tensor::<2>::ones([k, n], &device);
+        group.throughput(Throughput::Elements((2 * m * k * n) as u64));
+        group.bench_function(BenchmarkId::new("f32", format!("{m}x{k}x{n}")), |bench| {
+            bench.iter(|| {
+                let product = a.clone().matmul(b.clone());
+                device.sync().expect("the device finishes");
+                std::hint::black_box(product);
+            })
+        });
     }
     group.finish();
 }
@@ -337,5 +363,5 @@ fn attn(_: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, train_step, profile, ops, attn);
+criterion_group!(benches, train_step, matmul_peak, profile, ops, attn);
 criterion_main!(benches);

@@ -1,7 +1,7 @@
 //! Where a program's work goes and what it reads: the data folder's layout in one type.
 
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The data folder (stores, runs, trained models, caches), the zoo read in place of the
 /// shipped one, and the folder of external experts' manifests.
@@ -50,10 +50,5 @@ impl Workspace {
             Some(dir) => Ok(dir.clone()),
             None => Ok(crate::shipped::root(&self.data)?.join("zoo")),
         }
-    }
-
-    /// The data folder as the user named it.
-    pub fn data(&self) -> &Path {
-        &self.data
     }
 }

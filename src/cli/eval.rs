@@ -43,10 +43,7 @@ pub struct ActingArgs {
 impl ActingArgs {
     /// Where `model` is read from and runs go.
     pub(crate) fn workspace(&self, data_dir: &Path) -> Workspace {
-        Workspace {
-            zoo: self.zoo.given().map(Path::to_path_buf),
-            ..Workspace::new(data_dir)
-        }
+        self.zoo.workspace(data_dir)
     }
 
     /// How `model` acts: its preset (`--acting`, else its card's recommended one) with

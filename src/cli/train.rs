@@ -2,7 +2,7 @@
 
 use super::zoo::ZooFolder;
 use super::{Failure, Output, failure, output};
-use crate::api::{self, TrainRequest, TrainStart, VariantRef, Workspace};
+use crate::api::{self, TrainRequest, TrainStart, VariantRef};
 use crate::train::{Backend, Mix};
 use clap::Args;
 use std::io::IsTerminal;
@@ -79,11 +79,8 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
         acting_from: args.acting_from.clone(),
         progress: std::io::stderr().is_terminal(),
     };
-    let workspace = Workspace {
-        zoo: args.zoo.given().map(Path::to_path_buf),
-        ..Workspace::new(data_dir)
-    };
-    let trained = api::train(&workspace, &request).map_err(|e| failure(e, data_dir))?;
+    let trained =
+        api::train(&args.zoo.workspace(data_dir), &request).map_err(|e| failure(e, data_dir))?;
     if let Some(note) = &trained.note {
         eprintln!("note: {note}");
     }

@@ -38,6 +38,14 @@ impl ZooFolder {
         }
     }
 
+    /// The library's workspace: `data_dir`, with this zoo folder if one is given.
+    pub(crate) fn workspace(&self, data_dir: &Path) -> crate::api::Workspace {
+        crate::api::Workspace {
+            zoo: self.zoo.clone(),
+            ..crate::api::Workspace::new(data_dir)
+        }
+    }
+
     /// The folder as given (`None`: the shipped zoo), for a child command's argv.
     pub(crate) fn given(&self) -> Option<&Path> {
         self.zoo.as_deref()

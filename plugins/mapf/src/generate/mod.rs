@@ -5,6 +5,7 @@ pub mod numpy;
 mod placement;
 mod pogema;
 mod random;
+mod ranks;
 
 pub use maze::maze_grid;
 pub use placement::{PlacementError, place_agents};

@@ -1,5 +1,6 @@
 //! Starts and goals: distinct cells, each goal reachable from its agent's start.
 
+use super::ranks::Ranks;
 use crate::distance::Components;
 use crate::grid::Grid;
 use crate::instance::InstanceError;
@@ -42,31 +43,42 @@ pub fn place_agents(
         return Err(PlacementError::TooManyAgents { agents, placed });
     }
     cells.shuffle(rng);
+    draw_goals(&cells, agents, rng)
+}
+
+/// Starts `cells[..agents]`; each goal drawn uniformly, in agent order, among the cells
+/// (in `cells`' order) that are neither taken as a goal nor the agent's own start.
+fn draw_goals(
+    cells: &[Pos],
+    agents: usize,
+    rng: &mut impl Rng,
+) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
     let starts: Vec<Pos> = cells[..agents].to_vec();
-    let mut goal_taken = vec![false; grid.cells()];
+    // The untaken cells by their place in `cells`; start i sits at place i.
+    let mut untaken = Ranks::full(cells.len());
+    let mut taken = vec![false; cells.len()];
     let mut goals = Vec::with_capacity(agents);
-    let mut options = Vec::with_capacity(cells.len());
     for (i, &start) in starts.iter().enumerate() {
-        options.clear();
-        options.extend(
-            cells
-                .iter()
-                .copied()
-                .filter(|&g| g != start && !goal_taken[grid.index(g)]),
-        );
-        if options.is_empty() {
+        let start_free = !taken[i];
+        let options = untaken.len() - usize::from(start_free);
+        if options == 0 {
             // Only the agent's own start is left: trade goals with an earlier agent.
             let j = (0..i)
                 .find(|&j| goals[j] != start)
                 .ok_or(PlacementError::TooManyAgents { agents, placed: i })?;
-            let taken = goals[j];
+            let traded = goals[j];
             goals[j] = start;
-            goals.push(taken);
+            goals.push(traded);
             continue;
         }
-        let goal = options[rng.random_range(0..options.len() as u32) as usize];
-        goal_taken[grid.index(goal)] = true;
-        goals.push(goal);
+        let mut k = rng.random_range(0..options as u32) as usize;
+        if start_free && k >= untaken.rank(i) {
+            k += 1; // skip the agent's own start
+        }
+        let place = untaken.nth(k);
+        untaken.remove(place);
+        taken[place] = true;
+        goals.push(cells[place]);
     }
     Ok((starts, goals))
 }
@@ -93,6 +105,48 @@ mod tests {
                 placed: 3
             })
         ));
+    }
+
+    /// The draw as first written (a pass over every cell per goal): the order-statistics
+    /// tree must give the very same goals, or every recipe's data would change.
+    fn draw_goals_by_scanning(cells: &[Pos], agents: usize, rng: &mut impl Rng) -> Vec<Pos> {
+        let starts = &cells[..agents];
+        let mut goals: Vec<Pos> = Vec::with_capacity(agents);
+        let mut options = Vec::new();
+        for (i, &start) in starts.iter().enumerate() {
+            options.clear();
+            options.extend(
+                cells
+                    .iter()
+                    .copied()
+                    .filter(|g| *g != start && !goals.contains(g)),
+            );
+            if options.is_empty() {
+                let j = (0..i).find(|&j| goals[j] != start).unwrap();
+                let traded = goals[j];
+                goals[j] = start;
+                goals.push(traded);
+                continue;
+            }
+            goals.push(options[rng.random_range(0..options.len() as u32) as usize]);
+        }
+        goals
+    }
+
+    #[test]
+    fn goals_are_drawn_as_by_a_scan_over_the_cells() {
+        let g = Grid::from_rows(&[".....", "..#..", ".....", "#...."]).unwrap();
+        let cells: Vec<Pos> = g.free_cells().collect();
+        for agents in 1..cells.len() {
+            for seed in 0..8 {
+                let mut shuffled = cells.clone();
+                shuffled.shuffle(&mut rng(seed, 1));
+                let (starts, goals) = draw_goals(&shuffled, agents, &mut rng(seed, 2)).unwrap();
+                let expected = draw_goals_by_scanning(&shuffled, agents, &mut rng(seed, 2));
+                assert_eq!(starts, shuffled[..agents]);
+                assert_eq!(goals, expected, "{agents} agents, seed {seed}");
+            }
+        }
     }
 
     #[test]

@@ -7,30 +7,80 @@
 
 use super::events::Cancel;
 
-/// A cell's claimants in insertion order. A cell can be claimed by its occupant and
-/// by its four neighbours at most.
-#[derive(Debug, Clone, Copy, Default)]
+/// Every cell's claimants in the order they claimed it, as linked lists: a cell holds
+/// its first claimant and each agent the next one after it. An agent claims one cell at
+/// a time, so 4 bytes a cell and 4 an agent suffice, and a million-agent map's claims
+/// stay small enough for the caches (a list of five per cell took 24 bytes a cell).
+#[derive(Debug, Clone)]
 struct Claims {
-    len: u8,
-    agents: [u32; 5],
+    first: Vec<u32>,
+    next: Vec<u32>,
 }
 
 impl Claims {
+    fn new(cells: usize, agents: usize) -> Claims {
+        Claims {
+            first: vec![NONE; cells],
+            next: vec![NONE; agents],
+        }
+    }
+
+    /// The earliest claimant of `cell` still on it.
     #[inline]
-    fn push(&mut self, agent: u32) {
-        self.agents[usize::from(self.len)] = agent;
-        self.len += 1;
+    fn first(&self, cell: u32) -> Option<u32> {
+        let a = self.first[cell as usize];
+        (a != NONE).then_some(a)
+    }
+
+    /// Whether two or more agents claim `cell`.
+    #[inline]
+    fn contested(&self, cell: u32) -> bool {
+        self.first(cell)
+            .is_some_and(|a| self.next[a as usize] != NONE)
+    }
+
+    /// `agent` (claiming nothing else) joins the end of `cell`'s claimants.
+    #[inline]
+    fn push(&mut self, cell: u32, agent: u32) {
+        self.next[agent as usize] = NONE;
+        let mut a = self.first[cell as usize];
+        if a == NONE {
+            self.first[cell as usize] = agent;
+            return;
+        }
+        while self.next[a as usize] != NONE {
+            a = self.next[a as usize];
+        }
+        self.next[a as usize] = agent;
+    }
+
+    /// `agent` leaves `cell`'s claimants, if it is among them.
+    #[inline]
+    fn remove(&mut self, cell: u32, agent: u32) {
+        let after = self.next[agent as usize];
+        let mut a = self.first[cell as usize];
+        if a == agent {
+            self.first[cell as usize] = after;
+            return;
+        }
+        while a != NONE {
+            let b = self.next[a as usize];
+            if b == agent {
+                self.next[a as usize] = after;
+                return;
+            }
+            a = b;
+        }
     }
 
     #[inline]
-    fn remove(&mut self, agent: u32) {
-        let len = usize::from(self.len);
-        if let Some(k) = self.agents[..len].iter().position(|&a| a == agent) {
-            self.agents.copy_within(k + 1..len, k);
-            self.len -= 1;
-        }
+    fn clear(&mut self, cell: u32) {
+        self.first[cell as usize] = NONE;
     }
 }
+
+/// The end of a list of claimants.
+const NONE: u32 = u32::MAX;
 
 /// Marks a target that is an obstacle or off the map.
 pub const BLOCKED: u32 = u32::MAX;
@@ -40,14 +90,14 @@ pub const EMPTY: u32 = u32::MAX;
 /// Scratch space for resolving one joint move; reused from step to step.
 #[derive(Debug, Clone)]
 pub struct SoftCollision {
-    claims: Vec<Claims>,
+    claims: Claims,
     swap_partner: Vec<bool>,
 }
 
 impl SoftCollision {
     pub fn new(cells: usize, agents: usize) -> SoftCollision {
         SoftCollision {
-            claims: vec![Claims::default(); cells],
+            claims: Claims::new(cells, agents),
             swap_partner: vec![false; agents],
         }
     }
@@ -71,7 +121,7 @@ impl SoftCollision {
             cancel[i] = None;
             self.swap_partner[i] = false;
             if active[i] && target[i] != BLOCKED {
-                self.claims[target[i] as usize].push(i as u32);
+                self.claims.push(target[i], i as u32);
             }
         }
         // Swaps: only the lower index of a pair is seen as swapping (POGEMA's edge map
@@ -83,8 +133,8 @@ impl SoftCollision {
             }
             let j = occupant[t as usize];
             if j != EMPTY && j as usize > i && target[j as usize] == from[i] {
-                self.claims[t as usize].remove(i as u32);
-                self.claims[from[i] as usize].push(i as u32);
+                self.claims.remove(t, i as u32);
+                self.claims.push(from[i], i as u32);
                 target[i] = from[i];
                 cancel[i] = Some(Cancel::Swap);
                 self.swap_partner[j as usize] = true;
@@ -96,7 +146,7 @@ impl SoftCollision {
             }
             let t = target[i];
             let blocked = t == BLOCKED;
-            if blocked || self.claims[t as usize].len > 1 {
+            if blocked || self.claims.contested(t) {
                 let why = if blocked {
                     Cancel::Blocked
                 } else if self.swap_partner[i] {
@@ -120,7 +170,7 @@ impl SoftCollision {
         // Every active agent is listed at its final target, and nowhere else.
         for i in 0..n {
             if active[i] {
-                self.claims[target[i] as usize] = Claims::default();
+                self.claims.clear(target[i]);
             }
         }
     }
@@ -139,7 +189,7 @@ impl SoftCollision {
         loop {
             let a = agent as usize;
             if cell != BLOCKED {
-                self.claims[cell as usize].remove(agent);
+                self.claims.remove(cell, agent);
             }
             let home = from[a];
             let stayed_by_choice = target[a] == home && cancel[a].is_none();
@@ -147,9 +197,8 @@ impl SoftCollision {
                 cancel[a] = Some(why);
             }
             target[a] = home;
-            let claims = &mut self.claims[home as usize];
-            let next = (claims.len > 0).then(|| claims.agents[0]);
-            claims.push(agent);
+            let next = self.claims.first(home);
+            self.claims.push(home, agent);
             match next {
                 Some(next) => {
                     why = if self.swap_partner[next as usize] {

@@ -22,11 +22,14 @@ import numpy as np
 from pogema import GridConfig, pogema_v0
 
 
-def pogema_rate(agents, size, density, steps, seed):
+def pogema_run(agents, size, density, steps, seed):
+    """POGEMA's set-up time and its rate with random joint actions, in this process."""
+    started = time.perf_counter()
     gc = GridConfig(size=size, density=density, num_agents=agents, seed=seed, max_episode_steps=10**9,
                     obs_radius=5, on_target="nothing", collision_system="soft")
     env = pogema_v0(grid_config=gc)
     env.reset()
+    setup = time.perf_counter() - started
     rng = np.random.default_rng(seed)
     actions = rng.integers(0, 5, size=(steps, agents)).tolist()
     start = time.perf_counter()
@@ -35,7 +38,11 @@ def pogema_rate(agents, size, density, steps, seed):
         if all(term) or all(trunc):
             env.reset()
     elapsed = time.perf_counter() - start
-    return steps * agents / elapsed
+    return {"agent_steps_per_s": steps * agents / elapsed, "setup_s": setup}
+
+
+def pogema_rate(agents, size, density, steps, seed):
+    return pogema_run(agents, size, density, steps, seed)["agent_steps_per_s"]
 
 
 def main():

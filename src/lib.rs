@@ -17,6 +17,7 @@ pub mod fault;
 pub mod figure;
 pub mod interrupt;
 pub mod llm;
+pub mod memory;
 pub mod mine;
 pub mod model;
 pub mod runs;

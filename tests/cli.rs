@@ -290,6 +290,31 @@ fn bench_prints_rates() {
     let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
     assert!(v["agent_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(v["agent_steps_per_s_with_obs"].as_f64().unwrap() > 0.0);
+    assert!(v["instance_s"].as_f64().unwrap() >= 0.0);
+    assert!(v["setup_s"].as_f64().unwrap() >= 0.0);
+}
+
+/// 4,096 agents on a 256x256 map took 1.06 GB when the bench kept one distance field
+/// per agent (agents x cells); linear in agents plus cells it needs a few MB.
+#[test]
+#[cfg(target_os = "linux")]
+fn bench_memory_grows_with_agents_plus_cells_not_their_product() {
+    let out = dtzoo()
+        .args([
+            "env", "bench", "--agents", "4096", "--size", "256", "--steps", "2",
+        ])
+        .args(["--min-time", "0", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let peak = v["peak_rss_mb"].as_f64().expect("Linux reports the peak");
+    assert!(
+        peak < 100.0,
+        "peak memory {peak} MB for 4,096 agents on 65,536 cells"
+    );
 }
 
 #[test]

@@ -142,8 +142,11 @@ fn bench_cmd(a: BenchArgs) -> Result<Output, Failure> {
     };
     let r = bench::run(&spec).map_err(input)?;
     output(a.json, &r, || {
+        let memory = r
+            .peak_rss_mb
+            .map_or(String::new(), |mb| format!(", peak memory {mb:.0} MB"));
         format!(
-            "{} agents on {}x{} ({:.0} % obstacles), one core:\n  step only:          {:>12.0} agent-steps/s ({:.0} ns per joint step)\n  step + observation: {:>12.0} agent-steps/s ({:.0} ns per joint step, F = {})",
+            "{} agents on {}x{} ({:.0} % obstacles), one core:\n  step only:          {:>12.0} agent-steps/s ({:.0} ns per joint step)\n  step + observation: {:>12.0} agent-steps/s ({:.0} ns per joint step, F = {})\n  set-up: map and placement {:.3} s, simulator {:.3} s{memory}",
             r.agents,
             r.size,
             r.size,
@@ -152,7 +155,9 @@ fn bench_cmd(a: BenchArgs) -> Result<Output, Failure> {
             r.ns_per_step,
             r.agent_steps_per_s_with_obs,
             r.ns_per_step_with_obs,
-            r.obs_size
+            r.obs_size,
+            r.instance_s,
+            r.setup_s
         )
     })
 }

@@ -1,12 +1,14 @@
 //! Timing the simulator on one core (`dtzoo env bench`, benches/env.rs).
 //!
-//! The joint actions are recorded first from a noisy shortest-path policy (80 % a move
-//! along a shortest path, 20 % a random action), so the timed loop sees realistic
-//! congestion and does nothing but step (and observe).
+//! The joint actions are recorded first from a noisy greedy policy (80 % a move onto a
+//! free cell nearer the goal in Manhattan distance, 20 % a random action), so the timed
+//! loop sees agents heading home through congestion and does nothing but step (and
+//! observe). The policy keeps no per-agent distances, so the set-up stays linear in
+//! agents plus cells up to a million agents.
 
 use super::{Observations, Observer, OnTarget, SizeError, StepEvent, World};
 use dtzoo_mapf::generate::{self, GenSpec, MapKind, PlacementError};
-use dtzoo_mapf::{Action, DistanceField, Instance};
+use dtzoo_mapf::{Action, Grid, Instance, Pos};
 use rand::Rng;
 use serde::Serialize;
 use std::time::{Duration, Instant};
@@ -61,6 +63,12 @@ pub struct BenchReport {
     pub ns_per_step: f64,
     pub ns_per_step_with_obs: f64,
     pub collisions_per_step: f64,
+    /// Making the map and placing the agents, in seconds.
+    pub instance_s: f64,
+    /// The simulator's set-up: the world, the observer and the observation buffers.
+    pub setup_s: f64,
+    /// Peak resident memory of the whole process (Linux), in MB.
+    pub peak_rss_mb: Option<f64>,
 }
 
 /// A bench instance: a POGEMA-style random map with the agents placed on it.
@@ -77,37 +85,24 @@ pub fn instance(spec: &BenchSpec) -> Result<Instance, PlacementError> {
     generate::instance(&gen_spec, "bench")
 }
 
-/// `steps` joint actions from a noisy shortest-path policy played in `world`.
+/// `steps` joint actions from the noisy greedy policy played in `world`.
 pub fn record_actions(instance: &Instance, steps: usize, seed: u64) -> Vec<Action> {
     let n = instance.agents();
-    let fields: Vec<DistanceField> = instance
-        .goals()
-        .iter()
-        .map(|&g| DistanceField::new(instance.grid(), g))
-        .collect();
     let mut rng = generate::rng(seed, 7);
     let mut world = World::new(instance, OnTarget::Nothing);
     let mut events = vec![StepEvent::default(); n];
     let mut actions = Vec::with_capacity(steps * n);
     for _ in 0..steps {
         let start = actions.len();
-        for (i, field) in fields.iter().enumerate() {
-            let p = world.positions()[i];
+        for (&p, &g) in world.positions().iter().zip(world.goals()) {
             let a = if rng.random::<f64>() < 0.2 {
                 Action::ALL[rng.random_range(0..5u32) as usize]
             } else {
-                let best = Action::MOVES
-                    .into_iter()
-                    .filter_map(|a| {
-                        world
-                            .grid()
-                            .step(p, a)
-                            .and_then(|q| field.get(q))
-                            .map(|d| (d, a))
-                    })
-                    .min();
-                best.filter(|&(d, _)| Some(d) < field.get(p))
-                    .map_or(Action::Wait, |(_, a)| a)
+                match nearer_moves(world.grid(), p, g) {
+                    (Some(a), Some(b)) => [a, b][usize::from(rng.random::<bool>())],
+                    (Some(a), None) => a,
+                    _ => Action::Wait,
+                }
             };
             actions.push(a);
         }
@@ -118,15 +113,40 @@ pub fn record_actions(instance: &Instance, steps: usize, seed: u64) -> Vec<Actio
     actions
 }
 
+/// The (at most two) moves from `p` onto a free cell nearer `goal` in Manhattan
+/// distance: the vertical one first.
+fn nearer_moves(grid: &Grid, p: Pos, goal: Pos) -> (Option<Action>, Option<Action>) {
+    use std::cmp::Ordering::{Greater, Less};
+    let vertical = match goal.row.cmp(&p.row) {
+        Less => Some(Action::Up),
+        Greater => Some(Action::Down),
+        _ => None,
+    };
+    let horizontal = match goal.col.cmp(&p.col) {
+        Less => Some(Action::Left),
+        Greater => Some(Action::Right),
+        _ => None,
+    };
+    let free = |a: Option<Action>| a.filter(|&a| grid.step(p, a).is_some());
+    match (free(vertical), free(horizontal)) {
+        (None, h) => (h, None),
+        pair => pair,
+    }
+}
+
 /// Runs the benchmark: step only, then step and observe every agent.
 pub fn run(spec: &BenchSpec) -> Result<BenchReport, BenchError> {
+    let started = Instant::now();
     let instance = instance(spec)?;
+    let instance_s = started.elapsed().as_secs_f64();
     let n = instance.agents();
     let actions = record_actions(&instance, spec.steps, spec.seed);
+    let started = Instant::now();
     let mut world = World::new(&instance, OnTarget::Nothing);
     let mut events = vec![StepEvent::default(); n];
     let mut observer = Observer::new(instance.grid(), spec.obs_size)?;
     let mut obs = Observations::new(n, spec.obs_size);
+    let setup_s = started.elapsed().as_secs_f64();
 
     let mut time = |with_obs: bool, world: &mut World| {
         let mut passes = 0;
@@ -165,5 +185,50 @@ pub fn run(spec: &BenchSpec) -> Result<BenchReport, BenchError> {
         ns_per_step: plain.as_nanos() as f64 / steps(passes),
         ns_per_step_with_obs: observed.as_nanos() as f64 / steps(passes_obs),
         collisions_per_step: collisions as f64 / steps(passes),
+        instance_s,
+        setup_s,
+        peak_rss_mb: crate::memory::peak_rss_mb(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_greedy_moves_lead_nearer_onto_free_cells() {
+        let grid = Grid::from_rows(&["...", ".#.", "..."]).unwrap();
+        let at = |r, c| Pos::new(r, c);
+        // Goal down and to the right: both moves nearer, the vertical one first.
+        assert_eq!(
+            nearer_moves(&grid, at(0, 0), at(2, 2)),
+            (Some(Action::Down), Some(Action::Right))
+        );
+        // The wall below (0, 1) leaves only the move to the right.
+        assert_eq!(
+            nearer_moves(&grid, at(0, 1), at(2, 2)),
+            (Some(Action::Right), None)
+        );
+        // Straight up the column; nothing from the goal itself.
+        assert_eq!(
+            nearer_moves(&grid, at(2, 0), at(0, 0)),
+            (Some(Action::Up), None)
+        );
+        assert_eq!(nearer_moves(&grid, at(1, 0), at(1, 0)), (None, None));
+    }
+
+    #[test]
+    fn recording_is_reproducible_and_moves_agents() {
+        let spec = BenchSpec {
+            agents: 16,
+            size: 12,
+            ..BenchSpec::default()
+        };
+        let inst = instance(&spec).unwrap();
+        let a = record_actions(&inst, 50, 3);
+        assert_eq!(a, record_actions(&inst, 50, 3));
+        assert_eq!(a.len(), 50 * 16);
+        let moves = a.iter().filter(|&&x| x != Action::Wait).count();
+        assert!(moves > a.len() / 2, "{moves} moves of {}", a.len());
+    }
 }

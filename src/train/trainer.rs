@@ -264,14 +264,6 @@ pub fn evaluate(
     Ok((loss_sum / steps, correct as f64 / steps))
 }
 
-/// Peak resident memory of this process (Linux), in MB.
-pub fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}
-
 fn save_state(dir: &Path, state: &RunState) -> Result<(), TrainError> {
     let path = dir.join("state.json");
     let tmp = dir.join("state.json.tmp");
@@ -867,7 +859,7 @@ fn summary(s: &Session<'_>, steps_run: usize, seconds: f64, checkpoint: PathBuf)
         val_chunks: data.val.len(),
         mix_chunks: data.mix.as_ref().map(|m| m.store.len()),
         mix_per_batch: data.mix.as_ref().map(|m| m.take),
-        peak_rss_mb: peak_rss_mb(),
+        peak_rss_mb: crate::memory::peak_rss_mb(),
         checkpoint,
         store: opts.db.clone(),
         store_fingerprint: data.fingerprint.clone(),

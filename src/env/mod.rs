@@ -26,6 +26,7 @@ mod events;
 mod heuristic;
 mod metrics;
 mod observation;
+pub mod pogema;
 pub mod replay;
 mod reward;
 mod soft;
@@ -35,8 +36,8 @@ pub use events::{Cancel, StepEvent};
 pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32, write_window};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
-    DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, Plane, SizeError,
-    in_window, unpack_f32,
+    DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES, Plane,
+    SizeError, in_window, unpack_f32,
 };
 pub use reward::{
     OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return,

@@ -16,6 +16,8 @@ pub const DEFAULT_SIZE: usize = 10;
 pub const MAX_SIZE: usize = 63;
 /// Number of planes.
 pub const PLANES: usize = 4;
+/// Planes of POGEMA's default observation: obstacles, agents, target.
+pub const POGEMA_PLANES: usize = 3;
 
 /// The four planes, in storage order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -250,6 +252,11 @@ impl Observer {
         self.size
     }
 
+    /// An observer of POGEMA's window: `radius` cells each way (F = 2 r + 1).
+    pub fn pogema(grid: &Grid, radius: usize) -> Result<Observer, SizeError> {
+        Observer::new(grid, 2 * radius + 1)
+    }
+
     /// The window row and column of the agent itself.
     pub fn centre(&self) -> usize {
         (-self.lo) as usize
@@ -308,9 +315,7 @@ impl Observer {
             return;
         }
         let p = world.positions()[i];
-        let g = world.goals()[i];
-        let top = (i32::from(p.row) + self.lo + self.pad as i32) as usize;
-        let left = (i32::from(p.col) + self.lo + self.pad as i32) as usize;
+        let (top, left) = self.corner(p);
         let (agents, rest) = out.split_at_mut(f);
         let (own, rest) = rest.split_at_mut(f);
         let (others, obstacles) = rest.split_at_mut(f);
@@ -321,20 +326,117 @@ impl Observer {
         }
         let c = self.centre();
         agents[c] &= !(1 << c);
-        let hi = self.lo + f as i32 - 1;
+        let (wr, wc, inside) = self.goal_cell(p, world.goals()[i]);
+        own[wr] |= 1 << wc;
+        if inside {
+            others[wr] &= !(1 << wc);
+        }
+    }
+
+    /// The padded row and column of the window's first cell around `p`.
+    fn corner(&self, p: Pos) -> (usize, usize) {
+        let at = |x: u16| (i32::from(x) + self.lo + self.pad as i32) as usize;
+        (at(p.row), at(p.col))
+    }
+
+    /// The window cell of goal `g` seen from `p`, on the nearest border cell when `g`
+    /// is outside, and whether it is inside.
+    fn goal_cell(&self, p: Pos, g: Pos) -> (usize, usize, bool) {
+        let hi = self.lo + self.size as i32 - 1;
         let (dr, dc) = (
             i32::from(g.row) - i32::from(p.row),
             i32::from(g.col) - i32::from(p.col),
         );
-        let (wr, wc) = (
+        let inside = (self.lo..=hi).contains(&dr) && (self.lo..=hi).contains(&dc);
+        (
             (dr.clamp(self.lo, hi) - self.lo) as usize,
             (dc.clamp(self.lo, hi) - self.lo) as usize,
+            inside,
+        )
+    }
+
+    /// POGEMA's default observation of every agent into `out`, `[agents, 3, F, F]`
+    /// floats: obstacles (and POGEMA's ring of them around the map, with free cells
+    /// beyond, its `empty_outside`), agents (itself included) and its
+    /// target, drawn on the window's border when outside it. An agent that left the
+    /// grid (`on_target = finish`) is drawn no more but still sees from its last cell,
+    /// as in POGEMA. `before` holds the agents' cells before the step just played (their
+    /// cells now after a reset): POGEMA moves agents one by one in index order, each
+    /// clearing its old cell, so an agent that followed a higher-numbered one into the
+    /// cell it left is missing from the agents plane for that step; so it is here.
+    /// Made with [`Observer::pogema`].
+    pub fn observe_all_pogema(&mut self, world: &World, before: &[Pos], out: &mut [f32]) {
+        let f = self.size;
+        let per_agent = POGEMA_PLANES * f * f;
+        assert_eq!(f % 2, 1, "POGEMA's window has an odd side");
+        assert_eq!(out.len(), world.agents() * per_agent, "[agents, 3, F, F]");
+        assert_eq!(
+            before.len(),
+            world.agents(),
+            "a cell before the step per agent"
         );
-        own[wr] |= 1 << wc;
-        let inside = (self.lo..=hi).contains(&dr) && (self.lo..=hi).contains(&dc);
-        if inside {
-            others[wr] &= !(1 << wc);
+        self.sync(world);
+        let pad = self.pad;
+        for (i, (&was, &now)) in before.iter().zip(world.positions()).enumerate() {
+            if was != now && world.agent_at(was).is_some_and(|j| j < i) {
+                let (r, c) = (usize::from(was.row) + pad, usize::from(was.col) + pad);
+                self.agents.set(r, c, false);
+            }
         }
+        for (i, obs) in out.chunks_exact_mut(per_agent).enumerate() {
+            let p = world.positions()[i];
+            let (top, left) = self.corner(p);
+            let (obstacles, rest) = obs.split_at_mut(f * f);
+            let (agents, target) = rest.split_at_mut(f * f);
+            // POGEMA walls the map in with one ring of obstacles; beyond it is free.
+            let (h, w) = (
+                i32::from(world.grid().height()),
+                i32::from(world.grid().width()),
+            );
+            let first_col = i32::from(p.col) + self.lo;
+            let ring_cols = (0..f)
+                .filter(|&j| (-1..=w).contains(&(first_col + j as i32)))
+                .fold(0u64, |m, j| m | 1 << j);
+            for k in 0..f {
+                let row = i32::from(p.row) + self.lo + k as i32;
+                let o = match row {
+                    r if (0..h).contains(&r) => {
+                        self.obstacles.window(top + k, left, self.mask) & ring_cols
+                    }
+                    r if r == -1 || r == h => ring_cols,
+                    _ => 0,
+                };
+                let a = self.agents.window(top + k, left, self.mask);
+                ones(o, &mut obstacles[k * f..(k + 1) * f]);
+                ones(a, &mut agents[k * f..(k + 1) * f]);
+            }
+            target.fill(0.0);
+            let (wr, wc, _) = self.goal_cell(p, world.goals()[i]);
+            target[wr * f + wc] = 1.0;
+        }
+    }
+}
+
+/// Every byte's eight bits as 0/1 floats, lowest bit first.
+const BYTE_FLOATS: [[f32; 8]; 256] = {
+    let mut table = [[0.0; 8]; 256];
+    let mut b = 0;
+    while b < 256 {
+        let mut j = 0;
+        while j < 8 {
+            table[b][j] = ((b >> j) & 1) as f32;
+            j += 1;
+        }
+        b += 1;
+    }
+    table
+};
+
+/// A row of 0/1 floats from its bits (bit j is column j), eight at a time.
+fn ones(bits: u64, row: &mut [f32]) {
+    for (k, chunk) in row.chunks_mut(8).enumerate() {
+        let byte = (bits >> (8 * k)) as u8;
+        chunk.copy_from_slice(&BYTE_FLOATS[usize::from(byte)][..chunk.len()]);
     }
 }
 

@@ -274,6 +274,12 @@ impl World {
         &self.goals
     }
 
+    /// The agent on cell `p`, if any (agents that left the grid stand nowhere).
+    pub fn agent_at(&self, p: Pos) -> Option<usize> {
+        let a = *self.occupant.get(self.grid.index(p))?;
+        (a != EMPTY).then_some(a as usize)
+    }
+
     /// Agents still on the grid (all of them unless `on_target = finish`).
     pub fn active(&self) -> &[bool] {
         &self.active

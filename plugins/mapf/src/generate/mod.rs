@@ -9,7 +9,7 @@ mod ranks;
 
 pub use maze::maze_grid;
 pub use placement::{PlacementError, place_agents};
-pub use pogema::{Marks, pogema_marked_placement, pogema_placement};
+pub use pogema::{Marks, pogema_marked_placement, pogema_placement, pogema_random_grid};
 pub use random::random_grid;
 
 use crate::grid::Grid;

@@ -135,6 +135,46 @@ impl Pcg64 {
         }
     }
 
+    /// A uniform double in [0, 1) from the top 53 bits of a draw (numpy's `next_double`).
+    pub fn next_double(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0)
+    }
+
+    /// `Generator.binomial(1, p)`: 1 with probability `p`, drawn as numpy's
+    /// `random_binomial` does for one trial (by inversion, on `1 - p` when `p > 0.5`).
+    pub fn binomial_one(&mut self, p: f64) -> u64 {
+        if p == 0.0 {
+            0
+        } else if p <= 0.5 {
+            self.binomial_inversion(1, p)
+        } else {
+            1 - self.binomial_inversion(1, 1.0 - p)
+        }
+    }
+
+    /// numpy's `random_binomial_inversion`, step for step (for `n * p <= 30`).
+    fn binomial_inversion(&mut self, n: u64, p: f64) -> u64 {
+        let q = 1.0 - p;
+        let qn = (n as f64 * q.ln()).exp();
+        let np = n as f64 * p;
+        let bound = (n as f64).min(np + 10.0 * (np * q + 1.0).sqrt()) as u64;
+        let mut x = 0;
+        let mut px = qn;
+        let mut u = self.next_double();
+        while u > px {
+            x += 1;
+            if x > bound {
+                x = 0;
+                px = qn;
+                u = self.next_double();
+            } else {
+                u -= px;
+                px = ((n - x + 1) as f64 * p * px) / (x as f64 * q);
+            }
+        }
+        x
+    }
+
     /// `Generator.shuffle` of a list: Fisher–Yates from the back.
     pub fn shuffle<T>(&mut self, items: &mut [T]) {
         for i in (1..items.len()).rev() {
@@ -162,6 +202,26 @@ mod tests {
         Pcg64::from_seed(12_345_678_901).shuffle(&mut l);
         assert_eq!(&l[..8], NUMPY_SHUFFLE_BIG);
     }
+
+    /// `default_rng(s).binomial(1, p, (h, w))` in numpy 1.26, 1 drawn as `#`.
+    #[test]
+    fn bernoulli_draws_as_numpy_does() {
+        for (seed, p, rows) in NUMPY_BINOMIAL {
+            let mut r = Pcg64::from_seed(seed);
+            for row in rows {
+                let drawn: String = (0..row.len())
+                    .map(|_| if r.binomial_one(p) == 1 { '#' } else { '.' })
+                    .collect();
+                assert_eq!(drawn, *row, "seed {seed}, p {p}");
+            }
+        }
+    }
+
+    const NUMPY_BINOMIAL: [(u64, f64, &[&str]); 3] = [
+        (0, 0.3, &["....##", ".#.##.", "#.#.#.", "......"]),
+        (7, 0.2, &[".#...", "#.#..", "....."]),
+        (3, 0.7, &["##.#", "####", ".###"]),
+    ];
 
     const NUMPY_RAW_0: [u64; 3] = [
         11_749_869_230_777_074_271,

@@ -61,6 +61,22 @@ pub fn pogema_placement(
     }
 }
 
+/// POGEMA 1.4's random map for `GridConfig(height=…, width=…, density=…, seed=…)`
+/// (its `generate_obstacles`): `default_rng(seed).binomial(1, density, (height, width))`,
+/// a 1 an obstacle, drawn in row order.
+pub fn pogema_random_grid(height: u16, width: u16, density: f64, seed: u64) -> Grid {
+    let mut rng = Pcg64::from_seed(seed);
+    let mut grid = Grid::open(width, height);
+    for row in 0..height {
+        for col in 0..width {
+            if rng.binomial_one(density) == 1 {
+                grid.set_blocked(Pos::new(row, col), true);
+            }
+        }
+    }
+    grid
+}
+
 /// The cells a POGEMA map lets starts and goals go on, where it marks them: `.` and
 /// `@` take starts, `.` and `$` take goals, `!` neither; each list in row order, as
 /// POGEMA's `str_map_to_list` collects them.

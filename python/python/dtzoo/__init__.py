@@ -1,0 +1,146 @@
+"""dtzoo from Python.
+
+``dtzoo.pogema_v0(grid_config)`` is POGEMA 1.4's ``pogema.pogema_v0`` for its soft
+collision system: the same map, placement, observations, rewards, flags and metrics
+for the same configuration, from dtzoo's simulator::
+
+    import dtzoo
+    env = dtzoo.pogema_v0(dtzoo.GridConfig(num_agents=8, size=16, density=0.3, seed=1,
+                                           collision_system="soft", on_target="nothing"))
+    obs, infos = env.reset()
+    obs, rewards, terminated, truncated, infos = env.step([0] * 8)
+
+``grid_config`` may be POGEMA's own ``GridConfig``, this module's, a dict or keywords.
+"""
+from dataclasses import dataclass, fields
+import random
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import _dtzoo
+
+__all__ = ["GridConfig", "PogemaEnv", "pogema_v0"]
+
+
+@dataclass
+class GridConfig:
+    """The fields of POGEMA's ``GridConfig`` that dtzoo's environment reads, with
+    POGEMA's defaults (its collision system, ``priority``, is not dtzoo's: say
+    ``collision_system="soft"``)."""
+
+    num_agents: int = 1
+    size: int = 8
+    width: Optional[int] = None
+    height: Optional[int] = None
+    density: float = 0.3
+    obs_radius: int = 5
+    max_episode_steps: int = 64
+    seed: Optional[int] = None
+    on_target: str = "finish"
+    collision_system: str = "priority"
+    map: Optional[object] = None
+    agents_xy: Optional[Sequence] = None
+    targets_xy: Optional[Sequence] = None
+    empty_outside: bool = True
+
+
+def _config(grid_config, overrides):
+    """A GridConfig from POGEMA's, this module's, a dict, and keyword overrides."""
+    names = [f.name for f in fields(GridConfig)]
+    if grid_config is None:
+        values = {}
+    elif isinstance(grid_config, dict):
+        values = dict(grid_config)
+    else:
+        values = {k: getattr(grid_config, k) for k in names if hasattr(grid_config, k)}
+    values.update(overrides)
+    if values.get("map") is not None:  # POGEMA's own config has already parsed it
+        values.pop("size", None), values.pop("width", None), values.pop("height", None)
+    unknown = sorted(set(values) - set(names))
+    if unknown:
+        raise TypeError(f"grid_config: unknown field(s) {', '.join(unknown)}")
+    return GridConfig(**values)
+
+
+def _obstacles(c):
+    """The map as a [height, width] uint8 array: given, or POGEMA's random one."""
+    if c.map is None:
+        height, width = c.height or c.size, c.width or c.size
+        return _dtzoo.random_grid(height, width, float(c.density), c.seed)
+    if isinstance(c.map, str):
+        rows = [r for r in (line.strip() for line in c.map.split("\n")) if r]
+        unknown = {ch for r in rows for ch in r} - set(".#")
+        if unknown:
+            raise ValueError(f"map: cells {''.join(sorted(unknown))!r} (only '.' free and '#' obstacle)")
+        grid = [[ch == "#" for ch in r] for r in rows]
+    else:
+        grid = c.map
+    a = np.asarray(grid)
+    if a.ndim != 2 or a.size == 0:
+        raise ValueError(f"map: a 2-D grid is needed, got shape {a.shape}")
+    return (a != 0).astype(np.uint8)
+
+
+class PogemaEnv:
+    """POGEMA 1.4's environment (``on_target`` "nothing" or "finish", soft collisions)
+    on dtzoo's simulator. Observations are ``float32`` arrays of shape
+    ``(3, 2r + 1, 2r + 1)``: obstacles, agents, the agent's target."""
+
+    def __init__(self, grid_config=None, **overrides):
+        c = _config(grid_config, overrides)
+        if c.collision_system != "soft":
+            raise ValueError(f"collision_system: {c.collision_system!r}; dtzoo plays POGEMA's 'soft' rules only")
+        if c.on_target not in ("nothing", "finish"):
+            raise ValueError(f"on_target: {c.on_target!r} (nothing, finish)")
+        if not c.empty_outside:
+            raise ValueError("empty_outside: False (random obstacles outside the map) is not supported")
+        if c.num_agents is None or c.num_agents < 1:
+            raise ValueError(f"num_agents: {c.num_agents!r}; at least 1")
+        self.grid_config = c
+        self._world = None
+
+    def _make(self):
+        c = self.grid_config
+        # POGEMA draws a fresh episode when no seed is given; so does this one.
+        if c.seed is None:
+            c = _config(c, {"seed": random.randrange(2**63)})
+        obstacles = _obstacles(c)
+        if c.agents_xy is not None and c.targets_xy is not None:
+            starts = [tuple(p) for p in c.agents_xy][: c.num_agents]
+            goals = [tuple(p) for p in c.targets_xy][: c.num_agents]
+            if len(starts) < c.num_agents or len(goals) < c.num_agents:
+                raise ValueError(f"agents_xy / targets_xy: fewer than num_agents = {c.num_agents}")
+            for r, col in starts + goals:  # POGEMA clears a start's or goal's cell
+                obstacles[r, col] = 0
+        else:
+            starts, goals = _dtzoo.placement(obstacles, c.num_agents, c.seed)
+        return _dtzoo.PogemaWorld(obstacles, starts, goals, c.max_episode_steps, c.on_target, c.obs_radius)
+
+    def reset(self, seed=None, options=None):
+        """A new episode of the configuration (POGEMA ignores ``seed`` here too: its
+        episode comes from ``grid_config.seed``)."""
+        self._world = self._make()
+        obs = self._world.reset()
+        return list(obs), [{"is_active": True} for _ in range(len(obs))]
+
+    def step(self, actions):
+        if self._world is None:
+            raise RuntimeError("call reset() before step()")
+        obs, rewards, terminated, truncated, active, metrics = self._world.step(actions)
+        n = len(obs)
+        infos = [{"is_active": a} for a in active.tolist()]
+        if metrics is not None:
+            infos[0]["metrics"] = metrics
+        return list(obs), rewards.tolist(), terminated.tolist(), [truncated] * n, infos
+
+    def get_num_agents(self):
+        return self.grid_config.num_agents
+
+    def get_agents_xy(self):
+        return self._world.positions()
+
+
+def pogema_v0(grid_config=None, **overrides):
+    """POGEMA's ``pogema_v0`` on dtzoo's simulator (see :class:`PogemaEnv`)."""
+    return PogemaEnv(grid_config, **overrides)

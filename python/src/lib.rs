@@ -1,0 +1,218 @@
+//! `dtzoo._dtzoo`: the library's simulator, POGEMA's map generator and placement, as
+//! Python sees them. Arrays in and out are numpy's; every rule lives in the library
+//! (`dtzoo::env`, `dtzoo_mapf::generate`), this layer only converts and names errors.
+
+use dtzoo::env::{Observer, OnTarget, POGEMA_PLANES, StepEvent, World, pogema};
+use dtzoo_mapf::generate::{pogema_placement, pogema_random_grid};
+use dtzoo_mapf::{Action, Grid, Instance, Pos};
+use numpy::ndarray::{Array1, Array2, Array4};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray4, PyReadonlyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+type Cells = Vec<(u16, u16)>;
+
+/// One POGEMA episode (soft collisions): `step` returns POGEMA's values.
+#[pyclass(module = "dtzoo._dtzoo")]
+struct PogemaWorld {
+    world: World,
+    observer: Observer,
+    events: Vec<StepEvent>,
+    actions: Vec<Action>,
+    /// The agents' cells before the last step (POGEMA's agents plane depends on them).
+    before: Vec<Pos>,
+}
+
+#[pymethods]
+impl PogemaWorld {
+    /// `obstacles`: a `[height, width]` array, nonzero for an obstacle; `starts`,
+    /// `goals`: `(row, col)` cells; `on_target`: "nothing" or "finish".
+    #[new]
+    fn new(
+        obstacles: PyReadonlyArray2<'_, u8>,
+        starts: Cells,
+        goals: Cells,
+        max_steps: u32,
+        on_target: &str,
+        obs_radius: usize,
+    ) -> PyResult<PogemaWorld> {
+        let grid = grid_of(&obstacles)?;
+        let on_target: OnTarget = on_target
+            .parse()
+            .map_err(|e: String| PyValueError::new_err(format!("on_target: {e}")))?;
+        let cells = |v: Cells| v.into_iter().map(|(r, c)| Pos::new(r, c)).collect();
+        let instance = Instance::new("python", grid, cells(starts), cells(goals), max_steps)
+            .map_err(|e| PyValueError::new_err(format!("agents_xy / targets_xy: {e}")))?;
+        let observer = Observer::pogema(instance.grid(), obs_radius)
+            .map_err(|e| PyValueError::new_err(format!("obs_radius: {e}")))?;
+        let n = instance.agents();
+        Ok(PogemaWorld {
+            world: World::new(&instance, on_target),
+            observer,
+            events: vec![StepEvent::default(); n],
+            actions: vec![Action::Wait; n],
+            before: instance.starts().to_vec(),
+        })
+    }
+
+    /// Back to the starts; the observations `[agents, 3, F, F]`.
+    fn reset<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray4<f32>> {
+        self.world.reset();
+        self.before.copy_from_slice(self.world.positions());
+        self.observe(py)
+    }
+
+    /// Plays POGEMA's actions (0 wait, 1 up, 2 down, 3 left, 4 right); returns the
+    /// observations, rewards, terminated flags, the truncated flag, which agents are
+    /// still on the grid, and POGEMA's end-of-episode metrics once it is over.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: Vec<i64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray4<f32>>,
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<bool>>,
+        bool,
+        Bound<'py, PyArray1<bool>>,
+        Option<Bound<'py, PyDict>>,
+    )> {
+        let n = self.world.agents();
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "actions: {} for {n} agents",
+                actions.len()
+            )));
+        }
+        for (slot, &a) in self.actions.iter_mut().zip(&actions) {
+            *slot = u8::try_from(a)
+                .ok()
+                .and_then(Action::from_index)
+                .ok_or_else(|| PyValueError::new_err(format!("actions: {a} is not in 0..=4")))?;
+        }
+        self.before.copy_from_slice(self.world.positions());
+        self.world
+            .step(&self.actions, &mut self.events)
+            .map_err(|e| PyRuntimeError::new_err(format!("{e}; call reset()")))?;
+        let (mut rewards, mut terminated) = (Array1::zeros(n), Array1::from_elem(n, false));
+        let truncated = pogema::step_values(
+            &self.world,
+            &self.events,
+            rewards.as_slice_mut().expect("contiguous"),
+            terminated.as_slice_mut().expect("contiguous"),
+        );
+        let over = truncated || terminated.iter().all(|&t| t);
+        let metrics = over.then(|| metrics_dict(py, &self.world)).transpose()?;
+        let active = Array1::from_vec(self.world.active().to_vec());
+        Ok((
+            self.observe(py),
+            rewards.into_pyarray(py),
+            terminated.into_pyarray(py),
+            truncated,
+            active.into_pyarray(py),
+            metrics,
+        ))
+    }
+
+    /// The agents' cells, `(row, col)`.
+    fn positions(&self) -> Cells {
+        self.world
+            .positions()
+            .iter()
+            .map(|p| (p.row, p.col))
+            .collect()
+    }
+
+    #[getter]
+    fn agents(&self) -> usize {
+        self.world.agents()
+    }
+}
+
+impl PogemaWorld {
+    fn observe<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray4<f32>> {
+        let f = self.observer.size();
+        let mut obs = Array4::zeros((self.world.agents(), POGEMA_PLANES, f, f));
+        self.observer.observe_all_pogema(
+            &self.world,
+            &self.before,
+            obs.as_slice_mut().expect("contiguous"),
+        );
+        obs.into_pyarray(py)
+    }
+}
+
+/// POGEMA's end-of-episode metrics as a dict, ints and floats as POGEMA has them.
+fn metrics_dict<'py>(py: Python<'py>, world: &World) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (name, value) in pogema::metrics(world) {
+        match value {
+            pogema::Value::Int(v) => dict.set_item(name, v)?,
+            pogema::Value::Float(v) => dict.set_item(name, v)?,
+        }
+    }
+    Ok(dict)
+}
+
+fn grid_of(obstacles: &PyReadonlyArray2<'_, u8>) -> PyResult<Grid> {
+    let a = obstacles.as_array();
+    let (h, w) = a.dim();
+    let side = |x: usize| u16::try_from(x).ok().filter(|&x| x > 0);
+    let (Some(height), Some(width)) = (side(h), side(w)) else {
+        return Err(PyValueError::new_err(format!(
+            "map: {h} x {w} cells (each side 1..=65535)"
+        )));
+    };
+    let mut grid = Grid::open(width, height);
+    for ((r, c), &v) in a.indexed_iter() {
+        if v != 0 {
+            grid.set_blocked(Pos::new(r as u16, c as u16), true);
+        }
+    }
+    Ok(grid)
+}
+
+/// POGEMA 1.4's random map for `(height, width, density, seed)`: 1 for an obstacle.
+#[pyfunction]
+fn random_grid(
+    py: Python<'_>,
+    height: u16,
+    width: u16,
+    density: f64,
+    seed: u64,
+) -> PyResult<Bound<'_, PyArray2<u8>>> {
+    if !(0.0..=1.0).contains(&density) {
+        return Err(PyValueError::new_err(format!(
+            "density: {density} is not in [0, 1]"
+        )));
+    }
+    let grid = pogema_random_grid(height, width, density, seed);
+    let cells = Array2::from_shape_fn((usize::from(height), usize::from(width)), |(r, c)| {
+        u8::from(grid.is_blocked(Pos::new(r as u16, c as u16)))
+    });
+    Ok(cells.into_pyarray(py))
+}
+
+/// POGEMA 1.4's starts and goals for `agents` agents on `obstacles` with `seed`.
+#[pyfunction]
+fn placement(
+    obstacles: PyReadonlyArray2<'_, u8>,
+    agents: usize,
+    seed: u64,
+) -> PyResult<(Cells, Cells)> {
+    let grid = grid_of(&obstacles)?;
+    let (starts, goals) = pogema_placement(&grid, agents, seed)
+        .map_err(|e| PyValueError::new_err(format!("num_agents: {e}")))?;
+    let cells = |v: Vec<Pos>| v.into_iter().map(|p| (p.row, p.col)).collect();
+    Ok((cells(starts), cells(goals)))
+}
+
+#[pymodule]
+fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PogemaWorld>()?;
+    m.add_function(wrap_pyfunction!(random_grid, m)?)?;
+    m.add_function(wrap_pyfunction!(placement, m)?)?;
+    Ok(())
+}

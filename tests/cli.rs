@@ -426,17 +426,18 @@ fn validate_judges_plans() {
 }
 
 /// The features cargo resolves for every crate the binary uses, building it alone
-/// (`cargo run`) or with the tests' dev-dependencies (`cargo test`).
+/// (`cargo run`: the package dtzoo, no dev-dependencies) or the whole workspace with the
+/// tests' dev-dependencies (`cargo test --workspace`, the Python package included).
 fn features(with_dev: bool) -> std::collections::BTreeMap<String, String> {
-    let edges = if with_dev {
-        "normal,build,dev"
+    let (edges, packages) = if with_dev {
+        ("normal,build,dev", "--workspace")
     } else {
-        "normal,build"
+        ("normal,build", "--package=dtzoo")
     };
     let out = std::process::Command::new(std::env::var("CARGO").unwrap_or("cargo".into()))
         .args([
             "tree",
-            "--workspace",
+            packages,
             "--offline",
             "--prefix",
             "none",

@@ -46,6 +46,17 @@ fn simulator(c: &mut Criterion) {
                 black_box(obs.agent(0).plane(dtzoo::env::Plane::Agents)[0])
             })
         });
+        // POGEMA's own observation (3 float planes, r = 5), as dtzoo.pogema_v0 returns it.
+        let mut pogema = Observer::pogema(inst.grid(), 5).expect("valid radius");
+        let mut floats = vec![0f32; agents * dtzoo::env::POGEMA_PLANES * 11 * 11];
+        let before = inst.starts().to_vec();
+        group.throughput(Throughput::Elements(agents as u64));
+        group.bench_function(BenchmarkId::new("observe_pogema", agents), |b| {
+            b.iter(|| {
+                pogema.observe_all_pogema(&world, &before, &mut floats);
+                black_box(floats[0])
+            })
+        });
         // Every agent's way round the agents in its window, from a state 100 steps in.
         world.reset();
         for joint in actions.chunks_exact(agents).take(100) {

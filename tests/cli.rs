@@ -266,28 +266,22 @@ fn bad_input_exits_2_and_names_the_problem() {
         .stderr(predicate::str::contains("no/such/file.json"));
 }
 
-#[test]
-fn bench_prints_rates() {
+/// `dtzoo env bench --json` with `args` (and no least timing), its report.
+fn bench_json(args: &[&str]) -> serde_json::Value {
     let out = dtzoo()
-        .args([
-            "env",
-            "bench",
-            "--agents",
-            "8",
-            "--size",
-            "10",
-            "--steps",
-            "200",
-            "--min-time",
-            "0",
-            "--json",
-        ])
+        .args(["env", "bench", "--min-time", "0", "--json"])
+        .args(args)
         .assert()
         .success()
         .get_output()
         .stdout
         .clone();
-    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    serde_json::from_slice(&out).unwrap()
+}
+
+#[test]
+fn bench_prints_rates() {
+    let v = bench_json(&["--agents", "8", "--size", "10", "--steps", "200"]);
     assert!(v["agent_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(v["agent_steps_per_s_with_obs"].as_f64().unwrap() > 0.0);
     assert!(v["instance_s"].as_f64().unwrap() >= 0.0);
@@ -299,17 +293,7 @@ fn bench_prints_rates() {
 #[test]
 #[cfg(target_os = "linux")]
 fn bench_memory_grows_with_agents_plus_cells_not_their_product() {
-    let out = dtzoo()
-        .args([
-            "env", "bench", "--agents", "4096", "--size", "256", "--steps", "2",
-        ])
-        .args(["--min-time", "0", "--json"])
-        .assert()
-        .success()
-        .get_output()
-        .stdout
-        .clone();
-    let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let v = bench_json(&["--agents", "4096", "--size", "256", "--steps", "2"]);
     let peak = v["peak_rss_mb"].as_f64().expect("Linux reports the peak");
     assert!(
         peak < 100.0,

@@ -141,19 +141,10 @@ pub fn write_window(
     }
 }
 
-/// Rows of bit planes (bit j of a row is column j) as the 0/1 floats of `[P, F, F]`.
-pub fn rows_f32(rows: &[u64], size: usize, out: &mut [f32]) {
-    assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
-    for (k, &row) in rows.iter().enumerate() {
-        for j in 0..size {
-            out[k * size + j] = (row >> j & 1) as f32;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::rows_f32;
 
     fn draw(rows: &[u64], size: usize) -> Vec<String> {
         rows.iter()

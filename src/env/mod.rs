@@ -33,11 +33,11 @@ mod soft;
 mod world;
 
 pub use events::{Cancel, StepEvent};
-pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, rows_f32, write_window};
+pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, write_window};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES, Plane,
-    SizeError, in_window, unpack_f32,
+    SizeError, in_window, rows_f32, unpack_f32,
 };
 pub use reward::{
     OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return,

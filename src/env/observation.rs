@@ -105,11 +105,7 @@ impl Observation<'_> {
     pub fn write_f32(&self, out: &mut [f32]) {
         let f = self.size;
         assert_eq!(out.len(), PLANES * f * f, "a [4, F, F] buffer");
-        for (k, &row) in self.rows.iter().enumerate() {
-            for j in 0..f {
-                out[k * f + j] = (row >> j & 1) as f32;
-            }
-        }
+        rows_f32(self.rows, f, out);
     }
 
     /// Bytes of a packed observation of side `size`: 4 × F × F bits.
@@ -383,37 +379,38 @@ impl Observer {
                 self.agents.set(r, c, false);
             }
         }
+        // POGEMA walls the map in with one ring of obstacles; beyond it is free.
+        let h = i32::from(world.grid().height());
         for (i, obs) in out.chunks_exact_mut(per_agent).enumerate() {
             let p = world.positions()[i];
             let (top, left) = self.corner(p);
             let (obstacles, rest) = obs.split_at_mut(f * f);
             let (agents, target) = rest.split_at_mut(f * f);
-            // POGEMA walls the map in with one ring of obstacles; beyond it is free.
-            let (h, w) = (
-                i32::from(world.grid().height()),
-                i32::from(world.grid().width()),
-            );
-            let first_col = i32::from(p.col) + self.lo;
-            let ring_cols = (0..f)
-                .filter(|&j| (-1..=w).contains(&(first_col + j as i32)))
-                .fold(0u64, |m, j| m | 1 << j);
+            let ring = self.ring_columns(p, world.grid().width());
             for k in 0..f {
-                let row = i32::from(p.row) + self.lo + k as i32;
-                let o = match row {
+                let o = match i32::from(p.row) + self.lo + k as i32 {
                     r if (0..h).contains(&r) => {
-                        self.obstacles.window(top + k, left, self.mask) & ring_cols
+                        self.obstacles.window(top + k, left, self.mask) & ring
                     }
-                    r if r == -1 || r == h => ring_cols,
+                    r if r == -1 || r == h => ring,
                     _ => 0,
                 };
                 let a = self.agents.window(top + k, left, self.mask);
-                ones(o, &mut obstacles[k * f..(k + 1) * f]);
-                ones(a, &mut agents[k * f..(k + 1) * f]);
+                rows_f32(&[o], f, &mut obstacles[k * f..(k + 1) * f]);
+                rows_f32(&[a], f, &mut agents[k * f..(k + 1) * f]);
             }
             target.fill(0.0);
             let (wr, wc, _) = self.goal_cell(p, world.goals()[i]);
             target[wr * f + wc] = 1.0;
         }
+    }
+
+    /// The window columns around `p` on a map `width` wide or on the ring around it.
+    fn ring_columns(&self, p: Pos, width: u16) -> u64 {
+        let first = i32::from(p.col) + self.lo;
+        (0..self.size)
+            .filter(|&j| (-1..=i32::from(width)).contains(&(first + j as i32)))
+            .fold(0, |m, j| m | 1 << j)
     }
 }
 
@@ -432,11 +429,15 @@ const BYTE_FLOATS: [[f32; 8]; 256] = {
     table
 };
 
-/// A row of 0/1 floats from its bits (bit j is column j), eight at a time.
-fn ones(bits: u64, row: &mut [f32]) {
-    for (k, chunk) in row.chunks_mut(8).enumerate() {
-        let byte = (bits >> (8 * k)) as u8;
-        chunk.copy_from_slice(&BYTE_FLOATS[usize::from(byte)][..chunk.len()]);
+/// Rows of bit planes (bit j of a row is column j) as the 0/1 floats of `[P, F, F]`,
+/// eight floats at a time from a table.
+pub fn rows_f32(rows: &[u64], size: usize, out: &mut [f32]) {
+    assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
+    for (&bits, row) in rows.iter().zip(out.chunks_exact_mut(size)) {
+        for (k, chunk) in row.chunks_mut(8).enumerate() {
+            let byte = (bits >> (8 * k)) as u8;
+            chunk.copy_from_slice(&BYTE_FLOATS[usize::from(byte)][..chunk.len()]);
+        }
     }
 }
 

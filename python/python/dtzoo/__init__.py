@@ -137,8 +137,11 @@ class PogemaEnv:
     def get_num_agents(self):
         return self.grid_config.num_agents
 
-    def get_agents_xy(self):
-        return self._world.positions()
+    def get_agents_xy(self, ignore_borders=False):
+        """The agents' cells; as in POGEMA, counted on its padded grid unless
+        ``ignore_borders`` (its border is ``obs_radius`` cells wide)."""
+        r = 0 if ignore_borders else self.grid_config.obs_radius
+        return [(x + r, y + r) for x, y in self._world.positions()]
 
 
 def pogema_v0(grid_config=None, **overrides):

@@ -25,6 +25,7 @@ fn reading(c: &mut Criterion) {
         expert: "lacam-first".into(),
         jobs: 2,
         time_limit: None,
+        work_limit: None,
         shard: None,
         force: false,
         progress: false,

@@ -56,6 +56,16 @@ fn shards(recipe: &Path, dir: &Path, n: usize) -> Vec<PathBuf> {
         .collect()
 }
 
+/// `store stats --json` of a store.
+fn stats(db: &Path) -> serde_json::Value {
+    let out = dtzoo()
+        .args(["store", "stats", "--json", "--db"])
+        .arg(db)
+        .assert()
+        .success();
+    serde_json::from_slice(&out.get_output().stdout).unwrap()
+}
+
 /// Everything a store holds, by instance key, without ids and timings.
 fn content(db: &Path) -> Vec<String> {
     let conn = Connection::open(db).unwrap();
@@ -129,12 +139,7 @@ fn collects_counts_and_resumes() {
         (Some(48), Some(0)),
         "a rerun has nothing left to do"
     );
-    let stats = dtzoo()
-        .args(["store", "stats", "--json", "--db"])
-        .arg(&db)
-        .assert()
-        .success();
-    let s: serde_json::Value = serde_json::from_slice(&stats.get_output().stdout).unwrap();
+    let s = stats(&db);
     for key in [
         "instances",
         "solved",
@@ -152,6 +157,59 @@ fn collects_counts_and_resumes() {
     assert_eq!(s["trajectories"], v["trajectories"]);
     assert_eq!(s["context"], 50);
     assert_eq!(integrity(&db), "ok");
+}
+
+/// A recipe's work limit makes the store the machine's business no more: one
+/// fingerprint on one core or two, loaded or not. With a time limit only, every anytime
+/// search ends on the clock, and the store says so.
+#[test]
+fn a_work_limit_gives_one_store_on_any_machine() {
+    let dir = TempDir::new().unwrap();
+    let limited = format!("{RECIPE}work_limit = 3000\ntime_limit = 60\n");
+    let recipe = write(dir.path(), "w.toml", &limited);
+    let fingerprint = |db: &Path| check(db).1["fingerprint"].as_str().unwrap().to_string();
+    let (one, two) = (dir.path().join("one.db"), dir.path().join("two.db"));
+    // One job beside a busy core, then two jobs on an idle machine.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let hog = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let mut x = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                x = std::hint::black_box(x.wrapping_mul(31).wrapping_add(1));
+            }
+        })
+    };
+    let out = dtzoo()
+        .args([
+            "collect", "--json", "--jobs", "1", "--expert", "lacam", "--recipe",
+        ])
+        .arg(&recipe)
+        .arg("--db")
+        .arg(&one)
+        .assert()
+        .success();
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    hog.join().unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(
+        (r["solved"].as_u64(), r["stopped_by_time"].as_u64()),
+        (Some(48), Some(0))
+    );
+    collect(&recipe, &two, "lacam", &[]).success();
+    assert_eq!(fingerprint(&one), fingerprint(&two));
+    // The clock alone: every plan is the machine's, and the store counts them.
+    let timed = write(
+        dir.path(),
+        "t.toml",
+        &format!("{RECIPE}time_limit = 0.02\n"),
+    );
+    let db = dir.path().join("timed.db");
+    let out = collect(&timed, &db, "lacam", &[]).success();
+    let r: serde_json::Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(r["stopped_by_time"], r["solved"]);
+    let s = stats(&db);
+    assert_eq!(s["stopped_by_time"], r["solved"]);
 }
 
 /// An expert that takes its time (so a collect can be killed half-way) and is

@@ -24,6 +24,8 @@ pub struct CollectRequest {
     pub jobs: Option<usize>,
     /// Seconds per instance, instead of the recipe's.
     pub time_limit: Option<f64>,
+    /// Budget checks per instance, instead of the recipe's.
+    pub work_limit: Option<u64>,
     /// Only this part of the recipe's instances.
     pub shard: Option<Shard>,
     /// Start the store again if it holds another recipe or expert.
@@ -46,6 +48,7 @@ pub fn collect(workspace: &Workspace, request: &CollectRequest) -> Result<Collec
         expert: request.expert.clone(),
         jobs: jobs(request.jobs),
         time_limit: request.time_limit,
+        work_limit: request.work_limit,
         shard: request.shard,
         force: request.force,
         progress: request.progress,
@@ -69,6 +72,7 @@ pub struct RelabelRequest {
     pub successes: bool,
     pub jobs: Option<usize>,
     pub time_limit: Option<f64>,
+    pub work_limit: Option<u64>,
     pub progress: bool,
 }
 
@@ -115,6 +119,7 @@ pub fn relabel(workspace: &Workspace, request: &RelabelRequest) -> Result<Relabe
         successes: request.successes,
         jobs: jobs(request.jobs),
         time_limit: request.time_limit.unwrap_or(1.0),
+        work_limit: request.work_limit,
         obs_size,
         context,
         progress: request.progress,

@@ -55,9 +55,8 @@ pub struct SolveArgs {
     /// Instance JSON.
     #[arg(long)]
     instance: PathBuf,
-    /// Seconds; anytime experts (lacam) use all of it to improve their plan.
-    #[arg(long, default_value_t = 10.0)]
-    time_limit: f64,
+    #[command(flatten)]
+    budget: BudgetArgs,
     /// Also write the solution JSON to this file.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -76,9 +75,8 @@ pub struct BenchArgs {
     /// Folder of instance JSON files.
     #[arg(long)]
     instances: PathBuf,
-    /// Seconds per instance.
-    #[arg(long, default_value_t = 10.0)]
-    time_limit: f64,
+    #[command(flatten)]
+    budget: BudgetArgs,
     /// Instances solved at once (1 keeps the timings clean).
     #[arg(long, default_value_t = 1)]
     jobs: usize,
@@ -95,6 +93,18 @@ pub struct BenchArgs {
     json: bool,
 }
 
+/// One solve's limits.
+#[derive(Debug, Args)]
+pub struct BudgetArgs {
+    /// Seconds per instance; anytime experts (lacam) use all of it to improve their
+    /// plan unless a work limit ends it first.
+    #[arg(long, default_value_t = 10.0)]
+    time_limit: f64,
+    /// Budget checks per instance: the same plan on any machine.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    work_limit: Option<u64>,
+}
+
 pub fn run(cmd: ExpertCommand) -> Result<Output, Failure> {
     match cmd {
         ExpertCommand::List(a) => list(a),
@@ -107,13 +117,17 @@ fn registry(p: &PluginArgs) -> Result<Registry, Failure> {
     Registry::load(&p.plugins).map_err(input)
 }
 
-fn budget(secs: f64) -> Result<Budget, Failure> {
+fn budget(a: &BudgetArgs) -> Result<Budget, Failure> {
+    let secs = a.time_limit;
     if !(secs > 0.0 && secs.is_finite()) {
         return Err(input(anyhow!(
             "--time-limit {secs} must be a positive number of seconds"
         )));
     }
-    Ok(Budget::seconds(secs))
+    Ok(Budget {
+        work_limit: a.work_limit,
+        ..Budget::seconds(secs)
+    })
 }
 
 fn list(a: ListArgs) -> Result<Output, Failure> {
@@ -133,7 +147,7 @@ fn list(a: ListArgs) -> Result<Output, Failure> {
 fn solve(a: SolveArgs) -> Result<Output, Failure> {
     let registry = registry(&a.plugins)?;
     let expert = registry.get(&a.expert).map_err(input)?;
-    let budget = budget(a.time_limit)?;
+    let budget = budget(&a.budget)?;
     let instance = json::read_instance(&a.instance).map_err(input)?;
     let solution = solve_checked(expert.as_ref(), &instance, &budget)
         .map_err(|e| Failure::Work(anyhow!("{}: {e}", instance.name())))?;
@@ -196,7 +210,7 @@ fn instance_files(dir: &Path, limit: Option<usize>) -> Result<Vec<PathBuf>, Fail
 fn bench(a: BenchArgs) -> Result<Output, Failure> {
     let registry = registry(&a.plugins)?;
     let expert = registry.get(&a.expert).map_err(input)?;
-    let budget = budget(a.time_limit)?;
+    let budget = budget(&a.budget)?;
     let files = instance_files(&a.instances, a.limit)?;
     let instances: Vec<Instance> = files
         .iter()
@@ -250,7 +264,7 @@ fn bench(a: BenchArgs) -> Result<Output, Failure> {
             report.expert,
             a.instances.display(),
             rows.len(),
-            a.time_limit
+            a.budget.time_limit
         );
         t += "agents  solved             median ms   mean SoC   mean makespan\n";
         for g in report
@@ -337,7 +351,7 @@ fn bench_report(expert: &dyn Expert, a: &BenchArgs, rows: &[Row]) -> BenchReport
     BenchReport {
         expert: expert.name().to_string(),
         instances_dir: a.instances.clone(),
-        time_limit_s: a.time_limit,
+        time_limit_s: a.budget.time_limit,
         jobs: a.jobs,
         total: group(0, &all),
         by_agents: by_agents.iter().map(|(&n, rows)| group(n, rows)).collect(),

@@ -42,9 +42,14 @@ pub struct CollectArgs {
     /// Instances solved at once [default: the cores this process may use].
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
-    /// Seconds per instance [default: the recipe's time_limit, else 1].
+    /// Seconds per instance [default: the recipe's time_limit, else 1]; with a work
+    /// limit, the safety net.
     #[arg(long)]
     time_limit: Option<f64>,
+    /// Budget checks per instance [default: the recipe's work_limit]: a store that is
+    /// the same on any machine.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    work_limit: Option<u64>,
     /// K/N: collect only the K-th of N disjoint parts (join them with `store merge`).
     #[arg(long)]
     shard: Option<Shard>,
@@ -139,6 +144,7 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
         db: a.db.clone(),
         jobs: a.jobs,
         time_limit: a.time_limit,
+        work_limit: a.work_limit,
         shard: a.shard,
         force: a.force,
         progress: !a.json,
@@ -146,6 +152,13 @@ pub fn collect(a: CollectArgs, data_dir: &Path) -> Result<Output, Failure> {
     let r = api::collect(&workspace, &request).map_err(|e| failure(e, data_dir))?;
     for note in &r.skipped {
         eprintln!("note: skipped {note}");
+    }
+    if r.stopped_by_time > 0 {
+        eprintln!(
+            "note: the time limit ended {} searches: their plans depend on this machine's speed \
+             (a work_limit in the recipe gives the same store on any machine)",
+            r.stopped_by_time
+        );
     }
     output(a.json, &r, || {
         format!(
@@ -179,6 +192,7 @@ fn relabel(a: CollectArgs, run: i64, workspace: &Workspace) -> Result<Output, Fa
         successes: a.successes,
         jobs: a.jobs,
         time_limit: a.time_limit,
+        work_limit: a.work_limit,
         progress: !a.json,
     };
     let done = api::relabel(workspace, &request).map_err(|e| failure(e, &workspace.data))?;
@@ -228,6 +242,12 @@ pub fn run(cmd: StoreCommand) -> Result<Output, Failure> {
                 );
                 for (why, n) in &s.failures {
                     t += &format!("\n  failed {n}: {why}");
+                }
+                if s.stopped_by_time > 0 {
+                    t += &format!(
+                        "\n  stopped by the time limit {}: plans that depend on the machine's speed",
+                        s.stopped_by_time
+                    );
                 }
                 t
             })

@@ -53,6 +53,12 @@ struct Play<'a> {
     levers: Vec<Box<dyn Lever>>,
 }
 
+/// An episode's randomness comes from its instance and the seed alone, not from where
+/// the instance stands in its suite: a subset of a suite pairs with the whole.
+fn episode_seed(instance: &Instance, seed: u64) -> u64 {
+    instance.content_hash() ^ seed.wrapping_mul(0x9e37_79b9_7f4a_7c15)
+}
+
 impl<'a> Play<'a> {
     fn new(
         index: usize,
@@ -78,7 +84,7 @@ impl<'a> Play<'a> {
             actions: Vec::with_capacity(n * instance.max_steps() as usize),
             collisions: vec![0; n],
             fields: Fields::default(),
-            rng: ChaCha8Rng::seed_from_u64(acting.seed.wrapping_add(index as u64)),
+            rng: ChaCha8Rng::seed_from_u64(episode_seed(instance, acting.seed)),
             llm: Tally::default(),
             steered: Vec::new(),
             best: vec![u32::MAX; n],
@@ -528,11 +534,8 @@ mod tests {
         assert_eq!(shortest_path_target(None, 5.0), 0.0);
     }
 
-    /// A wave plays each episode as it would be played alone, and a whole suite gives
-    /// the same episodes whatever the wave size.
-    #[test]
-    fn waves_play_each_episode_as_alone() {
-        use dtzoo_mapf::generate::{GenSpec, MapKind};
+    /// A small untrained model on the CPU, its config and device.
+    fn untrained() -> (Device, ModelConfig, DecisionTransformer) {
         let device = Device::flex();
         let config = ModelConfig {
             d_model: 16,
@@ -543,6 +546,15 @@ mod tests {
             ..ModelConfig::default()
         };
         let model = DecisionTransformer::new(&config, &device);
+        (device, config, model)
+    }
+
+    /// A wave plays each episode as it would be played alone, and a whole suite gives
+    /// the same episodes whatever the wave size.
+    #[test]
+    fn waves_play_each_episode_as_alone() {
+        use dtzoo_mapf::generate::{GenSpec, MapKind};
+        let (device, config, model) = untrained();
         let suite: Vec<Instance> = (0..5)
             .map(|seed| {
                 let spec = GenSpec {
@@ -609,5 +621,55 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// An instance's episode depends on the instance and the seed, not on the suite
+    /// around it: a suite cut to some agent counts pairs with the whole.
+    #[test]
+    fn an_instance_plays_alike_in_any_suite() {
+        use dtzoo_mapf::generate::{GenSpec, MapKind};
+        let (device, config, model) = untrained();
+        let instance = |seed: u64| {
+            let spec = GenSpec {
+                kind: MapKind::Random,
+                width: 8,
+                height: 8,
+                density: 0.1,
+                agents: 3,
+                seed,
+                max_steps: 24,
+            };
+            dtzoo_mapf::generate::instance(&spec, format!("s{seed}")).unwrap()
+        };
+        let mut acting = Acting::default();
+        acting.sample.sample = true;
+        acting.seed = 7;
+        let play = |suite: &[Instance], seed: u64| {
+            let mut acting = acting.clone();
+            acting.seed = seed;
+            let todo: Vec<usize> = (0..suite.len()).collect();
+            let config = &config;
+            evaluate(
+                suite,
+                &todo,
+                &model,
+                &device,
+                config,
+                RewardScheme::Standard,
+                &acting,
+                4,
+                None,
+                &|_| Ok(()),
+            )
+            .unwrap()
+        };
+        let whole = play(&[instance(1), instance(2), instance(3)], 7);
+        let alone = play(&[instance(3)], 7);
+        let renamed = play(&[instance(3).renamed("elsewhere"), instance(5)], 7);
+        assert_eq!(whole[2].actions, alone[0].actions);
+        assert_eq!(whole[2].actions, renamed[0].actions);
+        // The seed still matters: sampling with another gives another episode.
+        let other = play(&[instance(3)], 8);
+        assert_ne!(alone[0].actions, other[0].actions);
     }
 }

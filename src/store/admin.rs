@@ -17,6 +17,9 @@ pub struct StoreStats {
     pub failed: u64,
     /// Failed instances by reason (the reason's first words).
     pub failures: BTreeMap<String, u64>,
+    /// Solved instances whose search the time limit ended (not a work limit): their
+    /// plans depend on the speed of the machine that collected them.
+    pub stopped_by_time: u64,
     pub trajectories: u64,
     /// Chunks of `context` steps.
     pub chunks: u64,
@@ -43,6 +46,13 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
         count("SELECT COUNT(*) FROM instances")?,
         count("SELECT COUNT(*) FROM instances WHERE status = 'solved'")?,
     );
+    let stopped_by_time = conn
+        .query_row(
+            "SELECT COUNT(*) FROM instances WHERE status = 'solved' AND reason = ?1",
+            params![super::collect::STOPPED_BY_TIME],
+            |r| r.get::<_, i64>(0),
+        )
+        .at(path)? as u64;
     let (trajectories, steps, chunks): (i64, i64, i64) = conn
         .query_row(
             "SELECT COUNT(*), COALESCE(SUM(length), 0), COALESCE(SUM((length + ?1 - 1) / ?1), 0) FROM trajectories",
@@ -95,6 +105,7 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
         solved,
         failed: instances - solved,
         failures,
+        stopped_by_time,
         trajectories: trajectories as u64,
         chunks: chunks as u64,
         context,

@@ -402,6 +402,7 @@ mod tests {
             expert: "lacam-first".into(),
             jobs: 1,
             time_limit: None,
+            work_limit: None,
             shard: None,
             force: false,
             progress: false,

@@ -27,6 +27,8 @@ pub struct CollectOptions {
     pub jobs: usize,
     /// Overrides the recipe's time limit per instance.
     pub time_limit: Option<f64>,
+    /// Overrides the recipe's work limit per instance.
+    pub work_limit: Option<u64>,
     /// Collect only this part's instances.
     pub shard: Option<crate::shard::Shard>,
     /// Start the store again if it holds another recipe or expert.
@@ -47,6 +49,9 @@ pub struct CollectReport {
     pub solved: usize,
     pub failed: usize,
     pub trajectories: usize,
+    /// Solved instances whose search the time limit ended, not the work limit: their
+    /// plans depend on this machine's speed (all of an anytime expert's without one).
+    pub stopped_by_time: usize,
     pub seconds: f64,
     pub instances_per_s: f64,
     /// Combinations of the recipe left out, with why.
@@ -186,6 +191,11 @@ pub(super) enum Stored {
     AlreadyThere,
 }
 
+/// The reason a solved instance carries when the wall clock, not the work limit, ended
+/// its expert's search.
+pub const STOPPED_BY_TIME: &str =
+    "the time limit stopped the search: the plan depends on the machine's speed";
+
 /// Writes one instance and its trajectories in one transaction; an instance another
 /// process (a second `collect` on the same store) wrote first is left as it is.
 pub(super) fn write(
@@ -200,7 +210,7 @@ pub(super) fn write(
     let (status, reason, soc, makespan, runtime, steps, success) = match &o.result {
         Ok((sol, ep)) => (
             "solved",
-            None,
+            sol.stopped_by_time.then_some(STOPPED_BY_TIME),
             Some(sol.soc as i64),
             Some(sol.makespan as i64),
             Some(sol.runtime_ms),
@@ -281,6 +291,8 @@ pub(super) struct Written {
     pub solved: usize,
     pub failed: usize,
     pub trajectories: usize,
+    /// Solved instances whose search the wall clock ended.
+    pub stopped_by_time: usize,
     /// Outcomes another process had stored first (kept as that process wrote them).
     pub elsewhere: usize,
 }
@@ -318,6 +330,7 @@ pub(super) fn solve_all<T: Sync>(
         solved: 0,
         failed: 0,
         trajectories: 0,
+        stopped_by_time: 0,
         elsewhere: 0,
     };
     let mut write_error = None;
@@ -337,10 +350,12 @@ pub(super) fn solve_all<T: Sync>(
             match write(conn, path, expert, &outcome) {
                 Ok(Stored::Written(n)) => {
                     w.trajectories += n;
-                    if outcome.result.is_ok() {
-                        w.solved += 1
-                    } else {
-                        w.failed += 1
+                    match &outcome.result {
+                        Ok((sol, _)) => {
+                            w.solved += 1;
+                            w.stopped_by_time += usize::from(sol.stopped_by_time);
+                        }
+                        Err(_) => w.failed += 1,
                     }
                 }
                 Ok(Stored::AlreadyThere) => w.elsewhere += 1,
@@ -392,7 +407,7 @@ pub fn collect(
     let done = stored_keys(&conn, path)?;
     let todo: Vec<&InstanceSpec> = specs.iter().filter(|s| !done.contains(&s.key)).collect();
     let resumed = specs.len() - todo.len();
-    let budget = Budget::seconds(opts.time_limit.unwrap_or(recipe.time_limit));
+    let budget = recipe.budget(opts.time_limit, opts.work_limit);
     let w = solve_all(
         &mut conn,
         path,
@@ -414,6 +429,7 @@ pub fn collect(
         solved,
         failed,
         trajectories,
+        stopped_by_time: w.stopped_by_time,
         seconds,
         instances_per_s: (solved + failed) as f64 / seconds.max(1e-9),
         skipped: plan.skipped,

@@ -8,7 +8,7 @@
 //! agents = [2, 4]
 //! maps_per_combo = 4
 //! seed = 1
-//! # optional: max_steps, obs_size, context, time_limit, trim_after_arrival,
+//! # optional: max_steps, obs_size, context, time_limit, work_limit, trim_after_arrival,
 //! #           max_agent_share, path (folder or maps.yaml, relative to the recipe)
 //! ```
 //!
@@ -23,7 +23,7 @@ use dtzoo_mapf::format::scenarios::{Scenario, read_scenarios};
 use dtzoo_mapf::format::{json, pogema};
 use dtzoo_mapf::generate::{self, GenSpec, MapKind};
 use dtzoo_mapf::hash::FastHasher;
-use dtzoo_mapf::{Grid, Instance};
+use dtzoo_mapf::{Budget, Grid, Instance};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::hash::Hasher;
@@ -101,6 +101,8 @@ struct RecipeFile {
     #[serde(default)]
     time_limit: Option<f64>,
     #[serde(default)]
+    work_limit: Option<u64>,
+    #[serde(default)]
     trim_after_arrival: Option<bool>,
     #[serde(default)]
     max_agent_share: Option<f64>,
@@ -121,7 +123,11 @@ pub struct Recipe {
     pub max_steps: u32,
     pub obs_size: usize,
     pub context: usize,
+    /// Seconds per instance: the budget, or with `work_limit` its safety net.
     pub time_limit: f64,
+    /// Budget checks per instance (see [`dtzoo_mapf::Budget`]): the same store on any
+    /// machine.
+    pub work_limit: Option<u64>,
     pub trim_after_arrival: bool,
     /// Combinations with more agents than this share of the expected free cells are
     /// skipped.
@@ -212,6 +218,9 @@ impl Recipe {
                 format!("time_limit {time_limit} must be a positive number of seconds"),
             ));
         }
+        if f.work_limit == Some(0) {
+            return Err(bad(path, "work_limit must be at least 1"));
+        }
         let max_agent_share = f.max_agent_share.unwrap_or(DEFAULT_AGENT_SHARE);
         if !(max_agent_share > 0.0 && max_agent_share <= 1.0) {
             return Err(bad(
@@ -250,11 +259,20 @@ impl Recipe {
             obs_size,
             context,
             time_limit,
+            work_limit: f.work_limit,
             trim_after_arrival: f.trim_after_arrival.unwrap_or(false),
             max_agent_share,
             path: resolved,
             text: text.to_string(),
         })
+    }
+
+    /// The budget of one solve: the recipe's limits, each replaced by its override.
+    pub fn budget(&self, time_limit: Option<f64>, work_limit: Option<u64>) -> Budget {
+        Budget {
+            work_limit: work_limit.or(self.work_limit),
+            ..Budget::seconds(time_limit.unwrap_or(self.time_limit))
+        }
     }
 
     /// Every instance of the recipe, in a fixed order, and notes on what was skipped.

@@ -55,6 +55,7 @@ pub struct RelabelOptions {
     pub successes: bool,
     pub jobs: usize,
     pub time_limit: f64,
+    pub work_limit: Option<u64>,
     pub obs_size: usize,
     pub context: usize,
     pub progress: bool,
@@ -284,7 +285,10 @@ pub fn relabel(
     let done = stored_keys(&conn, path)?;
     let todo: Vec<&State> = states.iter().filter(|s| !done.contains(&s.key)).collect();
     let resumed = states.len() - todo.len();
-    let budget = Budget::seconds(opts.time_limit);
+    let budget = Budget {
+        work_limit: opts.work_limit,
+        ..Budget::seconds(opts.time_limit)
+    };
     let w = solve_all(
         &mut conn,
         path,

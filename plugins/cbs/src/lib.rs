@@ -99,11 +99,9 @@ impl Expert for Cbs {
             self.options,
         );
         let paths = search.run(&clock)?;
-        Ok(problem.solution(
-            self.name(),
-            paths.iter().map(|p| p.to_vec()),
-            clock.elapsed_ms(),
-        ))
+        Ok(problem
+            .solution(self.name(), paths.iter().map(|p| p.to_vec()), 0.0)
+            .with_clock(&clock))
     }
 }
 
@@ -266,6 +264,7 @@ mod tests {
                 &Budget {
                     time_limit: Some(std::time::Duration::from_millis(200)),
                     node_limit: Some(1000),
+                    work_limit: None,
                 },
             )
             .unwrap_err();

@@ -134,7 +134,7 @@ impl Expert for Lacam {
         let problem = Problem::new(instance);
         let graph = &problem.graph;
         let n = instance.agents();
-        let anytime = self.config.anytime && budget.time_limit.is_some();
+        let anytime = self.config.anytime && budget.is_limited();
         let mut rng = rng(self.config.seed, 11);
         let mut paths: Vec<Vec<Pos>> = vec![Vec::new(); n];
         let groups = groups_by_component(instance);
@@ -143,29 +143,26 @@ impl Expert for Lacam {
             let starts: Vec<u32> = group.iter().map(|&i| problem.starts[i]).collect();
             let goals: Vec<u32> = group.iter().map(|&i| problem.goals[i]).collect();
             let dist: Vec<Vec<u32>> = group.iter().map(|&i| problem.dist[i].clone()).collect();
-            // Improvement time in proportion to the agents; the largest group comes last
-            // and gets what is left.
-            let refine = match clock.remaining() {
-                Some(rest) if k + 1 < groups.len() => {
-                    clock.share(rest.mul_f64(group.len() as f64 / left as f64))
-                }
-                _ => clock,
+            // Improvement time (and work) in proportion to the agents; the largest group
+            // comes last and gets what is left.
+            let refine = if k + 1 < groups.len() {
+                clock.share(group.len() as f64 / left as f64)
+            } else {
+                clock.clone()
             };
             left -= group.len();
-            // LaCAM* improves the plan for a part of the time, LNS for the rest.
-            let (search_until, patience) = match refine.remaining() {
-                Some(rest) if self.config.lns => (
-                    refine.share(rest.mul_f64(self.config.lacam_share)),
-                    Some(refine.share(rest.mul_f64(PATIENCE))),
-                ),
-                _ => (refine, None),
+            // LaCAM* improves the plan for a part of the budget, LNS for the rest.
+            let (search_until, patience) = if self.config.lns && refine.is_limited() {
+                (
+                    refine.share(self.config.lacam_share),
+                    Some(refine.share(PATIENCE)),
+                )
+            } else {
+                (refine.clone(), None)
             };
-            // The paths take at most half the time left, as LaCAM3's do.
+            // The paths take at most half the budget left, as LaCAM3's do.
             let scatter = self.config.scatter.then(|| {
-                let until = match clock.remaining() {
-                    Some(rest) => clock.share(rest / 2),
-                    None => clock,
-                };
+                let until = clock.share(0.5);
                 Scatter::new(graph, &dist, &starts, &goals, &until, &mut rng)
             });
             let lower_bound: u64 = starts
@@ -206,12 +203,7 @@ impl Expert for Lacam {
                 paths[agent] = path;
             }
         }
-        Ok(Solution::from_paths(
-            self.name(),
-            paths,
-            instance.goals(),
-            clock.elapsed_ms(),
-        ))
+        Ok(Solution::from_paths(self.name(), paths, instance.goals(), 0.0).with_clock(&clock))
     }
 }
 
@@ -243,8 +235,8 @@ impl Lacam {
             let mut search = Search::new(graph, dist, goals, self.config.swap, scatter, max_nodes)
                 .with_restarts(self.config.restart_rate)
                 .with_style(reinsert, share);
-            if let Some((good_enough, clock)) = patience {
-                search = search.with_patience(good_enough, clock);
+            if let Some((good_enough, clock)) = &patience {
+                search = search.with_patience(*good_enough, clock.clone());
             }
             match search.run(starts, anytime, clock, refine, rng) {
                 Ok(outcome) => return Ok(outcome),

@@ -3,8 +3,10 @@
 
 use crate::distance::Components;
 use crate::grid::Grid;
+use crate::hash::FastHasher;
 use crate::pos::{AgentId, Pos};
 use std::collections::HashMap;
+use std::hash::Hasher;
 use thiserror::Error;
 
 /// The step budget used where a format has none (MovingAI) or a file leaves it out.
@@ -176,6 +178,30 @@ impl Instance {
         self.starts.len()
     }
 
+    /// A hash of what the instance is (map, starts, goals, step budget, goal changes;
+    /// not its name), the same on every machine and in every release: what seeds an
+    /// episode's randomness, so that an instance plays alike in any suite.
+    pub fn content_hash(&self) -> u64 {
+        let mut h = FastHasher::default();
+        let pos =
+            |h: &mut FastHasher, p: Pos| h.write_u64(u64::from(p.row) << 16 | u64::from(p.col));
+        h.write_u64(u64::from(self.grid.width()) << 16 | u64::from(self.grid.height()));
+        for i in 0..self.grid.cells() {
+            h.write_u64(u64::from(self.grid.is_blocked(self.grid.pos(i))));
+        }
+        for (&s, &g) in self.starts.iter().zip(&self.goals) {
+            pos(&mut h, s);
+            pos(&mut h, g);
+        }
+        h.write_u64(u64::from(self.max_steps));
+        for c in &self.goal_changes {
+            h.write_u64(u64::from(c.step) << 32 | u64::from(c.agent.0));
+            pos(&mut h, c.goal);
+        }
+        h.write_u64(self.starts.len() as u64);
+        h.finish()
+    }
+
     /// The same instance under another name.
     pub fn renamed(mut self, name: impl Into<String>) -> Instance {
         self.name = name.into();
@@ -337,6 +363,29 @@ mod tests {
         )
         .unwrap();
         assert_eq!(inst.agents(), 2);
+    }
+
+    #[test]
+    fn the_content_hash_is_what_the_instance_is_and_stays_put() {
+        let make = |starts, goals, steps| Instance::new("a", grid(), starts, goals, steps).unwrap();
+        let a = make(vec![p(0, 0), p(3, 3)], vec![p(3, 0), p(0, 1)], 10);
+        assert_eq!(a.content_hash(), a.clone().renamed("b").content_hash());
+        let others = [
+            make(vec![p(0, 1), p(3, 3)], vec![p(3, 0), p(0, 1)], 10),
+            make(vec![p(0, 0), p(3, 3)], vec![p(3, 0), p(0, 2)], 10),
+            make(vec![p(0, 0), p(3, 3)], vec![p(3, 0), p(0, 1)], 11),
+            make(vec![p(3, 3), p(0, 0)], vec![p(0, 1), p(3, 0)], 10),
+        ];
+        for o in &others {
+            assert_ne!(a.content_hash(), o.content_hash(), "{o:?}");
+        }
+        let mut g = grid();
+        g.set_blocked(p(3, 0), true);
+        let walled = Instance::new("a", g, vec![p(0, 0)], vec![p(0, 1)], 10).unwrap();
+        let open = Instance::new("a", grid(), vec![p(0, 0)], vec![p(0, 1)], 10).unwrap();
+        assert_ne!(walled.content_hash(), open.content_hash());
+        // Episodes are seeded by it: a change here changes every sampled evaluation.
+        assert_eq!(a.content_hash(), 13_771_686_980_791_341_689);
     }
 
     #[test]

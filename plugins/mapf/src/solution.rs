@@ -1,5 +1,6 @@
 //! A plan: one path per agent, with its sum of costs and makespan.
 
+use crate::expert::Clock;
 use crate::pos::Pos;
 
 /// `paths[i][t]` is agent i at time t (t = 0 its start). A path may end early: the agent
@@ -11,6 +12,11 @@ pub struct Solution {
     pub soc: u64,
     pub makespan: u64,
     pub runtime_ms: f64,
+    /// Budget checks the expert made (see [`crate::Budget`]): its cost, the same on
+    /// every machine. 0 for plans read from files and external experts.
+    pub work: u64,
+    /// The wall-clock limit ended the search: another machine may give another plan.
+    pub stopped_by_time: bool,
 }
 
 impl Solution {
@@ -28,6 +34,18 @@ impl Solution {
             soc: costs.soc,
             makespan: costs.makespan,
             runtime_ms,
+            work: 0,
+            stopped_by_time: false,
+        }
+    }
+
+    /// The solution with the run time, work and stop of the solve `clock` timed.
+    pub fn with_clock(self, clock: &Clock) -> Solution {
+        Solution {
+            runtime_ms: clock.elapsed_ms(),
+            work: clock.work_done(),
+            stopped_by_time: clock.stopped_by_time(),
+            ..self
         }
     }
 

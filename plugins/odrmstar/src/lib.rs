@@ -164,7 +164,7 @@ impl Expert for OdrMstar {
             unreachable!("rounds end with a plan or a failure")
         };
         let paths = (0..n).map(|k| plan.iter().map(|(j, _)| j.cells[k]).collect());
-        Ok(problem.solution(self.name(), paths, clock.elapsed_ms()))
+        Ok(problem.solution(self.name(), paths, 0.0).with_clock(&clock))
     }
 }
 

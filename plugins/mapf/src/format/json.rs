@@ -226,6 +226,10 @@ struct SolutionFile {
     makespan: u64,
     #[serde(default)]
     runtime_ms: f64,
+    #[serde(default)]
+    work: u64,
+    #[serde(default)]
+    stopped_by_time: bool,
 }
 
 pub fn parse_solution(text: &str) -> Result<Solution, FormatError> {
@@ -250,6 +254,8 @@ pub fn parse_solution(text: &str) -> Result<Solution, FormatError> {
         soc: file.soc,
         makespan: file.makespan,
         runtime_ms: file.runtime_ms,
+        work: file.work,
+        stopped_by_time: file.stopped_by_time,
     })
 }
 
@@ -266,6 +272,8 @@ pub fn solution_value(solution: &Solution) -> serde_json::Value {
         "soc": solution.soc,
         "makespan": solution.makespan,
         "runtime_ms": solution.runtime_ms,
+        "work": solution.work,
+        "stopped_by_time": solution.stopped_by_time,
     })
 }
 

@@ -569,6 +569,19 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     assert_eq!(figures(whole), figures(resumed));
 }
 
+/// `dtzoo command args` on `data`, spawned to be interrupted (stderr piped).
+#[cfg(unix)]
+fn interruptible(data: &Path, command: &[&str], args: &[&str]) -> std::process::Child {
+    common::sigint_default(command)
+        .arg("--data-dir")
+        .arg(data)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// Ctrl-C: the waves in flight are stored, the command says how to resume and exits
 /// 130, and the printed command finishes the run as if it had not stopped.
 #[cfg(unix)]
@@ -577,15 +590,11 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
     let data = tempfile::tempdir().unwrap();
     let args = ["--suite", "random-16", "--wave", "1"];
     let whole = eval(data.path(), &args);
-    let child =
-        common::sigint_default(&["eval", "--model", "small", "--acting", "paper", "--json"])
-            .arg("--data-dir")
-            .arg(data.path())
-            .args(args)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
+    let child = interruptible(
+        data.path(),
+        &["eval", "--model", "small", "--acting", "paper", "--json"],
+        &args,
+    );
     let count = || episodes_stored(data.path(), 2);
     common::wait_until(|| count() >= 2);
     let command = common::interrupt(child);
@@ -600,6 +609,42 @@ fn ctrl_c_stores_the_waves_in_flight_and_prints_the_resume_command() {
     );
     let resumed = common::resume(&command, &["--json"]);
     assert_eq!(figures(whole), figures(json(&resumed.stdout)));
+}
+
+/// Ctrl-C on `compare --variants`, which evaluates what is missing: exit 130, the run
+/// in flight `stopped` (not left `running`), and the same compare again goes on with
+/// that run, which ends as an uninterrupted evaluation does.
+#[cfg(unix)]
+#[test]
+fn ctrl_c_on_compare_stops_its_run_and_the_same_compare_goes_on() {
+    let data = tempfile::tempdir().unwrap();
+    let args = ["--suite", "random-16", "--wave", "1", "--acting", "paper"];
+    let child = interruptible(data.path(), &["compare", "--variants", "small"], &args);
+    common::wait_until(|| episodes_stored(data.path(), 1) >= 2);
+    let command = common::interrupt(child);
+    assert!(command.contains(&"compare".to_string()), "{command:?}");
+    let status = || -> String {
+        rusqlite::Connection::open(data.path().join("runs.db"))
+            .unwrap()
+            .query_row("SELECT status FROM runs WHERE id = 1", [], |r| r.get(0))
+            .unwrap()
+    };
+    assert_eq!(status(), "stopped");
+    let out = common::resume(&command, &["--json"]);
+    let compared = json(&out.stdout);
+    assert_eq!(
+        compared["runs"],
+        serde_json::json!([1]),
+        "the stopped run went on"
+    );
+    assert_eq!(status(), "done");
+    let fresh = tempfile::tempdir().unwrap();
+    let whole = succeeds(
+        dtzoo(fresh.path())
+            .args(["compare", "--variants", "small", "--json"])
+            .args(args),
+    );
+    assert_eq!(compared["columns"], whole["columns"]);
 }
 
 /// Two evaluations writing one run store at once: each run whole, none mixed up.

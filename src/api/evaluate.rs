@@ -5,7 +5,7 @@ use super::{ApiError, Workspace, steerer};
 use crate::acting::{Acting, Llm, PAPER, Preset, RunOptions};
 use crate::eval::report::{self, DynamicRow, Row};
 use crate::eval::suite::{self, SuiteSpec};
-use crate::runs::{Episode, NewRun, RunInfo, RunStore, Tally};
+use crate::runs::{Episode, NewRun, RunInfo, RunStatus, RunStore, Tally};
 use crate::train::Backend;
 use crate::zoo::{Entry, Registry, checkpoint};
 use serde::Serialize;
@@ -127,8 +127,23 @@ pub fn evaluate(
     let mine: Vec<usize> = (0..suite.instances.len())
         .filter(|&i| options.shard.is_none_or(|s| s.takes(i)))
         .collect();
+    // A run of the same model, suite and options that Ctrl-C stopped goes on: the same
+    // command again resumes, as for `collect` and `train`.
+    let start = match start {
+        Start::Fresh => store
+            .newest(
+                &request.model,
+                &suite.name,
+                &options.to_json(),
+                RunStatus::Stopped,
+            )
+            .map_err(ApiError::request)?
+            .map_or(Start::Fresh, Start::Resume),
+        resume => resume,
+    };
     let (run, todo) = match start {
         Start::Resume(id) => {
+            store.restart(id).map_err(ApiError::request)?;
             let done = store.done_episodes(id).map_err(ApiError::request)?;
             let todo = mine.into_iter().filter(|i| done.binary_search(i).is_err());
             (id, todo.collect())
@@ -177,6 +192,9 @@ pub fn evaluate(
         ))
     })?;
     if crate::interrupt::requested() {
+        store
+            .stop(run, started.elapsed().as_secs_f64())
+            .map_err(ApiError::work)?;
         return Err(ApiError::Interrupted {
             what: super::Stopped::Run(run),
         });

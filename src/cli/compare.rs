@@ -11,7 +11,7 @@ use crate::api::{self, Baselines, Comparison};
 use crate::eval::plot;
 use crate::eval::report::{self, Column};
 use crate::eval::suite::SuiteSpec;
-use crate::runs::RunGroup;
+use crate::runs::{RunGroup, RunStatus};
 use crate::zoo::Registry;
 use anyhow::anyhow;
 use clap::Args;
@@ -167,7 +167,12 @@ fn variant_runs(
         let model = model_of(&registry, v)?;
         let options = args.acting.run_options(&model, data_dir)?;
         let found = run_store(data_dir)?
-            .latest(&model, &suite.to_string(), &options.to_json())
+            .newest(
+                &model,
+                &suite.to_string(),
+                &options.to_json(),
+                RunStatus::Done,
+            )
             .map_err(input)?;
         let id = match found {
             Some(id) => id,
@@ -181,7 +186,8 @@ fn variant_runs(
                     &args.acting,
                     data_dir,
                     args.json,
-                )?
+                )
+                .map_err(Failure::resumed_by_rerun)?
             }
         };
         ids.push(id);

@@ -146,6 +146,19 @@ impl Failure {
     }
 }
 
+impl Failure {
+    /// A Ctrl-C inside a command made of others (`compare`, `quickstart`): the same
+    /// command again goes on, each part resuming where it stopped.
+    pub(crate) fn resumed_by_rerun(self) -> Failure {
+        match self {
+            Failure::Interrupted { .. } => Failure::Interrupted {
+                resume: crate::interrupt::command_line(|_| {}),
+            },
+            other => other,
+        }
+    }
+}
+
 /// Bad input: `.map_err(input)?`.
 pub(crate) fn input(e: impl Into<anyhow::Error>) -> Failure {
     Failure::Input(e.into())
@@ -197,7 +210,11 @@ pub fn run(cli: Cli) -> Result<Output, Failure> {
     // The commands that stop cleanly on Ctrl-C catch it; the others end at once.
     if matches!(
         cli.command,
-        Command::Collect(_) | Command::Train(_) | Command::Eval(_)
+        Command::Collect(_)
+            | Command::Train(_)
+            | Command::Eval(_)
+            | Command::Compare(_)
+            | Command::Quickstart(_)
     ) {
         crate::interrupt::install();
     }

@@ -28,7 +28,7 @@ fn step(data_dir: &Path, args: &[&str]) -> Result<Output, Failure> {
     argv.extend_from_slice(args);
     eprintln!("==> dtzoo {}", args.join(" "));
     let cli = Cli::try_parse_from(&argv).map_err(|e| input(anyhow!("{e}")))?;
-    run_command(cli)
+    run_command(cli).map_err(Failure::resumed_by_rerun)
 }
 
 fn run_id(out: &Output) -> Result<String, Failure> {

@@ -12,6 +12,6 @@ pub use copy::RunRows;
 pub use episode::{AgentOutcome, Episode, Tally};
 pub use group::{GroupError, Joined, RunGroup};
 pub use store::{
-    EpisodeRow, NewRun, RUNS_SCHEMA_VERSION, ReplayState, RunInfo, RunStore, RunsError,
+    EpisodeRow, NewRun, RUNS_SCHEMA_VERSION, ReplayState, RunInfo, RunStatus, RunStore, RunsError,
     replay_states,
 };

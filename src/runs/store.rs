@@ -3,7 +3,8 @@
 //! episode (failures above all) can be replayed, rendered and mined.
 //!
 //! - `runs`: id, model, checkpoint, variant, suite, pogema (random/mazes or null),
-//!   options (JSON), status (running/done), episodes, seconds, created.
+//!   options (JSON), status (running, stopped by Ctrl-C, done), episodes, seconds,
+//!   created.
 //! - `episodes`: (run, episode) → instance name, agents, width, height, density,
 //!   changed (agents with a goal change), CSR, ISR, SoC, makespan, ep_length,
 //!   collisions, CR, the instance JSON, actions (one byte per agent and step), the
@@ -20,10 +21,9 @@ use rusqlite::{Connection, OptionalExtension, params};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
 
-pub const RUNS_SCHEMA_VERSION: i64 = 1;
+pub const RUNS_SCHEMA_VERSION: i64 = 2;
 
-const SCHEMA: &str = "
-CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL);
+const RUNS: &str = "
 CREATE TABLE IF NOT EXISTS runs (
     id INTEGER PRIMARY KEY,
     model TEXT NOT NULL,
@@ -32,11 +32,15 @@ CREATE TABLE IF NOT EXISTS runs (
     suite TEXT NOT NULL,
     pogema TEXT,
     options TEXT NOT NULL,
-    status TEXT NOT NULL CHECK (status IN ('running', 'done')),
+    status TEXT NOT NULL CHECK (status IN ('running', 'stopped', 'done')),
     episodes INTEGER NOT NULL,
     seconds REAL NOT NULL DEFAULT 0,
     created TEXT NOT NULL DEFAULT (datetime('now'))
 );
+";
+
+const SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS episodes (
     run INTEGER NOT NULL REFERENCES runs(id) ON DELETE CASCADE,
     episode INTEGER NOT NULL,
@@ -76,6 +80,20 @@ CREATE TABLE IF NOT EXISTS agents (
     PRIMARY KEY (run, episode, agent)
 );
 ";
+
+/// Version 1 to 2: runs may be `stopped` (by Ctrl-C, to resume). SQLite changes a
+/// CHECK only by rebuilding the table: the new one is made aside, the rows move, and it
+/// takes the old one's name, so the episodes' foreign key names it. Foreign keys are
+/// off meanwhile, so that dropping the old table takes no episodes with it.
+fn migrate_1_to_2(tx: &rusqlite::Transaction<'_>) -> rusqlite::Result<()> {
+    tx.execute_batch(&RUNS.replace("IF NOT EXISTS runs (", "runs_v2 ("))?;
+    tx.execute_batch(
+        "INSERT INTO runs_v2 SELECT * FROM runs;
+         DROP TABLE runs;
+         ALTER TABLE runs_v2 RENAME TO runs;
+         UPDATE schema_version SET version = 2;",
+    )
+}
 
 #[derive(Debug, Error)]
 pub enum RunsError {
@@ -136,6 +154,26 @@ pub struct NewRun<'a> {
     pub episodes: usize,
 }
 
+/// Where a run is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunStatus {
+    /// Being played, or its process was killed.
+    Running,
+    /// Stopped by Ctrl-C after a whole wave: `eval --resume` (or the same command) goes on.
+    Stopped,
+    Done,
+}
+
+impl RunStatus {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunStatus::Running => "running",
+            RunStatus::Stopped => "stopped",
+            RunStatus::Done => "done",
+        }
+    }
+}
+
 pub struct RunStore {
     pub(super) conn: Connection,
     pub(super) path: PathBuf,
@@ -162,6 +200,9 @@ impl RunStore {
             path: path.to_path_buf(),
             problem,
         };
+        // Off while a migration may rebuild a table (it cannot change in a transaction).
+        conn.pragma_update(None, "foreign_keys", "OFF")
+            .map_err(at)?;
         let tx = conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(at)?;
@@ -178,13 +219,16 @@ impl RunStore {
                 .query_row("SELECT version FROM schema_version", [], |r| r.get(0))
                 .optional()
                 .map_err(at)?;
-            if version != Some(RUNS_SCHEMA_VERSION) {
+            if version == Some(1) {
+                migrate_1_to_2(&tx).map_err(at)?;
+            } else if version != Some(RUNS_SCHEMA_VERSION) {
                 return Err(bad(format!(
                     "run store schema version {}, this dtzoo reads {RUNS_SCHEMA_VERSION}",
                     version.map_or("none".into(), |v| v.to_string())
                 )));
             }
         }
+        tx.execute_batch(RUNS).map_err(at)?;
         tx.execute_batch(SCHEMA).map_err(at)?;
         if tables.is_empty() {
             tx.execute(
@@ -244,6 +288,25 @@ impl RunStore {
         Ok(out)
     }
 
+    /// Marks a run stopped by Ctrl-C after its last whole wave, with the wall time so
+    /// far: resumable (`eval --resume`), and found again by [`RunStore::stopped`].
+    pub fn stop(&self, run: i64, seconds: f64) -> Result<(), RunsError> {
+        self.at(self.conn.execute(
+            "UPDATE runs SET status = 'stopped', seconds = seconds + ?2 WHERE id = ?1",
+            params![run, seconds],
+        ))?;
+        Ok(())
+    }
+
+    /// Marks a run running again (resumed).
+    pub fn restart(&self, run: i64) -> Result<(), RunsError> {
+        self.at(self.conn.execute(
+            "UPDATE runs SET status = 'running' WHERE id = ?1 AND status = 'stopped'",
+            params![run],
+        ))?;
+        Ok(())
+    }
+
     /// Marks a run done, with its wall time.
     pub fn finish(&self, run: i64, seconds: f64) -> Result<(), RunsError> {
         self.at(self.conn.execute(
@@ -281,19 +344,21 @@ impl RunStore {
         Ok(out)
     }
 
-    /// The newest finished run of `model` on `suite` with these options.
-    pub fn latest(
+    /// The newest run of `model` on `suite` with these options in `status`: a done one
+    /// for `compare` to show, a stopped one for a rerun to go on with.
+    pub fn newest(
         &self,
         model: &str,
         suite: &str,
         options: &serde_json::Value,
+        status: RunStatus,
     ) -> Result<Option<i64>, RunsError> {
         self.at(
             self.conn
                 .query_row(
-                    "SELECT id FROM runs WHERE model = ?1 AND suite = ?2 AND options = ?3 AND status = 'done'
+                    "SELECT id FROM runs WHERE model = ?1 AND suite = ?2 AND options = ?3 AND status = ?4
                      ORDER BY id DESC LIMIT 1",
-                    params![model, suite, options.to_string()],
+                    params![model, suite, options.to_string(), status.as_str()],
                     |r| r.get(0),
                 )
                 .optional(),
@@ -570,6 +635,76 @@ pub fn replay_states(instance: &Instance, actions: &[Vec<u8>], steps: &[u32]) ->
 mod tests {
     use super::*;
     use dtzoo_mapf::Grid;
+
+    /// A store of schema version 1 (runs could not be `stopped`), as older releases
+    /// made it: one run and its episode.
+    fn version_1(path: &Path) {
+        let store = RunStore::open(path).unwrap();
+        let options = serde_json::json!({});
+        let run = NewRun {
+            model: "m",
+            checkpoint: "c",
+            variant: "v",
+            suite: "s",
+            pogema: None,
+            options: &options,
+            episodes: 1,
+        };
+        let id = store.create(&run).unwrap();
+        store.conn.execute(
+            "INSERT INTO episodes (run, episode, instance, agents, width, height, density, changed, csr, isr, soc,
+                                   makespan, ep_length, collisions, instance_json, actions)
+             VALUES (?1, 0, 'i', 1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 0, '{}', x'00')",
+            [id],
+        ).unwrap();
+        store
+            .conn
+            .pragma_update(None, "foreign_keys", "OFF")
+            .unwrap();
+        let old = RUNS
+            .replace("'stopped', ", "")
+            .replace("IF NOT EXISTS runs (", "runs_v1 (");
+        store
+            .conn
+            .execute_batch(&format!(
+                "BEGIN; {old} INSERT INTO runs_v1 SELECT * FROM runs; DROP TABLE runs;
+             ALTER TABLE runs_v1 RENAME TO runs; UPDATE schema_version SET version = 1; COMMIT;"
+            ))
+            .unwrap();
+    }
+
+    #[test]
+    fn a_store_of_version_1_keeps_its_runs_and_episodes_and_learns_to_stop() {
+        let dir = tempfile::TempDir::new().unwrap();
+        let path = dir.path().join("runs.db");
+        version_1(&path);
+        let store = RunStore::open(&path).unwrap();
+        let count = |sql: &str| -> i64 { store.conn.query_row(sql, [], |r| r.get(0)).unwrap() };
+        assert_eq!(count("SELECT version FROM schema_version"), 2);
+        assert_eq!(
+            (
+                count("SELECT count(*) FROM runs"),
+                count("SELECT count(*) FROM episodes")
+            ),
+            (1, 1)
+        );
+        store.stop(1, 2.5).unwrap();
+        let options = serde_json::json!({});
+        assert_eq!(
+            store
+                .newest("m", "s", &options, RunStatus::Stopped)
+                .unwrap(),
+            Some(1)
+        );
+        store.restart(1).unwrap();
+        assert_eq!(store.run(1).unwrap().status, "running");
+        // The episodes still belong to their run: deleting it takes them.
+        store
+            .conn
+            .execute("DELETE FROM runs WHERE id = 1", [])
+            .unwrap();
+        assert_eq!(count("SELECT count(*) FROM episodes"), 0);
+    }
 
     #[test]
     fn replayed_states_are_where_the_actions_put_the_agents() {

@@ -10,6 +10,7 @@ pub mod acting;
 pub mod allocator;
 pub mod api;
 pub mod cli;
+pub mod disk;
 pub mod env;
 pub mod eval;
 pub mod experts;

@@ -647,6 +647,48 @@ fn ctrl_c_on_compare_stops_its_run_and_the_same_compare_goes_on() {
     assert_eq!(compared["columns"], whole["columns"]);
 }
 
+/// A disk that fills up mid-run (a file-size limit stands in for it): exit 2 naming
+/// the folder, the run `stopped` with its whole waves, and the same command, once there
+/// is room, goes on with that run to what an uninterrupted one gives.
+#[cfg(unix)]
+#[test]
+fn a_full_disk_stops_eval_with_exit_2_and_the_same_command_goes_on() {
+    let data = tempfile::tempdir().unwrap();
+    let dir = data.path().to_str().unwrap();
+    // The shipped zoo unpacked first: only the run store meets the limit.
+    succeeds(dtzoo(data.path()).args(["zoo", "list", "--json"]));
+    let args = [
+        "--data-dir",
+        dir,
+        "eval",
+        "--model",
+        "small",
+        "--acting",
+        "paper",
+        "--suite",
+        "pogema-random:8",
+        "--json",
+    ];
+    let stderr = common::fails_for_want_of_room(&args, 300_000);
+    assert!(
+        stderr.contains("the disk is full") && stderr.contains(dir),
+        "{stderr}"
+    );
+    let stored = episodes_stored(data.path(), 1);
+    assert!(
+        stored > 0 && stored < 48,
+        "{stored} episodes before the disk filled"
+    );
+    let resumed = json(&common::resume(&args.map(String::from), &[]).stdout);
+    assert_eq!(
+        resumed["run"], 1,
+        "the same command went on with the stopped run"
+    );
+    let fresh = tempfile::tempdir().unwrap();
+    let whole = eval(fresh.path(), &["--suite", "pogema-random:8"]);
+    assert_eq!(figures(resumed), figures(whole));
+}
+
 /// Two evaluations writing one run store at once: each run whole, none mixed up.
 #[test]
 fn two_evals_at_once_share_the_run_store() {

@@ -212,6 +212,52 @@ fn a_work_limit_gives_one_store_on_any_machine() {
     assert_eq!(s["stopped_by_time"], r["solved"]);
 }
 
+/// A disk that fills up mid-collect (a file-size limit stands in for it): exit 2 with
+/// words that name the folder and say what to do, the store whole and checked clean,
+/// and the same command, once there is room, ends with the store an uninterrupted
+/// collect makes.
+#[cfg(unix)]
+#[test]
+fn a_full_disk_stops_collect_with_exit_2_and_the_same_command_goes_on() {
+    let dir = TempDir::new().unwrap();
+    let data = dir.path().join("data");
+    let data_arg = data.to_str().unwrap();
+    let args = [
+        "--data-dir",
+        data_arg,
+        "collect",
+        "--recipe",
+        "small",
+        "--expert",
+        "lacam-first",
+    ];
+    let stderr = common::fails_for_want_of_room(&args, 8_000_000);
+    let db = data.join("stores/small.db");
+    for phrase in [
+        data.join("stores").display().to_string(),
+        "the disk is full".into(),
+        "run the same command again".into(),
+    ] {
+        assert!(stderr.contains(&phrase), "{phrase:?} not in {stderr}");
+    }
+    let (code, partial, _) = check(&db);
+    assert_eq!(code, 0, "the store checks clean: {partial}");
+    let stored = partial["instances"].as_u64().unwrap();
+    assert!(
+        stored > 0 && stored < 3456,
+        "{stored} instances before the disk filled"
+    );
+    dtzoo().args(args).assert().success();
+    let whole = dir.path().join("whole.db");
+    dtzoo()
+        .args(args)
+        .arg("--db")
+        .arg(&whole)
+        .assert()
+        .success();
+    assert_eq!(check(&db).1["fingerprint"], check(&whole).1["fingerprint"]);
+}
+
 /// An expert that takes its time (so a collect can be killed half-way) and is
 /// deterministic: dtzoo's own first-plan LaCAM behind the external protocol.
 fn slow_expert(dir: &Path) -> String {

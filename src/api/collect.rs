@@ -38,7 +38,7 @@ pub fn collect(workspace: &Workspace, request: &CollectRequest) -> Result<Collec
     check_time_limit(request.time_limit)?;
     let expert = expert(workspace, &request.expert)?;
     let path = crate::shipped::resolve(&request.recipe, &workspace.data, "datasets", "toml")
-        .map_err(|e| ApiError::work(format!("unpacking the shipped recipes: {e}")))?;
+        .map_err(|e| workspace.unpack_failure(e))?;
     let recipe = Recipe::read(&path).map_err(ApiError::request)?;
     let options = CollectOptions {
         db: request
@@ -165,7 +165,7 @@ fn expert(workspace: &Workspace, name: &str) -> Result<Arc<dyn Expert>, ApiError
 /// Bad or foreign files are the request's fault, SQLite failing while writing the work's.
 fn failure(e: StoreError) -> ApiError {
     match e {
-        StoreError::Bad { .. } => ApiError::request(e),
+        StoreError::Bad { .. } | StoreError::Disk(_) => ApiError::request(e),
         StoreError::Sqlite { .. } => ApiError::work(e),
         StoreError::Interrupted { path } => ApiError::Interrupted {
             what: Stopped::Collection { db: path },

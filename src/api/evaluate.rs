@@ -3,9 +3,10 @@
 
 use super::{ApiError, Workspace, steerer};
 use crate::acting::{Acting, Llm, PAPER, Preset, RunOptions};
+use crate::disk::DiskError;
 use crate::eval::report::{self, DynamicRow, Row};
 use crate::eval::suite::{self, SuiteSpec};
-use crate::runs::{Episode, NewRun, RunInfo, RunStatus, RunStore, Tally};
+use crate::runs::{Episode, NewRun, RunInfo, RunStatus, RunStore, RunsError, Tally};
 use crate::train::Backend;
 use crate::zoo::{Entry, Registry, checkpoint};
 use serde::Serialize;
@@ -25,10 +26,9 @@ pub fn model(workspace: &Workspace, name: &str) -> Result<ModelRef, ApiError> {
     if Path::new(name).join(checkpoint::CARD_FILE).is_file() {
         return Ok(ModelRef::Checkpoint(PathBuf::from(name)));
     }
-    let zoo = workspace.zoo_dir().map_err(|e| {
-        let folder = workspace.data.display();
-        ApiError::work(format!("unpacking the shipped zoo into {folder}: {e}"))
-    })?;
+    let zoo = workspace
+        .zoo_dir()
+        .map_err(|e| workspace.unpack_failure(e))?;
     let registry = Registry::open(&zoo, &workspace.data).map_err(ApiError::request)?;
     let entry = registry.get(name).map_err(ApiError::request)?;
     Ok(ModelRef::Zoo(entry.clone()))
@@ -164,17 +164,24 @@ pub fn evaluate(
     progress.begin(run, todo.len());
     let started = Instant::now();
     let store_lock = Mutex::new(&mut store);
+    // A full disk or read-only folder, kept typed across the rollout's string errors.
+    let disk: Mutex<Option<DiskError>> = Mutex::new(None);
     let on_wave = |episodes: &[Episode]| -> Result<(), String> {
         let mut s = store_lock
             .lock()
             .map_err(|_| "run store lock".to_string())?;
-        s.put(run, &suite.instances, episodes)
-            .map_err(|e| e.to_string())?;
+        s.put(run, &suite.instances, episodes).map_err(|e| {
+            let text = e.to_string();
+            if let (RunsError::Disk(d), Ok(mut slot)) = (e, disk.lock()) {
+                *slot = Some(d);
+            }
+            text
+        })?;
         crate::fault::point("eval:wave");
         progress.advance(episodes.len());
         Ok(())
     };
-    crate::eval::evaluate(
+    let played = crate::eval::evaluate(
         &suite.instances,
         &todo,
         &model,
@@ -185,12 +192,19 @@ pub fn evaluate(
         request.wave,
         steer.as_deref(),
         &on_wave,
-    )
-    .map_err(|e| {
-        ApiError::work(format!(
-            "run {run}: {e} (resume with `dtzoo eval --resume {run}`)"
-        ))
-    })?;
+    );
+    if let Err(e) = played {
+        let resume = format!("(or `dtzoo eval --resume {run}`)");
+        return Err(match disk.lock().ok().and_then(|mut d| d.take()) {
+            Some(d) => {
+                // Marked stopped if the disk still takes that much, so that the same
+                // command goes on with it.
+                let _ = store.stop(run, started.elapsed().as_secs_f64());
+                ApiError::request(format!("run {run}: {d} {resume}"))
+            }
+            None => ApiError::work(format!("run {run}: {e} {resume}")),
+        });
+    }
     if crate::interrupt::requested() {
         store
             .stop(run, started.elapsed().as_secs_f64())

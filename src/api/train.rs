@@ -73,7 +73,9 @@ pub struct Trained {
 
 /// Trains `request` and registers the model in the workspace's zoo.
 pub fn train(workspace: &Workspace, request: &TrainRequest) -> Result<Trained, ApiError> {
-    let zoo = workspace.zoo_dir().map_err(ApiError::work)?;
+    let zoo = workspace
+        .zoo_dir()
+        .map_err(|e| workspace.unpack_failure(e))?;
     let variant = variant(request, &zoo)?;
     let mut registry = Registry::open(&zoo, &workspace.data).map_err(ApiError::request)?;
     let (name, note) = model_name(request, &variant, &registry)?;

@@ -118,7 +118,7 @@ pub struct MergeArgs {
 /// while writing exit 1.
 fn store_failure(e: StoreError) -> Failure {
     match e {
-        StoreError::Bad { .. } => Failure::Input(e.into()),
+        StoreError::Bad { .. } | StoreError::Disk(_) => Failure::Input(e.into()),
         StoreError::Sqlite { .. } => Failure::Work(e.into()),
         // The same command, less a --force that would start the store again, resumes.
         StoreError::Interrupted { .. } => Failure::Interrupted {

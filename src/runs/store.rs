@@ -108,6 +108,23 @@ pub enum RunsError {
     NoRun(i64),
     #[error("run {run} has no episode {episode}")]
     NoEpisode { run: i64, episode: usize },
+    /// No room or no permission to write; the failed transaction left nothing behind.
+    #[error(transparent)]
+    Disk(#[from] crate::disk::DiskError),
+}
+
+impl RunsError {
+    /// An SQLite failure on the run store `path`: a full disk or a read-only folder told
+    /// apart from the rest.
+    pub fn sqlite(path: &Path, source: rusqlite::Error) -> RunsError {
+        match crate::disk::DiskError::sqlite(path, &source) {
+            Some(disk) => RunsError::Disk(disk),
+            None => RunsError::Sqlite {
+                path: path.to_path_buf(),
+                source,
+            },
+        }
+    }
 }
 
 /// What a run was: the model, the suite, how the agents acted.
@@ -188,10 +205,7 @@ impl RunStore {
                 problem: e.to_string(),
             })?;
         }
-        let at = |source| RunsError::Sqlite {
-            path: path.to_path_buf(),
-            source,
-        };
+        let at = |source| RunsError::sqlite(path, source);
         let mut conn = Connection::open(path).map_err(at)?;
         // Several `eval` processes may share the store: each waits for the other's
         // transaction instead of failing on a lock.
@@ -248,10 +262,7 @@ impl RunStore {
     }
 
     pub(super) fn at<T>(&self, r: rusqlite::Result<T>) -> Result<T, RunsError> {
-        r.map_err(|source| RunsError::Sqlite {
-            path: self.path.clone(),
-            source,
-        })
+        r.map_err(|source| RunsError::sqlite(&self.path, source))
     }
 
     /// A new run, `running` until [`RunStore::finish`].
@@ -275,10 +286,7 @@ impl RunStore {
         work: impl FnOnce(&rusqlite::Transaction<'_>) -> rusqlite::Result<T>,
     ) -> Result<T, RunsError> {
         let path = self.path.clone();
-        let at = |source| RunsError::Sqlite {
-            path: path.clone(),
-            source,
-        };
+        let at = |source| RunsError::sqlite(&path, source);
         let tx = self
             .conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)

@@ -87,7 +87,12 @@ fn prepare(
         schema::open(path, false)?
     } else {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| StoreError::bad(dir, e.to_string()))?;
+            std::fs::create_dir_all(dir).map_err(|e| {
+                match crate::disk::DiskError::io(&dir.join("."), &e) {
+                    Some(disk) => StoreError::Disk(disk),
+                    None => StoreError::bad(dir, e.to_string()),
+                }
+            })?;
         }
         schema::create(path, &new_meta(recipe, opts, skipped))?
     };

@@ -101,6 +101,9 @@ pub enum StoreError {
     /// Stopped by Ctrl-C; every transaction that began has ended.
     #[error("{}: interrupted", path.display())]
     Interrupted { path: PathBuf },
+    /// No room or no permission to write; the failed transaction left nothing behind.
+    #[error(transparent)]
+    Disk(#[from] crate::disk::DiskError),
 }
 
 impl StoreError {
@@ -119,10 +122,15 @@ pub trait Context<T> {
 
 impl<T> Context<T> for rusqlite::Result<T> {
     fn at(self, path: &Path) -> Result<T, StoreError> {
-        self.map_err(|source| StoreError::Sqlite {
-            path: path.to_path_buf(),
-            source,
-        })
+        self.map_err(
+            |source| match crate::disk::DiskError::sqlite(path, &source) {
+                Some(disk) => StoreError::Disk(disk),
+                None => StoreError::Sqlite {
+                    path: path.to_path_buf(),
+                    source,
+                },
+            },
+        )
     }
 }
 

@@ -74,3 +74,34 @@ pub fn resume(args: &[String], extra: &[&str]) -> Output {
     );
     out
 }
+
+/// `dtzoo` with `args`, to be spawned with no file larger than `bytes` (as `ulimit -f`
+/// makes it) and SIGXFSZ ignored: a write past the limit fails as on a full disk.
+pub fn with_file_size_limit(args: &[&str], bytes: u64) -> std::process::Command {
+    let mut c = std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"));
+    c.args(args);
+    // SAFETY: only async-signal-safe calls between fork and exec.
+    unsafe {
+        c.pre_exec(move || {
+            libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+            let limit = libc::rlimit {
+                rlim_cur: bytes as libc::rlim_t,
+                rlim_max: bytes as libc::rlim_t,
+            };
+            if libc::setrlimit(libc::RLIMIT_FSIZE, &limit) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    c
+}
+
+/// Runs `dtzoo args` under a file-size limit of `bytes`, checks that it exits 2 as for
+/// a full disk, and returns what it printed on stderr.
+pub fn fails_for_want_of_room(args: &[&str], bytes: u64) -> String {
+    let out = with_file_size_limit(args, bytes).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    stderr
+}

@@ -142,6 +142,8 @@ pub const DEFAULT_MAX_STEPS: u32 = 256;
 pub const DEFAULT_CONTEXT: usize = 50;
 pub const DEFAULT_TIME_LIMIT: f64 = 1.0;
 pub const DEFAULT_AGENT_SHARE: f64 = 1.0 / 3.0;
+/// The most instances a generated recipe may make (its plan is held in memory).
+pub const MAX_INSTANCES: usize = 10_000_000;
 
 impl Recipe {
     pub fn read(path: &Path) -> Result<Recipe, RecipeError> {
@@ -196,6 +198,23 @@ impl Recipe {
             (None, Kind::Random | Kind::Maze) => return Err(bad(path, "give `maps_per_combo`")),
             (None, _) => usize::MAX,
         };
+        // The plan holds every instance in memory: a recipe past what one store holds
+        // is refused here rather than by the allocator.
+        if generated {
+            let count = [shapes.len(), densities.len(), agents.len(), maps_per_combo]
+                .iter()
+                .try_fold(1usize, |n, &k| n.checked_mul(k))
+                .filter(|&n| n <= MAX_INSTANCES);
+            if count.is_none() {
+                return Err(bad(
+                    path,
+                    format!(
+                        "sizes x densities x agents x maps_per_combo makes more than {MAX_INSTANCES} \
+                         instances, what one store holds: split it into several recipes"
+                    ),
+                ));
+            }
+        }
         let obs_size = f.obs_size.unwrap_or(crate::env::DEFAULT_SIZE);
         if obs_size == 0 || obs_size > crate::env::MAX_SIZE {
             return Err(bad(
@@ -597,6 +616,12 @@ mod tests {
                 .contains("maps_per_combo")
         );
         assert!(e("time_limit = -1\n").contains("time_limit"));
+        let huge = TINY.replace("maps_per_combo = 3", "maps_per_combo = 4000000000");
+        assert!(
+            parse(&huge)
+                .unwrap_err()
+                .contains("split it into several recipes")
+        );
         assert!(e("context = 0\n").contains("context"));
         assert!(
             parse(&TINY.replace("kind = \"random\"", "kind = \"spiral\""))

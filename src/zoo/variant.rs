@@ -183,13 +183,21 @@ impl Variant {
     }
 
     pub fn read(path: &Path) -> Result<Variant, VariantError> {
+        let text = std::fs::read_to_string(path).map_err(|e| VariantError {
+            path: path.to_path_buf(),
+            problem: e.to_string(),
+        })?;
+        Variant::parse(&text, path)
+    }
+
+    /// Parses and checks a variant's text; `path` names it in errors.
+    pub fn parse(text: &str, path: &Path) -> Result<Variant, VariantError> {
         let bad = |problem: String| VariantError {
             path: path.to_path_buf(),
             problem,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
         let v: Variant =
-            toml::from_str(&text).map_err(|e| bad(crate::toml_error::describe(&text, &e)))?;
+            toml::from_str(text).map_err(|e| bad(crate::toml_error::describe(text, &e)))?;
         v.check().map_err(bad)?;
         Ok(v)
     }

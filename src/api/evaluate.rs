@@ -127,40 +127,15 @@ pub fn evaluate(
     let mine: Vec<usize> = (0..suite.instances.len())
         .filter(|&i| options.shard.is_none_or(|s| s.takes(i)))
         .collect();
-    // A run of the same model, suite and options that Ctrl-C stopped goes on: the same
-    // command again resumes, as for `collect` and `train`.
-    let start = match start {
-        Start::Fresh => store
-            .newest(
-                &request.model,
-                &suite.name,
-                &options.to_json(),
-                RunStatus::Stopped,
-            )
-            .map_err(ApiError::request)?
-            .map_or(Start::Fresh, Start::Resume),
-        resume => resume,
-    };
-    let (run, todo) = match start {
-        Start::Resume(id) => {
-            store.restart(id).map_err(ApiError::request)?;
-            let done = store.done_episodes(id).map_err(ApiError::request)?;
-            let todo = mine.into_iter().filter(|i| done.binary_search(i).is_err());
-            (id, todo.collect())
-        }
-        Start::Fresh => {
-            let new = NewRun {
-                model: &request.model,
-                checkpoint: &dir.display().to_string(),
-                variant: &card.variant.name,
-                suite: &suite.name,
-                pogema: suite.pogema.as_deref(),
-                options: &options.to_json(),
-                episodes: mine.len(),
-            };
-            (store.create(&new).map_err(ApiError::request)?, mine)
-        }
-    };
+    let (run, todo) = open_run(
+        &store,
+        request,
+        &suite,
+        &dir,
+        &card.variant.name,
+        mine,
+        start,
+    )?;
     progress.begin(run, todo.len());
     let started = Instant::now();
     let store_lock = Mutex::new(&mut store);
@@ -217,6 +192,48 @@ pub fn evaluate(
         .finish(run, started.elapsed().as_secs_f64())
         .map_err(ApiError::work)?;
     Ok(run)
+}
+
+/// The run to play into and the episodes it lacks: the one `start` names, else a run of
+/// the same model, suite and options that Ctrl-C stopped (the same command again goes
+/// on with it, as for `collect` and `train`), else a new one.
+fn open_run(
+    store: &RunStore,
+    request: &EvalRequest,
+    suite: &suite::Suite,
+    dir: &Path,
+    variant: &str,
+    mine: Vec<usize>,
+    start: Start,
+) -> Result<(i64, Vec<usize>), ApiError> {
+    let options = request.options.to_json();
+    let start = match start {
+        Start::Fresh => store
+            .newest(&request.model, &suite.name, &options, RunStatus::Stopped)
+            .map_err(ApiError::request)?
+            .map_or(Start::Fresh, Start::Resume),
+        resume => resume,
+    };
+    match start {
+        Start::Resume(id) => {
+            store.restart(id).map_err(ApiError::request)?;
+            let done = store.done_episodes(id).map_err(ApiError::request)?;
+            let todo = mine.into_iter().filter(|i| done.binary_search(i).is_err());
+            Ok((id, todo.collect()))
+        }
+        Start::Fresh => {
+            let new = NewRun {
+                model: &request.model,
+                checkpoint: &dir.display().to_string(),
+                variant,
+                suite: &suite.name,
+                pogema: suite.pogema.as_deref(),
+                options: &options,
+                episodes: mine.len(),
+            };
+            Ok((store.create(&new).map_err(ApiError::request)?, mine))
+        }
+    }
 }
 
 /// A stored run's figures: over all its episodes, by agent count, the goal changes'

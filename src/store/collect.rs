@@ -88,7 +88,7 @@ fn prepare(
     } else {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| {
-                match crate::disk::DiskError::io(&dir.join("."), &e) {
+                match crate::disk::DiskError::io(dir, &e) {
                     Some(disk) => StoreError::Disk(disk),
                     None => StoreError::bad(dir, e.to_string()),
                 }

@@ -37,6 +37,22 @@ pub enum RecipeError {
     Bad { path: PathBuf, problem: String },
 }
 
+/// The plan holds every instance in memory: a recipe past what one store holds (the
+/// product of `factors`) is refused here rather than by the allocator.
+fn check_count(path: &Path, factors: &[usize]) -> Result<(), RecipeError> {
+    let count = factors.iter().try_fold(1usize, |n, &k| n.checked_mul(k));
+    match count {
+        Some(n) if n <= MAX_INSTANCES => Ok(()),
+        _ => Err(bad(
+            path,
+            format!(
+                "sizes x densities x agents x maps_per_combo makes more than {MAX_INSTANCES} \
+                 instances, what one store holds: split it into several recipes"
+            ),
+        )),
+    }
+}
+
 fn bad(path: &Path, problem: impl Into<String>) -> RecipeError {
     RecipeError::Bad {
         path: path.to_path_buf(),
@@ -198,22 +214,11 @@ impl Recipe {
             (None, Kind::Random | Kind::Maze) => return Err(bad(path, "give `maps_per_combo`")),
             (None, _) => usize::MAX,
         };
-        // The plan holds every instance in memory: a recipe past what one store holds
-        // is refused here rather than by the allocator.
         if generated {
-            let count = [shapes.len(), densities.len(), agents.len(), maps_per_combo]
-                .iter()
-                .try_fold(1usize, |n, &k| n.checked_mul(k))
-                .filter(|&n| n <= MAX_INSTANCES);
-            if count.is_none() {
-                return Err(bad(
-                    path,
-                    format!(
-                        "sizes x densities x agents x maps_per_combo makes more than {MAX_INSTANCES} \
-                         instances, what one store holds: split it into several recipes"
-                    ),
-                ));
-            }
+            check_count(
+                path,
+                &[shapes.len(), densities.len(), agents.len(), maps_per_combo],
+            )?;
         }
         let obs_size = f.obs_size.unwrap_or(crate::env::DEFAULT_SIZE);
         if obs_size == 0 || obs_size > crate::env::MAX_SIZE {

@@ -14,15 +14,17 @@ use serde::{Deserialize, Serialize};
 /// Number of heuristic planes (one per move).
 pub const HEURISTIC_PLANES: usize = 4;
 
-/// What an observation holds: the paper's four planes, or those and the four
-/// heuristic ones. A variant chooses; the store keeps the paper's planes and the
-/// heuristic ones are derived when read.
+/// What an observation holds: the paper's four planes; those and the four heuristic
+/// ones; or those eight and the intent planes (the cost-to-go's values and what the
+/// agents in view intend, [`super::write_intent`]). A variant chooses; the store keeps
+/// the paper's planes and the others are derived when read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObsKind {
     #[default]
     Paper,
     Heuristic,
+    Intent,
 }
 
 impl ObsKind {
@@ -31,12 +33,23 @@ impl ObsKind {
         match self {
             ObsKind::Paper => super::PLANES,
             ObsKind::Heuristic => super::PLANES + HEURISTIC_PLANES,
+            ObsKind::Intent => super::PLANES + HEURISTIC_PLANES + super::INTENT_PLANES,
         }
+    }
+
+    /// Whether the heuristic planes are part of it.
+    pub fn has_heuristic(self) -> bool {
+        self != ObsKind::Paper
+    }
+
+    /// Whether the intent planes are part of it (after the heuristic ones).
+    pub fn has_intent(self) -> bool {
+        self == ObsKind::Intent
     }
 
     /// The kind with `planes` planes per step.
     pub fn of_planes(planes: usize) -> Option<ObsKind> {
-        [ObsKind::Paper, ObsKind::Heuristic]
+        [ObsKind::Paper, ObsKind::Heuristic, ObsKind::Intent]
             .into_iter()
             .find(|k| k.planes() == planes)
     }
@@ -45,6 +58,7 @@ impl ObsKind {
         match self {
             ObsKind::Paper => "paper",
             ObsKind::Heuristic => "heuristic",
+            ObsKind::Intent => "intent",
         }
     }
 }

@@ -24,6 +24,7 @@
 pub mod bench;
 mod events;
 mod heuristic;
+mod intent;
 mod metrics;
 mod observation;
 pub mod pogema;
@@ -34,6 +35,7 @@ mod world;
 
 pub use events::{Cancel, StepEvent};
 pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, write_window};
+pub use intent::{COST_CLIP, INTENT_PLANES, InWorld, IntentSource, write_intent};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES, Plane,

@@ -6,19 +6,21 @@
 
 use crate::acting::{Clock, Window};
 use crate::env::{
-    HEURISTIC_PLANES, ObsKind, Observations, PLANES, RewardScheme, StepEvent, rows_f32,
+    HEURISTIC_PLANES, INTENT_PLANES, ObsKind, Observations, PLANES, RewardScheme, StepEvent,
+    rows_f32,
 };
 use crate::model::{ACTIONS, DecisionTransformer, Input, KvCache};
 use burn::tensor::{Device, Int, Tensor, TensorData};
 use dtzoo_mapf::Action;
 
 /// What one episode's agents see at a step: the paper's planes, and for a model that
-/// reads them the heuristic planes (4 × F rows per agent, agent after agent; empty
-/// otherwise).
+/// reads them the heuristic planes (4 × F rows per agent, agent after agent) and the
+/// intent planes (11 × F × F floats per agent); empty otherwise.
 #[derive(Debug, Clone, Copy)]
 pub struct Seen<'a> {
     pub planes: &'a Observations,
     pub heuristic: &'a [u64],
+    pub intent: &'a [f32],
 }
 
 impl<'a> From<&'a Observations> for Seen<'a> {
@@ -26,6 +28,7 @@ impl<'a> From<&'a Observations> for Seen<'a> {
         Seen {
             planes,
             heuristic: &[],
+            intent: &[],
         }
     }
 }
@@ -204,15 +207,30 @@ impl Policy for DtPolicy {
         for o in observations {
             let f = o.planes.size();
             let (paper, h) = (PLANES * f * f, HEURISTIC_PLANES * f);
-            if self.observation == ObsKind::Heuristic {
+            let (heuristic, intent) = (
+                self.observation.has_heuristic(),
+                self.observation.has_intent(),
+            );
+            let (derived, e) = (paper + HEURISTIC_PLANES * f * f, INTENT_PLANES * f * f);
+            if heuristic {
                 assert_eq!(o.heuristic.len(), o.planes.agents() * h, "heuristic planes");
+            }
+            if intent {
+                assert_eq!(o.intent.len(), o.planes.agents() * e, "intent planes");
             }
             for i in 0..o.planes.agents() {
                 let at = lane * k + slot;
                 let out = &mut self.obs[at * n..(at + 1) * n];
                 o.planes.agent(i).write_f32(&mut out[..paper]);
-                if self.observation == ObsKind::Heuristic {
-                    rows_f32(&o.heuristic[i * h..(i + 1) * h], f, &mut out[paper..]);
+                if heuristic {
+                    rows_f32(
+                        &o.heuristic[i * h..(i + 1) * h],
+                        f,
+                        &mut out[paper..derived],
+                    );
+                }
+                if intent {
+                    out[derived..].copy_from_slice(&o.intent[i * e..(i + 1) * e]);
                 }
                 self.rtg[at] = self.returns[lane];
                 self.actions[at] = 0;

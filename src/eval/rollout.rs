@@ -7,8 +7,8 @@ use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped,
 use crate::acting::pick::Pick;
 use crate::acting::{Acting, Proposer};
 use crate::env::{
-    Descent, HEURISTIC_PLANES, ObsKind, Observations, Observer, OnTarget, RewardScheme, StepEvent,
-    World,
+    Descent, HEURISTIC_PLANES, INTENT_PLANES, InWorld, ObsKind, Observations, Observer, OnTarget,
+    RewardScheme, StepEvent, World, write_intent,
 };
 use crate::llm::{Query, Steer};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
@@ -28,6 +28,10 @@ struct Play<'a> {
     obs: Observations,
     /// The heuristic planes (4 × F rows per agent) when the model reads them.
     heuristic: Vec<u64>,
+    /// The intent planes (11 × F × F floats per agent) when the model reads them.
+    intent: Vec<f32>,
+    /// Where each agent stood before the last step (its start before the first).
+    previous: Vec<Pos>,
     /// Per goal: which moves lead to it (heuristic planes).
     descents: HashMap<Pos, Descent>,
     events: Vec<StepEvent>,
@@ -74,10 +78,15 @@ impl<'a> Play<'a> {
             world: World::new(instance, OnTarget::Nothing),
             observer: Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?,
             obs: Observations::new(n, obs_size),
-            heuristic: match observation {
-                ObsKind::Paper => Vec::new(),
-                ObsKind::Heuristic => vec![0; n * HEURISTIC_PLANES * obs_size],
+            heuristic: match observation.has_heuristic() {
+                true => vec![0; n * HEURISTIC_PLANES * obs_size],
+                false => Vec::new(),
             },
+            intent: match observation.has_intent() {
+                true => vec![0.0; n * INTENT_PLANES * obs_size * obs_size],
+                false => Vec::new(),
+            },
+            previous: instance.starts().to_vec(),
             descents: HashMap::new(),
             events: vec![StepEvent::default(); n],
             joint: vec![Action::Wait; n],
@@ -112,6 +121,9 @@ impl<'a> Play<'a> {
         self.observer.observe_all(&self.world, &mut self.obs);
         if !self.heuristic.is_empty() {
             self.write_heuristic(obs_size);
+        }
+        if !self.intent.is_empty() {
+            self.write_intent(obs_size);
         }
         self.ways.fill(None);
         self.returns.fill(None);
@@ -201,6 +213,7 @@ impl<'a> Play<'a> {
 
     /// Plays the joint action; whether the episode is over.
     fn step(&mut self) -> Result<bool, String> {
+        self.previous.copy_from_slice(self.world.positions());
         let over = self
             .world
             .step(&self.joint, &mut self.events)
@@ -260,6 +273,27 @@ impl<'a> Play<'a> {
                 self.descents.insert(g, Descent::from_field(grid, field));
             }
             self.descents[&g].write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
+        }
+    }
+
+    /// Writes every agent's intent planes for the current positions and goals.
+    fn write_intent(&mut self, size: usize) {
+        let grid = self.instance.grid();
+        for &g in self.world.goals() {
+            self.fields.of(grid, g);
+        }
+        let (world, fields) = (&self.world, &self.fields);
+        let source = InWorld {
+            world,
+            previous: &self.previous,
+            distance: |agent: usize, p: Pos| {
+                let field = fields.made(world.goals()[agent]);
+                field.and_then(|f| f.get(p))
+            },
+        };
+        let per_agent = INTENT_PLANES * size * size;
+        for (i, out) in self.intent.chunks_exact_mut(per_agent).enumerate() {
+            write_intent(&source, i, size, out);
         }
     }
 
@@ -328,6 +362,7 @@ pub fn play_wave(
             .map(|p| Seen {
                 planes: &p.obs,
                 heuristic: &p.heuristic,
+                intent: &p.intent,
             })
             .collect();
         let logits = policy.logits(&views);

@@ -127,6 +127,7 @@ mod tests {
             let logits = policy.logits(&[Seen {
                 planes: &obs,
                 heuristic: &heuristic,
+                intent: &[],
             }]);
             let joint: Vec<Action> = (0..2)
                 .map(|a| {

@@ -30,8 +30,9 @@ pub struct ModelConfig {
     /// Observation window (F).
     #[serde(default = "default_obs_size")]
     pub obs_size: usize,
-    /// Planes per step: the paper's four, or those and the four shortest-path heuristic
-    /// planes (a variant names them `observation = "paper"` or `"heuristic"`).
+    /// Planes per step: the paper's four, those and the four shortest-path heuristic
+    /// planes, or those and eleven intent planes (a variant names them `observation =
+    /// "paper"`, `"heuristic"` or `"intent"`).
     #[serde(
         rename = "observation",
         default = "default_planes",
@@ -53,6 +54,8 @@ pub struct ModelConfig {
 pub const PAPER_PLANES: usize = 4;
 /// With the four heuristic planes.
 pub const HEURISTIC_PLANES: usize = 8;
+/// With those and the eleven intent planes (cost-to-go values, neighbours' intent).
+pub const INTENT_PLANES: usize = 19;
 
 fn is_paper(planes: &usize) -> bool {
     *planes == PAPER_PLANES
@@ -63,13 +66,14 @@ fn default_planes() -> usize {
 
 /// A variant's names for its plane counts.
 mod plane_names {
-    use super::{HEURISTIC_PLANES, PAPER_PLANES};
+    use super::{HEURISTIC_PLANES, INTENT_PLANES, PAPER_PLANES};
     use serde::{Deserialize, Deserializer, Serializer, de::Error};
 
     pub fn serialize<S: Serializer>(planes: &usize, s: S) -> Result<S::Ok, S::Error> {
         match *planes {
             PAPER_PLANES => s.serialize_str("paper"),
             HEURISTIC_PLANES => s.serialize_str("heuristic"),
+            INTENT_PLANES => s.serialize_str("intent"),
             n => s.serialize_u64(n as u64),
         }
     }
@@ -78,8 +82,9 @@ mod plane_names {
         match String::deserialize(d)?.as_str() {
             "paper" => Ok(PAPER_PLANES),
             "heuristic" => Ok(HEURISTIC_PLANES),
+            "intent" => Ok(INTENT_PLANES),
             other => Err(D::Error::custom(format!(
-                "unknown observation `{other}` (paper, heuristic)"
+                "unknown observation `{other}` (paper, heuristic, intent)"
             ))),
         }
     }

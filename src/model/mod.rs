@@ -9,7 +9,7 @@ mod kernels;
 mod norm;
 mod softmax;
 
-pub use config::{Encoder, HEURISTIC_PLANES, ModelConfig, PAPER_PLANES};
+pub use config::{Encoder, HEURISTIC_PLANES, INTENT_PLANES, ModelConfig, PAPER_PLANES};
 pub use dt::{ACTIONS, Attention, Block, DecisionTransformer, Input, Kv, KvCache, ObsEncoder};
 pub use fused_attention::causal_self_attention;
 pub use gelu::gelu;

@@ -5,12 +5,13 @@
 
 use super::schema::{self, Context, StoreError};
 use crate::env::{
-    Descent, HEURISTIC_PLANES, ObsKind, Observation, OffGoalReturn, OnGoalReturn, PLANES,
-    RewardScheme, StepEvent, returns_to_go, rows_f32, unpack_f32,
+    Descent, HEURISTIC_PLANES, INTENT_PLANES, IntentSource, ObsKind, Observation, OffGoalReturn,
+    OnGoalReturn, PLANES, RewardScheme, StepEvent, returns_to_go, rows_f32, unpack_f32,
+    write_intent,
 };
 use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::hash::FastHasher;
-use dtzoo_mapf::{Action, Instance, Pos, format::json};
+use dtzoo_mapf::{Action, Grid, Instance, Pos, format::json};
 use rusqlite::{Connection, params};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
@@ -78,7 +79,7 @@ impl Default for ReadOptions {
 /// K steps of one agent's trajectory, as the Decision Transformer reads them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Chunk {
-    /// `[K, P, F, F]`, 0/1 (P = 4, or 8 with the heuristic planes).
+    /// `[K, P, F, F]` (P = 4, 8 with the heuristic planes, 19 with the intent ones).
     pub observations: Vec<f32>,
     /// `[K]`, 0..4 (0 where padded).
     pub actions: Vec<i64>,
@@ -231,46 +232,20 @@ impl TrajectoryStore {
         }
         let e = &self.entries[self.entries.partition_point(|e| e.first_chunk <= i) - 1];
         let start = ((i - e.first_chunk) as usize) * self.context;
-        let slot = self.next.fetch_add(1, Ordering::Relaxed) % self.connections.len();
-        let conn = self.connections[slot]
-            .lock()
-            .unwrap_or_else(|p| p.into_inner());
-        // One row read; the heuristic planes and replanned returns also need the agent
-        // and its instance.
-        let heuristic = self.observation == ObsKind::Heuristic;
-        let query = if heuristic || self.off_goal != OffGoalReturn::Earned {
-            "SELECT t.actions, t.events, t.observations, t.agent, i.instance
-             FROM trajectories t JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1"
-        } else {
-            "SELECT actions, events, observations, NULL, NULL FROM trajectories WHERE id = ?1"
-        };
-        type Row = (Vec<u8>, Vec<u8>, Vec<u8>, Option<u32>, Option<String>);
-        let (actions, events, observations, agent, text): Row = conn
-            .query_row(query, params![e.id], |r| {
-                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
-            })
-            .at(&self.path)?;
-        drop(conn);
+        let Read {
+            actions,
+            events,
+            observations,
+            walk,
+            crew,
+        } = self.read(e)?;
         let len = e.length as usize;
         let bytes = Observation::packed_len(self.obs_size);
-        if actions.len() != len || events.len() != len || observations.len() != len * bytes {
-            return Err(StoreError::bad(
-                &self.path,
-                format!("trajectory {} has blobs of the wrong size", e.id),
-            ));
-        }
-        let events: Vec<StepEvent> = events.into_iter().map(StepEvent::from_bits).collect();
         let mut rewards = vec![0.0; len];
         self.scheme.rewards(&events, e.success, &mut rewards);
         let mut rtg = vec![0.0; len];
         returns_to_go(&rewards, &mut rtg);
         self.on_goal.apply(&events, &mut rtg);
-        let walk = match (agent, text) {
-            (Some(agent), Some(text)) => {
-                Some(self.walk(e.id, agent as usize, &text, (&actions, &events))?)
-            }
-            _ => None,
-        };
         if let Some(w) = walk
             .as_ref()
             .filter(|_| self.off_goal != OffGoalReturn::Earned)
@@ -286,10 +261,16 @@ impl TrajectoryStore {
             mask: vec![false; k],
         };
         let steps = start..len.min(start + k);
+        let f = self.obs_size;
+        let heuristic = self.observation.has_heuristic();
+        let intent = match (&walk, crew) {
+            (Some(w), Some(crew)) => Some(self.intent_planes(e.id, w, &crew, f, steps.clone())?),
+            _ => None,
+        };
         let heuristic = walk
             .filter(|_| heuristic)
-            .map(|w| w.heuristic_planes(self.obs_size, &events, steps.clone()));
-        let (f, paper) = (self.obs_size, PLANES * self.obs_size * self.obs_size);
+            .map(|w| w.heuristic_planes(f, &events, steps.clone()));
+        let (paper, derived) = (PLANES * f * f, (PLANES + HEURISTIC_PLANES) * f * f);
         for (j, t) in steps.enumerate() {
             let out = &mut chunk.observations[j * n..(j + 1) * n];
             unpack_f32(
@@ -299,7 +280,11 @@ impl TrajectoryStore {
             );
             if let Some(rows) = &heuristic {
                 let h = HEURISTIC_PLANES * f;
-                rows_f32(&rows[j * h..(j + 1) * h], f, &mut out[paper..]);
+                rows_f32(&rows[j * h..(j + 1) * h], f, &mut out[paper..derived]);
+            }
+            if let Some(planes) = &intent {
+                let e = INTENT_PLANES * f * f;
+                out[derived..].copy_from_slice(&planes[j * e..(j + 1) * e]);
             }
             chunk.actions[j] = i64::from(actions[t]);
             chunk.returns_to_go[j] = rtg[t];
@@ -307,6 +292,59 @@ impl TrajectoryStore {
             chunk.mask[j] = true;
         }
         Ok(chunk)
+    }
+
+    /// Trajectory `e`'s blobs, checked, and what its derived planes and replanned
+    /// returns need: the agent's walk and (for the intent planes) every agent's moves.
+    fn read(&self, e: &Entry) -> Result<Read, StoreError> {
+        let slot = self.next.fetch_add(1, Ordering::Relaxed) % self.connections.len();
+        let conn = self.connections[slot]
+            .lock()
+            .unwrap_or_else(|p| p.into_inner());
+        // One row read; the derived planes and replanned returns also need the agent and
+        // its instance, and the intent planes every agent's moves.
+        let (heuristic, intent) = (
+            self.observation.has_heuristic(),
+            self.observation.has_intent(),
+        );
+        let query = if heuristic || self.off_goal != OffGoalReturn::Earned {
+            "SELECT t.actions, t.events, t.observations, t.agent, i.instance
+             FROM trajectories t JOIN instances i ON t.instance_id = i.id WHERE t.id = ?1"
+        } else {
+            "SELECT actions, events, observations, NULL, NULL FROM trajectories WHERE id = ?1"
+        };
+        type Row = (Vec<u8>, Vec<u8>, Vec<u8>, Option<u32>, Option<String>);
+        let (actions, events, observations, agent, text): Row = conn
+            .query_row(query, params![e.id], |r| {
+                Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?))
+            })
+            .at(&self.path)?;
+        let crew = match intent {
+            true => Some(self.crew(&conn, e.id)?),
+            false => None,
+        };
+        drop(conn);
+        let (len, bytes) = (e.length as usize, Observation::packed_len(self.obs_size));
+        if actions.len() != len || events.len() != len || observations.len() != len * bytes {
+            return Err(StoreError::bad(
+                &self.path,
+                format!("trajectory {} has blobs of the wrong size", e.id),
+            ));
+        }
+        let events: Vec<StepEvent> = events.into_iter().map(StepEvent::from_bits).collect();
+        let walk = match (agent, text) {
+            (Some(agent), Some(text)) => {
+                Some(self.walk(e.id, agent as usize, &text, (&actions, &events))?)
+            }
+            _ => None,
+        };
+        Ok(Read {
+            actions,
+            events,
+            observations,
+            walk,
+            crew,
+        })
     }
 
     /// Where one agent stands at each step of its trajectory: from its start, actions
@@ -327,28 +365,180 @@ impl TrajectoryStore {
             return Err(bad(format!("agent {agent} is not in its instance")));
         };
         let field = DistanceField::new(instance.grid(), goal);
-        let mut cells = Vec::with_capacity(actions.len());
-        let mut pos = start;
-        for (t, (&a, e)) in actions.iter().zip(events).enumerate() {
-            cells.push(pos);
-            if e.moved() {
-                let action = Action::from_index(a).ok_or_else(|| bad(format!("action {a}")))?;
-                pos = instance
-                    .grid()
-                    .step(pos, action)
-                    .ok_or_else(|| bad(format!("a move off the free cells at step {t}")))?;
-            }
-        }
+        let cells = walk_cells(instance.grid(), start, actions, events).map_err(bad)?;
         Ok(Walk {
+            agent,
             instance,
             field,
             cells,
         })
     }
+
+    /// Every agent's actions and events in trajectory `id`'s instance, by agent.
+    fn crew(&self, conn: &Connection, id: i64) -> Result<Vec<Moves>, StoreError> {
+        let mut stmt = conn
+            .prepare_cached(
+                "SELECT agent, actions, events FROM trajectories WHERE instance_id =
+                 (SELECT instance_id FROM trajectories WHERE id = ?1) ORDER BY agent",
+            )
+            .at(&self.path)?;
+        let rows = stmt
+            .query_map(params![id], |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)))
+            .at(&self.path)?;
+        rows.map(|r| r.at(&self.path)).collect()
+    }
+
+    /// The intent planes of steps `steps` of `walk`'s agent (11 × F × F floats per
+    /// step, from `steps.start`), from every agent's moves in its instance.
+    fn intent_planes(
+        &self,
+        id: i64,
+        walk: &Walk,
+        crew: &[Moves],
+        f: usize,
+        steps: std::ops::Range<usize>,
+    ) -> Result<Vec<f32>, StoreError> {
+        let bad =
+            |problem: String| StoreError::bad(&self.path, format!("trajectory {id}: {problem}"));
+        let (grid, starts, goals) = (
+            walk.instance.grid(),
+            walk.instance.starts(),
+            walk.instance.goals(),
+        );
+        let mut cells = vec![Vec::new(); starts.len()];
+        for (agent, actions, events) in crew {
+            let agent = *agent as usize;
+            let start = *starts
+                .get(agent)
+                .ok_or_else(|| bad(format!("agent {agent} is not in its instance")))?;
+            let events: Vec<StepEvent> = events.iter().map(|&b| StepEvent::from_bits(b)).collect();
+            cells[agent] = walk_cells(grid, start, actions, &events).map_err(&bad)?;
+        }
+        // An agent without a trajectory of its own stays where it starts.
+        for (c, &s) in cells.iter_mut().zip(starts) {
+            if c.is_empty() {
+                c.push(s);
+            }
+        }
+        let fields: Vec<DistanceField> =
+            goals.iter().map(|&g| DistanceField::new(grid, g)).collect();
+        let e = INTENT_PLANES * f * f;
+        let mut out = vec![0.0; steps.len() * e];
+        let mut occupied = vec![u32::MAX; grid.cells()];
+        for (j, t) in steps.enumerate() {
+            let at = Replayed {
+                grid,
+                goals,
+                fields: &fields,
+                cells: &cells,
+                occupied: &mut occupied,
+                t,
+            };
+            let at = at.placed();
+            write_intent(&at, walk.agent, f, &mut out[j * e..(j + 1) * e]);
+        }
+        Ok(out)
+    }
 }
 
-/// One agent's trajectory on its grid: the cell it stands in at the start of each step.
+/// A trajectory's row as read (see [`TrajectoryStore::read`]).
+struct Read {
+    actions: Vec<u8>,
+    events: Vec<StepEvent>,
+    observations: Vec<u8>,
+    walk: Option<Walk>,
+    crew: Option<Vec<Moves>>,
+}
+
+/// One agent's actions and events blobs, by its index.
+type Moves = (u32, Vec<u8>, Vec<u8>);
+
+/// The cells an agent stands in at the start of each of its steps, and after its last:
+/// from its start, actions and moved flags.
+fn walk_cells(
+    grid: &Grid,
+    start: Pos,
+    actions: &[u8],
+    events: &[StepEvent],
+) -> Result<Vec<Pos>, String> {
+    if actions.len() != events.len() {
+        return Err("actions and events of different lengths".into());
+    }
+    let mut cells = Vec::with_capacity(actions.len() + 1);
+    let mut pos = start;
+    for (t, (&a, e)) in actions.iter().zip(events).enumerate() {
+        cells.push(pos);
+        if e.moved() {
+            let action = Action::from_index(a).ok_or_else(|| format!("action {a}"))?;
+            pos = grid
+                .step(pos, action)
+                .ok_or_else(|| format!("a move off the free cells at step {t}"))?;
+        }
+    }
+    cells.push(pos);
+    Ok(cells)
+}
+
+/// Step `t` of a stored episode, as the intent planes read it. Agents whose
+/// trajectories ended stay in their last cell.
+struct Replayed<'a> {
+    grid: &'a Grid,
+    goals: &'a [Pos],
+    fields: &'a [DistanceField],
+    cells: &'a [Vec<Pos>],
+    /// Per grid cell, the agent in it at step `t` (`u32::MAX`: none).
+    occupied: &'a mut Vec<u32>,
+    t: usize,
+}
+
+impl Replayed<'_> {
+    fn cell(&self, agent: usize, t: usize) -> Pos {
+        let c = &self.cells[agent];
+        c[t.min(c.len() - 1)]
+    }
+
+    /// Marks every agent's cell at step `t` (clearing the last step's marks).
+    fn placed(self) -> Self {
+        if self.t > 0 {
+            for agent in 0..self.cells.len() {
+                let p = self.cell(agent, self.t - 1);
+                self.occupied[self.grid.index(p)] = u32::MAX;
+            }
+        }
+        for agent in 0..self.cells.len() {
+            let p = self.cell(agent, self.t);
+            self.occupied[self.grid.index(p)] = agent as u32;
+        }
+        self
+    }
+}
+
+impl IntentSource for Replayed<'_> {
+    fn grid(&self) -> &Grid {
+        self.grid
+    }
+    fn position(&self, agent: usize) -> Pos {
+        self.cell(agent, self.t)
+    }
+    fn previous(&self, agent: usize) -> Pos {
+        self.cell(agent, self.t.saturating_sub(1))
+    }
+    fn goal(&self, agent: usize) -> Pos {
+        self.goals[agent]
+    }
+    fn occupant(&self, p: Pos) -> Option<usize> {
+        let i = self.occupied[self.grid.index(p)];
+        (i != u32::MAX).then_some(i as usize)
+    }
+    fn distance(&self, agent: usize, p: Pos) -> Option<u32> {
+        self.fields[agent].get(p)
+    }
+}
+
+/// One agent's trajectory on its grid: the cell it stands in at the start of each step
+/// (and after its last).
 struct Walk {
+    agent: usize,
     instance: Instance,
     field: DistanceField,
     cells: Vec<Pos>,
@@ -511,6 +701,81 @@ mod tests {
         }
         assert!(checked > 50, "{checked} steps checked");
         assert!(replanned_steps > 20, "{replanned_steps} steps off the goal");
+    }
+
+    /// The intent planes derived when reading are those a live world gives (the
+    /// rollout's source) while the stored plan plays: every agent's cells, goals and
+    /// last moves come back from the store's trajectories.
+    #[test]
+    fn intent_planes_are_those_of_the_live_world() {
+        use crate::env::{INTENT_PLANES, InWorld, write_intent};
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let read = ReadOptions {
+            context: Some(1000),
+            observation: ObsKind::Intent,
+            ..ReadOptions::default()
+        };
+        let stored = TrajectoryStore::open(&db, read).unwrap();
+        let f = stored.obs_size();
+        let (n, e) = (stored.obs_len(), INTENT_PLANES * f * f);
+        assert_eq!(n, (PLANES + HEURISTIC_PLANES + INTENT_PLANES) * f * f);
+        let conn = schema::open(&db, true).unwrap();
+        let (mut checked, mut neighbours) = (0, 0);
+        for (index, entry) in stored.entries.iter().enumerate() {
+            let (agent, text): (u32, String) = conn
+                .query_row(
+                    "SELECT t.agent, i.instance FROM trajectories t JOIN instances i
+                     ON t.instance_id = i.id WHERE t.id = ?1",
+                    [entry.id],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .unwrap();
+            let agent = agent as usize;
+            let instance = json::parse_instance(&text, "t").unwrap();
+            let crew = stored.crew(&conn, entry.id).unwrap();
+            let fields: Vec<DistanceField> = instance
+                .goals()
+                .iter()
+                .map(|&g| DistanceField::new(instance.grid(), g))
+                .collect();
+            let chunk = stored.get(index).unwrap();
+            let mut world = World::new(&instance, OnTarget::Nothing);
+            let mut events = vec![StepEvent::default(); instance.agents()];
+            let mut previous = instance.starts().to_vec();
+            let mut want = vec![0.0; e];
+            for t in 0..entry.length as usize {
+                let source = InWorld {
+                    world: &world,
+                    previous: &previous,
+                    distance: |a: usize, p: Pos| fields[a].get(p),
+                };
+                write_intent(&source, agent, f, &mut want);
+                assert_eq!(
+                    &chunk.observations[(t + 1) * n - e..(t + 1) * n],
+                    &want[..],
+                    "trajectory {} step {t}",
+                    entry.id
+                );
+                neighbours += usize::from(want[e / INTENT_PLANES..].iter().any(|&x| x != 0.0));
+                let joint: Vec<Action> = crew
+                    .iter()
+                    .map(|(_, actions, _)| {
+                        actions
+                            .get(t)
+                            .map_or(Action::Wait, |&a| Action::from_index(a).unwrap())
+                    })
+                    .collect();
+                previous.copy_from_slice(world.positions());
+                world.step(&joint, &mut events).unwrap();
+                checked += 1;
+            }
+        }
+        assert!(checked > 50, "{checked} steps checked");
+        assert!(
+            neighbours > 10,
+            "{neighbours} steps with another agent in view"
+        );
     }
 
     /// Chunks of K steps carry the same planes as the one chunk of a whole trajectory.

@@ -160,7 +160,7 @@ fn default_checkpoint_every() -> usize {
 }
 
 impl Variant {
-    /// What its agents observe: the paper's planes, or those and the heuristic ones.
+    /// What its agents observe: the paper's planes, or those and the derived ones.
     pub fn observation(&self) -> ObsKind {
         ObsKind::of_planes(self.model.planes).unwrap_or_default()
     }
@@ -269,9 +269,10 @@ mod tests {
     /// The model's plane counts are the simulator's kinds of observation.
     #[test]
     fn the_models_plane_counts_are_the_simulators_observations() {
-        use crate::model::{HEURISTIC_PLANES, PAPER_PLANES};
+        use crate::model::{HEURISTIC_PLANES, INTENT_PLANES, PAPER_PLANES};
         assert_eq!(ObsKind::Paper.planes(), PAPER_PLANES);
         assert_eq!(ObsKind::Heuristic.planes(), HEURISTIC_PLANES);
+        assert_eq!(ObsKind::Intent.planes(), INTENT_PLANES);
         assert_eq!(ObsKind::of_planes(7), None);
     }
 

@@ -44,6 +44,21 @@ impl Trouble {
         }
     }
 
+    /// The trouble named in an error that reached dtzoo as text only (a library that
+    /// formats the I/O error it met, as burn's recorder does): the operating system's
+    /// error number that Rust's I/O errors end with.
+    pub fn of_message(text: &str) -> Option<Trouble> {
+        const FULL: [&str; 3] = ["(os error 28)", "(os error 27)", "(os error 122)"];
+        const READ_ONLY: [&str; 2] = ["(os error 30)", "(os error 13)"];
+        if FULL.iter().any(|n| text.contains(n)) {
+            Some(Trouble::Full)
+        } else if READ_ONLY.iter().any(|n| text.contains(n)) {
+            Some(Trouble::ReadOnly)
+        } else {
+            None
+        }
+    }
+
     /// The trouble behind an SQLite error, if it is one of these.
     pub fn of_sqlite(e: &rusqlite::Error) -> Option<Trouble> {
         let rusqlite::Error::SqliteFailure(f, _) = e else {
@@ -136,6 +151,20 @@ mod tests {
             Some(Trouble::ReadOnly)
         );
         assert_eq!(sqlite(rusqlite::ffi::SQLITE_CONSTRAINT), None);
+        let message = |e: io::Error| Trouble::of_message(&format!("could not save: {e}"));
+        assert_eq!(
+            message(io::Error::from_raw_os_error(28)),
+            Some(Trouble::Full)
+        );
+        assert_eq!(
+            message(io::Error::from_raw_os_error(27)),
+            Some(Trouble::Full)
+        );
+        assert_eq!(
+            message(io::Error::from_raw_os_error(30)),
+            Some(Trouble::ReadOnly)
+        );
+        assert_eq!(message(io::Error::from_raw_os_error(2)), None);
         let e = DiskError::new(Path::new("data/stores/tiny.db"), Trouble::Full);
         let text = e.to_string();
         assert!(text.starts_with("data/stores: the disk is full"), "{text}");

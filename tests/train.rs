@@ -584,6 +584,60 @@ fn ctrl_c_checkpoints_prints_the_resume_command_and_exits_130() {
     );
 }
 
+/// A checkpoint that cannot be written for want of room stops the training with exit 2
+/// and words that name the run's folder; the same command once there is room trains to
+/// the model an undisturbed run makes (no checkpoint was whole, so it starts again).
+#[test]
+fn a_full_disk_stops_train_with_exit_2_and_the_same_command_goes_on() {
+    let data = tiny_data();
+    let variant = resumable_variant(data.path());
+    let v = variant.to_str().unwrap();
+    dtzoo(data.path())
+        .args(["train", "--variant", v, "--name", "whole", "--json"])
+        .assert()
+        .success();
+    let dir = data.path().to_str().unwrap();
+    let args = [
+        "--data-dir",
+        dir,
+        "train",
+        "--variant",
+        v,
+        "--name",
+        "full",
+        "--json",
+    ];
+    // Weights are larger than the limit; the log is not.
+    let stderr = common::fails_for_want_of_room(&args, 100_000);
+    let run = data.path().join("runs/train/full");
+    for phrase in [
+        run.display().to_string(),
+        "the disk is full".into(),
+        "run the same command again".into(),
+    ] {
+        assert!(stderr.contains(&phrase), "{phrase:?} in {stderr}");
+    }
+    // No checkpoint was whole, so no --resume: the same command starts it again.
+    assert!(
+        !stderr.contains("os error") && !stderr.contains("--resume"),
+        "{stderr}"
+    );
+    dtzoo(data.path())
+        .args(["train", "--variant", v, "--name", "full", "--json"])
+        .assert()
+        .success();
+    assert_eq!(
+        (
+            figures(data.path(), &variant, "full"),
+            losses(data.path(), "full")
+        ),
+        (
+            figures(data.path(), &variant, "whole"),
+            losses(data.path(), "whole")
+        )
+    );
+}
+
 #[test]
 fn bad_variants_stores_backends_and_checkpoints_exit_2() {
     let data = tiny_data();

@@ -194,6 +194,9 @@ fn failure(e: TrainError, name: &str) -> ApiError {
             },
         },
         TrainError::Io { .. } | TrainError::Store(StoreError::Sqlite { .. }) => ApiError::work(e),
+        // A full disk or a read-only folder is the machine's state: exit 2, as for
+        // every command, with what to do.
+        e @ TrainError::Disk { .. } => ApiError::request(e),
         e => ApiError::request(e),
     }
 }

@@ -3,6 +3,7 @@
 
 use super::backend::Backend;
 use super::snapshot::{CommitError, Snapshots};
+use crate::disk::{DiskError, Trouble};
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{
     self, Chunk, DtBatch, DtBatcher, ReadOptions, Split, StoreError, TrajectoryStore,
@@ -31,7 +32,12 @@ pub enum TrainError {
     #[error(transparent)]
     Store(#[from] StoreError),
     #[error(transparent)]
-    Checkpoint(#[from] CheckpointError),
+    Checkpoint(CheckpointError),
+    /// A write that failed for want of room or permission; the last checkpoint is whole,
+    /// and `resume` says whether there is one (then `--resume` goes on from it; else the
+    /// same command starts the run again).
+    #[error("{disk}{}", if *resume { " (add --resume: it goes on from the last checkpoint)" } else { "" })]
+    Disk { disk: DiskError, resume: bool },
     /// Bad input that is not a file's: an empty split, a run that exists.
     #[error("{0}")]
     Input(String),
@@ -43,9 +49,28 @@ pub enum TrainError {
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> TrainError {
-    TrainError::Io {
-        path: path.to_path_buf(),
-        problem: e.to_string(),
+    let problem = e.to_string();
+    match Trouble::of_message(&problem) {
+        Some(trouble) => TrainError::Disk {
+            disk: DiskError::new(path, trouble),
+            resume: false,
+        },
+        None => TrainError::Io {
+            path: path.to_path_buf(),
+            problem,
+        },
+    }
+}
+
+impl From<CheckpointError> for TrainError {
+    fn from(e: CheckpointError) -> TrainError {
+        match Trouble::of_message(&e.problem) {
+            Some(trouble) => TrainError::Disk {
+                disk: DiskError::new(&e.path, trouble),
+                resume: false,
+            },
+            None => TrainError::Checkpoint(e),
+        }
     }
 }
 
@@ -765,6 +790,18 @@ impl Session<'_> {
 /// Trains `opts.variant` on `opts.db`; returns the summary and leaves the final model
 /// in `RUN/final` (and the best by validation loss in `RUN/best`).
 pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
+    run(opts).map_err(|e| match e {
+        TrainError::Disk { disk, .. } => {
+            let ckpt_dir = opts.run_dir.join("checkpoint");
+            let snapshots = Snapshots::new(ckpt_dir.clone());
+            let resume = matches!(resumable(&snapshots, &ckpt_dir), Ok(Some(_)));
+            TrainError::Disk { disk, resume }
+        }
+        e => e,
+    })
+}
+
+fn run(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     let v = &opts.variant;
     let data = Data::open(opts)?;
     let plain = opts.backend.device().map_err(TrainError::Input)?;
@@ -870,6 +907,32 @@ fn summary(s: &Session<'_>, steps_run: usize, seconds: f64, checkpoint: PathBuf)
 mod tests {
     use super::*;
     use crate::env::{OffGoalReturn, OnGoalReturn};
+
+    /// A write that fails for want of room becomes a disk error (burn's recorder gives
+    /// its I/O error as text), and its words say `--resume` only where a checkpoint is.
+    #[test]
+    fn a_full_disk_is_told_apart_and_says_how_to_go_on() {
+        let path = Path::new("data/runs/train/m/checkpoint/step-1/model.bpk.tmp");
+        let full = io(
+            path,
+            format!("recorder: {}", std::io::Error::from_raw_os_error(28)),
+        );
+        let TrainError::Disk { disk, resume } = full else {
+            panic!("{full:?}");
+        };
+        assert_eq!(disk.trouble, Trouble::Full);
+        assert!(!resume);
+        let other = io(path, std::io::Error::from_raw_os_error(2));
+        assert!(matches!(other, TrainError::Io { .. }), "{other:?}");
+        let with = |resume| {
+            TrainError::Disk {
+                disk: disk.clone(),
+                resume,
+            }
+            .to_string()
+        };
+        assert!(with(true).contains("--resume") && !with(false).contains("--resume"));
+    }
 
     #[test]
     fn the_mixed_in_store_takes_the_mix_tables_returns_and_the_rest_from_the_variant() {

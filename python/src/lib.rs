@@ -1,12 +1,13 @@
-//! `dtzoo._dtzoo`: the library's simulator, POGEMA's map generator and placement, as
-//! Python sees them. Arrays in and out are numpy's; every rule lives in the library
+//! `dtzoo._dtzoo`: the library's simulator, POGEMA's map generator and placement, and
+//! the experts, as Python sees them. Arrays in and out are numpy's; every rule lives in the library
 //! (`dtzoo::env`, `dtzoo_mapf::generate`), this layer only converts and names errors.
 
 use dtzoo::env::{Observer, OnTarget, POGEMA_PLANES, StepEvent, World, pogema};
+use dtzoo::experts::{Registry, solve_checked};
 use dtzoo_mapf::generate::{pogema_placement, pogema_random_grid};
-use dtzoo_mapf::{Action, Grid, Instance, Pos};
-use numpy::ndarray::{Array1, Array2, Array4};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray4, PyReadonlyArray2};
+use dtzoo_mapf::{Action, Budget, Grid, Instance, Pos};
+use numpy::ndarray::{Array1, Array2, Array3, Array4};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -209,9 +210,60 @@ fn placement(
     Ok((cells(starts), cells(goals)))
 }
 
+/// A plan from `starts` to `goals` on `obstacles` by the expert `expert` (`NAME` or
+/// `NAME:key=value,...`, as `dtzoo expert solve --expert` takes it), checked by the
+/// validator: `[agents, T + 1, 2]` cells (each path held at its last cell to the
+/// longest), and the solver's figures.
+#[pyfunction]
+#[pyo3(signature = (obstacles, starts, goals, expert, time_limit, work_limit=None))]
+fn solve<'py>(
+    py: Python<'py>,
+    obstacles: PyReadonlyArray2<'_, u8>,
+    starts: Cells,
+    goals: Cells,
+    expert: &str,
+    time_limit: f64,
+    work_limit: Option<u64>,
+) -> PyResult<(Bound<'py, PyArray3<i64>>, Bound<'py, PyDict>)> {
+    let grid = grid_of(&obstacles)?;
+    let cells = |v: Cells| v.into_iter().map(|(r, c)| Pos::new(r, c)).collect();
+    let instance = Instance::new("python", grid, cells(starts), cells(goals), u32::MAX)
+        .map_err(|e| PyValueError::new_err(format!("starts / goals: {e}")))?;
+    if !(time_limit.is_finite() && time_limit > 0.0) {
+        return Err(PyValueError::new_err(format!(
+            "time_limit: {time_limit} is not a positive number of seconds"
+        )));
+    }
+    let budget = match work_limit {
+        Some(0) => return Err(PyValueError::new_err("work_limit: 0 (at least 1)")),
+        Some(work) => Budget::work(work, time_limit),
+        None => Budget::seconds(time_limit),
+    };
+    let expert = Registry::default()
+        .get(expert)
+        .map_err(|e| PyValueError::new_err(format!("expert: {e}")))?;
+    let solution = py
+        .detach(|| solve_checked(expert.as_ref(), &instance, &budget))
+        .map_err(|e| PyRuntimeError::new_err(format!("{}: {e}", expert.name())))?;
+    let (agents, steps) = (instance.agents(), solution.horizon() + 1);
+    let paths = Array3::from_shape_fn((agents, steps, 2), |(i, t, k)| {
+        let p = solution.at(i, t).unwrap_or(instance.starts()[i]);
+        i64::from(if k == 0 { p.row } else { p.col })
+    });
+    let info = PyDict::new(py);
+    info.set_item("expert", &solution.expert)?;
+    info.set_item("soc", solution.soc)?;
+    info.set_item("makespan", solution.makespan)?;
+    info.set_item("runtime_ms", solution.runtime_ms)?;
+    info.set_item("work", solution.work)?;
+    info.set_item("stopped_by_time", solution.stopped_by_time)?;
+    Ok((paths.into_pyarray(py), info))
+}
+
 #[pymodule]
 fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PogemaWorld>()?;
+    m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(random_grid, m)?)?;
     m.add_function(wrap_pyfunction!(placement, m)?)?;
     Ok(())

@@ -11,6 +11,9 @@ for the same configuration, from dtzoo's simulator::
     obs, rewards, terminated, truncated, infos = env.step([0] * 8)
 
 ``grid_config`` may be POGEMA's own ``GridConfig``, this module's, a dict or keywords.
+
+``dtzoo.solve(grid, starts, goals, expert="lacam")`` plans with one of dtzoo's experts
+(LaCAM, CBS, ODrM*) and returns the paths as a numpy array with the solver's figures.
 """
 from dataclasses import dataclass, fields
 import random
@@ -20,7 +23,7 @@ import numpy as np
 
 from . import _dtzoo
 
-__all__ = ["GridConfig", "PogemaEnv", "pogema_v0"]
+__all__ = ["GridConfig", "PogemaEnv", "pogema_v0", "solve"]
 
 
 @dataclass
@@ -68,18 +71,77 @@ def _obstacles(c):
     if c.map is None:
         height, width = c.height or c.size, c.width or c.size
         return _dtzoo.random_grid(height, width, float(c.density), c.seed)
-    if isinstance(c.map, str):
-        rows = [r for r in (line.strip() for line in c.map.split("\n")) if r]
+    return _grid(c.map, "map")
+
+
+def _grid(grid, name):
+    """POGEMA's map string ('.' free, '#' obstacle, one row a line), or a 2-D array or
+    list of lists (nonzero: obstacle), as a [height, width] uint8 array."""
+    if isinstance(grid, str):
+        rows = [r for r in (line.strip() for line in grid.split("\n")) if r]
         unknown = {ch for r in rows for ch in r} - set(".#")
         if unknown:
-            raise ValueError(f"map: cells {''.join(sorted(unknown))!r} (only '.' free and '#' obstacle)")
+            raise ValueError(f"{name}: cells {''.join(sorted(unknown))!r} (only '.' free and '#' obstacle)")
         grid = [[ch == "#" for ch in r] for r in rows]
-    else:
-        grid = c.map
     a = np.asarray(grid)
     if a.ndim != 2 or a.size == 0:
-        raise ValueError(f"map: a 2-D grid is needed, got shape {a.shape}")
+        raise ValueError(f"{name}: a 2-D grid is needed, got shape {a.shape}")
     return (a != 0).astype(np.uint8)
+
+
+def _cells(cells, name):
+    """(row, col) pairs from a list of pairs or an [n, 2] array."""
+    a = np.asarray(cells)
+    if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] == 0:
+        raise ValueError(f"{name}: (row, col) cells are needed, an [agents, 2] array; got shape {a.shape}")
+    if not np.issubdtype(a.dtype, np.integer) or a.min() < 0 or a.max() > 65535:
+        raise ValueError(f"{name}: cells are whole numbers in 0..=65535")
+    return [(int(r), int(c)) for r, c in a]
+
+
+def _option(value):
+    """An expert option's value as the registry reads it (``key=value``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)
+
+
+def solve(grid, starts, goals, expert="lacam", time_limit=1.0, work_limit=None, **options):
+    """A plan for the agents at ``starts`` to reach ``goals`` on ``grid``, by one of
+    dtzoo's experts, checked by dtzoo's validator before it is returned.
+
+    ``grid``: POGEMA's map string or a 2-D array (nonzero: obstacle); ``starts``,
+    ``goals``: ``(row, col)`` cells. ``expert``: ``"lacam"`` (anytime), ``"lacam-first"``,
+    ``"cbs"``, ``"odrmstar"``, or ``"cmd:/path/to/solver"``; its options as keywords
+    (``dtzoo expert list`` names them), e.g. ``solve(g, s, t, "odrmstar", eps=1.5)``.
+    ``time_limit`` in seconds; ``work_limit`` (budget checks) makes the plan the same on
+    every machine, the time limit then its safety net.
+
+    Returns ``(paths, info)``: ``paths`` an ``[agents, T + 1, 2]`` int64 array of cells
+    (each path held at its last cell to the longest), ``info`` the expert's name,
+    ``soc``, ``makespan``, ``runtime_ms``, ``work`` and ``stopped_by_time``. A plan the
+    expert cannot find within its budget raises ``RuntimeError``; bad arguments raise
+    ``ValueError`` naming the argument.
+    """
+    obstacles = _grid(grid, "grid")
+    starts, goals = _cells(starts, "starts"), _cells(goals, "goals")
+    if len(starts) != len(goals):
+        raise ValueError(f"starts / goals: {len(starts)} starts and {len(goals)} goals")
+    for name, cells in (("starts", starts), ("goals", goals)):
+        for r, c in cells:
+            if r >= obstacles.shape[0] or c >= obstacles.shape[1]:
+                raise ValueError(f"{name}: ({r}, {c}) is off the {obstacles.shape[0]} x {obstacles.shape[1]} grid")
+            if obstacles[r, c]:
+                raise ValueError(f"{name}: ({r}, {c}) is an obstacle")
+    if not isinstance(expert, str) or not expert:
+        raise ValueError(f"expert: {expert!r} is not an expert's name")
+    if options:
+        if ":" in expert:
+            raise ValueError("expert: give options either in its name or as keywords, not both")
+        expert += ":" + ",".join(f"{k}={_option(v)}" for k, v in options.items())
+    if work_limit is not None and (isinstance(work_limit, bool) or not isinstance(work_limit, int)):
+        raise ValueError(f"work_limit: {work_limit!r} is not a whole number")
+    return _dtzoo.solve(obstacles, starts, goals, expert, float(time_limit), work_limit)
 
 
 class PogemaEnv:

@@ -8,6 +8,10 @@
 #   ROUND  1, 2, ...: names the store (data/stores/dagger.db gets every round's states)
 #          and the model (gpt-dagger-ROUND, in DATA/runs/train/)
 #   MODEL  the model the round starts from: a zoo name or a checkpoint folder
+# With PLAY=raw the model plays alone (the paper's acting, sampling at temperature 1,
+# as MAPF-GPT's DAgger plays it) and a state is taken every 16 steps: the states where
+# the model itself fails, not the levers; the store is dagger-raw.db, the model
+# gpt-dagger-raw-ROUND.
 set -euo pipefail
 ROUND="$1"
 MODEL="$2"
@@ -18,6 +22,13 @@ FLAGS=(--target replan --target-offset 5 --mask-walls --unstick-after 4 --yield-
   --back-off-after 4 --detour-after 8 --detour-narrow 2 --detour-memory 3
   --unstick-temperature 2 --seed "$ROUND")
 SUITE="$DATA/dagger-suite"
+EVERY=()
+TAG=dagger
+if [ "${PLAY:-preset}" = raw ]; then
+  FLAGS=(--acting paper --sample --temperature 1 --seed "$ROUND")
+  EVERY=(--every 16)
+  TAG=dagger-raw
+fi
 
 if [ ! -d "$SUITE" ]; then
   mkdir -p "$SUITE"
@@ -37,9 +48,9 @@ fi
 run=$("$DTZOO" eval --model "$MODEL" --suite "$SUITE" "${FLAGS[@]}" --json |
   python3 -c 'import json, sys; print(json.load(sys.stdin)["run"])')
 echo "round $ROUND: $MODEL played $SUITE as run $run"
-"$DTZOO" collect --from-run "$run" --expert lacam --work-limit 1500 --time-limit 10 \
-  --db "$DATA/stores/dagger.db" --json >"$DATA/dagger-$ROUND-collect.json"
-"$DTZOO" train --variant zoo/variants/gpt-medium-dagger.toml --name "gpt-dagger-$ROUND" --init "$MODEL" \
-  --mix "$DATA/stores/dagger.db" --mix-ratio 0.25 --steps "$STEPS" --json \
-  >"$DATA/dagger-$ROUND-train.json"
-echo "round $ROUND: trained gpt-dagger-$ROUND"
+"$DTZOO" collect --from-run "$run" "${EVERY[@]}" --expert lacam --work-limit 1500 --time-limit 10 \
+  --db "$DATA/stores/$TAG.db" --json >"$DATA/$TAG-$ROUND-collect.json"
+"$DTZOO" train --variant zoo/variants/gpt-medium-dagger.toml --name "gpt-$TAG-$ROUND" --init "$MODEL" \
+  --mix "$DATA/stores/$TAG.db" --mix-ratio 0.25 --steps "$STEPS" --json \
+  >"$DATA/$TAG-$ROUND-train.json"
+echo "round $ROUND: trained gpt-$TAG-$ROUND"

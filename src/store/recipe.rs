@@ -126,6 +126,131 @@ struct RecipeFile {
     path: Option<PathBuf>,
 }
 
+/// A recipe's sizes and limits, checked (defaults filled in).
+struct Limits {
+    obs_size: usize,
+    context: usize,
+    max_steps: u32,
+    time_limit: f64,
+    max_agent_share: f64,
+}
+
+impl RecipeFile {
+    fn is_generated(&self) -> bool {
+        matches!(self.kind, Kind::Random | Kind::Maze)
+    }
+
+    /// The map shapes: `sizes` (square) or `width` and `height` zipped; none for the
+    /// kinds that read their maps.
+    fn shapes(&self, path: &Path) -> Result<Vec<(u16, u16)>, RecipeError> {
+        let shapes: Vec<(u16, u16)> = match (&self.sizes, &self.width, &self.height) {
+            (Some(sizes), None, None) => sizes.iter().map(|&s| (s, s)).collect(),
+            (None, Some(w), Some(h)) => {
+                let (w, h) = (w.list(), h.list());
+                if w.len() != h.len() {
+                    return Err(bad(
+                        path,
+                        format!("width has {} values, height {}", w.len(), h.len()),
+                    ));
+                }
+                w.into_iter().zip(h).collect()
+            }
+            (None, None, None) if !self.is_generated() => Vec::new(),
+            (None, None, None) => return Err(bad(path, "give `sizes`, or `width` and `height`")),
+            _ => {
+                return Err(bad(
+                    path,
+                    "give either `sizes` or `width` and `height`, not both",
+                ));
+            }
+        };
+        if shapes.iter().any(|&(w, h)| w == 0 || h == 0) {
+            return Err(bad(path, "a map side must be at least 1"));
+        }
+        Ok(shapes)
+    }
+
+    /// The agent counts and the maps per combination (every map of a folder when
+    /// not given).
+    fn counts(&self, path: &Path) -> Result<(Vec<usize>, usize), RecipeError> {
+        let agents = match (&self.agents, self.kind) {
+            (Some(a), _) => a.clone(),
+            (None, Kind::Folder) => Vec::new(),
+            (None, _) => return Err(bad(path, "give `agents`, a list of agent counts")),
+        };
+        if agents.contains(&0) {
+            return Err(bad(path, "an agent count must be at least 1"));
+        }
+        let maps_per_combo = match (self.maps_per_combo, self.kind) {
+            (Some(0), _) => return Err(bad(path, "maps_per_combo must be at least 1")),
+            (Some(m), _) => m,
+            (None, Kind::Random | Kind::Maze) => return Err(bad(path, "give `maps_per_combo`")),
+            (None, _) => usize::MAX,
+        };
+        Ok((agents, maps_per_combo))
+    }
+
+    fn limits(&self, path: &Path) -> Result<Limits, RecipeError> {
+        let obs_size = self.obs_size.unwrap_or(crate::env::DEFAULT_SIZE);
+        if obs_size == 0 || obs_size > crate::env::MAX_SIZE {
+            return Err(bad(
+                path,
+                format!("obs_size {obs_size} is not in 1..={}", crate::env::MAX_SIZE),
+            ));
+        }
+        let context = self.context.unwrap_or(DEFAULT_CONTEXT);
+        if context == 0 {
+            return Err(bad(path, "context must be at least 1"));
+        }
+        let max_steps = self.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
+        if max_steps == 0 {
+            return Err(bad(path, "max_steps must be at least 1"));
+        }
+        let time_limit = self.time_limit.unwrap_or(DEFAULT_TIME_LIMIT);
+        if !(time_limit > 0.0 && time_limit.is_finite()) {
+            return Err(bad(
+                path,
+                format!("time_limit {time_limit} must be a positive number of seconds"),
+            ));
+        }
+        if self.work_limit == Some(0) {
+            return Err(bad(path, "work_limit must be at least 1"));
+        }
+        let max_agent_share = self.max_agent_share.unwrap_or(DEFAULT_AGENT_SHARE);
+        if !(max_agent_share > 0.0 && max_agent_share <= 1.0) {
+            return Err(bad(
+                path,
+                format!("max_agent_share {max_agent_share} is not in (0, 1]"),
+            ));
+        }
+        Ok(Limits {
+            obs_size,
+            context,
+            max_steps,
+            time_limit,
+            max_agent_share,
+        })
+    }
+
+    /// `path`, against the recipe's folder; only the kinds that read maps have one.
+    fn resolved_path(&self, path: &Path) -> Result<Option<PathBuf>, RecipeError> {
+        let resolved = self
+            .path
+            .as_ref()
+            .map(|p| path.parent().unwrap_or(Path::new(".")).join(p));
+        match (self.kind, &resolved) {
+            (Kind::Folder | Kind::Pogema | Kind::Movingai, None) => {
+                Err(bad(path, "this kind needs `path`"))
+            }
+            (Kind::Random | Kind::Maze, Some(_)) => Err(bad(
+                path,
+                "`path` is for the folder, pogema and movingai kinds",
+            )),
+            _ => Ok(resolved),
+        }
+    }
+}
+
 /// A checked recipe.
 #[derive(Debug, Clone)]
 pub struct Recipe {
@@ -171,103 +296,20 @@ impl Recipe {
     pub fn parse(text: &str, path: &Path) -> Result<Recipe, RecipeError> {
         let f: RecipeFile =
             toml::from_str(text).map_err(|e| bad(path, crate::toml_error::describe(text, &e)))?;
-        let generated = matches!(f.kind, Kind::Random | Kind::Maze);
-        let shapes = match (&f.sizes, &f.width, &f.height) {
-            (Some(sizes), None, None) => sizes.iter().map(|&s| (s, s)).collect(),
-            (None, Some(w), Some(h)) => {
-                let (w, h) = (w.list(), h.list());
-                if w.len() != h.len() {
-                    return Err(bad(
-                        path,
-                        format!("width has {} values, height {}", w.len(), h.len()),
-                    ));
-                }
-                w.into_iter().zip(h).collect()
-            }
-            (None, None, None) if !generated => Vec::new(),
-            (None, None, None) => return Err(bad(path, "give `sizes`, or `width` and `height`")),
-            _ => {
-                return Err(bad(
-                    path,
-                    "give either `sizes` or `width` and `height`, not both",
-                ));
-            }
-        };
-        if shapes.iter().any(|&(w, h)| w == 0 || h == 0) {
-            return Err(bad(path, "a map side must be at least 1"));
-        }
+        let shapes = f.shapes(path)?;
         let densities = f.densities.clone().unwrap_or_else(|| vec![0.0]);
         if let Some(d) = densities.iter().find(|d| !(0.0..1.0).contains(*d)) {
             return Err(bad(path, format!("density {d} is not in 0..1")));
         }
-        let agents = match (&f.agents, f.kind) {
-            (Some(a), _) => a.clone(),
-            (None, Kind::Folder) => Vec::new(),
-            (None, _) => return Err(bad(path, "give `agents`, a list of agent counts")),
-        };
-        if agents.contains(&0) {
-            return Err(bad(path, "an agent count must be at least 1"));
-        }
-        let maps_per_combo = match (f.maps_per_combo, f.kind) {
-            (Some(0), _) => return Err(bad(path, "maps_per_combo must be at least 1")),
-            (Some(m), _) => m,
-            (None, Kind::Random | Kind::Maze) => return Err(bad(path, "give `maps_per_combo`")),
-            (None, _) => usize::MAX,
-        };
-        if generated {
+        let (agents, maps_per_combo) = f.counts(path)?;
+        if f.is_generated() {
             check_count(
                 path,
                 &[shapes.len(), densities.len(), agents.len(), maps_per_combo],
             )?;
         }
-        let obs_size = f.obs_size.unwrap_or(crate::env::DEFAULT_SIZE);
-        if obs_size == 0 || obs_size > crate::env::MAX_SIZE {
-            return Err(bad(
-                path,
-                format!("obs_size {obs_size} is not in 1..={}", crate::env::MAX_SIZE),
-            ));
-        }
-        let context = f.context.unwrap_or(DEFAULT_CONTEXT);
-        if context == 0 {
-            return Err(bad(path, "context must be at least 1"));
-        }
-        let max_steps = f.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
-        if max_steps == 0 {
-            return Err(bad(path, "max_steps must be at least 1"));
-        }
-        let time_limit = f.time_limit.unwrap_or(DEFAULT_TIME_LIMIT);
-        if !(time_limit > 0.0 && time_limit.is_finite()) {
-            return Err(bad(
-                path,
-                format!("time_limit {time_limit} must be a positive number of seconds"),
-            ));
-        }
-        if f.work_limit == Some(0) {
-            return Err(bad(path, "work_limit must be at least 1"));
-        }
-        let max_agent_share = f.max_agent_share.unwrap_or(DEFAULT_AGENT_SHARE);
-        if !(max_agent_share > 0.0 && max_agent_share <= 1.0) {
-            return Err(bad(
-                path,
-                format!("max_agent_share {max_agent_share} is not in (0, 1]"),
-            ));
-        }
-        let resolved = f
-            .path
-            .as_ref()
-            .map(|p| path.parent().unwrap_or(Path::new(".")).join(p));
-        match (f.kind, &resolved) {
-            (Kind::Folder | Kind::Pogema | Kind::Movingai, None) => {
-                return Err(bad(path, "this kind needs `path`"));
-            }
-            (Kind::Random | Kind::Maze, Some(_)) => {
-                return Err(bad(
-                    path,
-                    "`path` is for the folder, pogema and movingai kinds",
-                ));
-            }
-            _ => {}
-        }
+        let limits = f.limits(path)?;
+        let resolved = f.resolved_path(path)?;
         if f.name.trim().is_empty() {
             return Err(bad(path, "name must not be empty"));
         }
@@ -279,13 +321,13 @@ impl Recipe {
             agents,
             maps_per_combo,
             seed: f.seed,
-            max_steps,
-            obs_size,
-            context,
-            time_limit,
+            max_steps: limits.max_steps,
+            obs_size: limits.obs_size,
+            context: limits.context,
+            time_limit: limits.time_limit,
             work_limit: f.work_limit,
             trim_after_arrival: f.trim_after_arrival.unwrap_or(false),
-            max_agent_share,
+            max_agent_share: limits.max_agent_share,
             path: resolved,
             text: text.to_string(),
         })
@@ -303,106 +345,114 @@ impl Recipe {
     pub fn plan(&self) -> Result<Plan, RecipeError> {
         let mut plan = Plan::default();
         match self.kind {
-            Kind::Random | Kind::Maze => {
-                for &(w, h) in &self.shapes {
-                    for &d in &self.densities {
-                        for &n in &self.agents {
-                            let free = f64::from(w) * f64::from(h) * (1.0 - d);
-                            if n as f64 > self.max_agent_share * free {
-                                plan.skipped.push(format!(
-                                    "{w}x{h} at density {d} with {n} agents: more than {:.0} % of the ~{free:.0} free cells",
-                                    100.0 * self.max_agent_share
-                                ));
-                                continue;
-                            }
-                            for m in 0..self.maps_per_combo {
-                                let key = format!("{}/{w}x{h}/d{d}/a{n}/{m}", self.kind_name());
-                                plan.specs.push(self.spec(
-                                    key,
-                                    Source::Generated {
-                                        kind: if self.kind == Kind::Maze {
-                                            MapKind::Maze
-                                        } else {
-                                            MapKind::Random
-                                        },
-                                        width: w,
-                                        height: h,
-                                        density: d,
-                                        agents: n,
-                                    },
-                                ));
-                            }
-                        }
-                    }
-                }
-            }
-            Kind::Folder => {
-                let dir = self.path.as_ref().expect("checked in parse");
-                let entries = std::fs::read_dir(dir).map_err(|e| bad(dir, e.to_string()))?;
-                let mut files: Vec<PathBuf> = entries
-                    .filter_map(|e| e.ok().map(|e| e.path()))
-                    .filter(|p| p.extension().is_some_and(|e| e == "json"))
-                    .collect();
-                files.sort();
-                if files.is_empty() {
-                    return Err(bad(dir, "no instance files (*.json)"));
-                }
-                for file in files.into_iter().take(self.maps_per_combo) {
-                    let name = file
-                        .file_name()
-                        .and_then(|n| n.to_str())
-                        .unwrap_or("?")
-                        .to_string();
-                    let key = format!("file/{name}");
-                    plan.specs.push(self.spec(key, Source::File(file)));
-                }
-            }
-            Kind::Pogema => {
-                let file = self.path.as_ref().expect("checked in parse");
-                let maps = pogema::read_maps(file).map_err(|e| bad(file, e.error.to_string()))?;
-                for map in maps.into_iter().take(self.maps_per_combo) {
-                    for &n in &self.agents {
-                        let key = format!("pogema/{}/a{n}", map.name);
-                        plan.specs.push(self.spec(
-                            key,
-                            Source::Map {
-                                name: map.name.clone(),
-                                grid: map.grid.clone(),
-                                agents: n,
-                            },
+            Kind::Random | Kind::Maze => self.plan_generated(&mut plan),
+            Kind::Folder => self.plan_folder(&mut plan)?,
+            Kind::Pogema => self.plan_pogema(&mut plan)?,
+            Kind::Movingai => self.plan_movingai(&mut plan)?,
+        }
+        Ok(plan)
+    }
+
+    /// Every shape × density × agent count × map index, less the crowded combinations.
+    fn plan_generated(&self, plan: &mut Plan) {
+        let kind = match self.kind {
+            Kind::Maze => MapKind::Maze,
+            _ => MapKind::Random,
+        };
+        for &(w, h) in &self.shapes {
+            for &d in &self.densities {
+                for &n in &self.agents {
+                    let free = f64::from(w) * f64::from(h) * (1.0 - d);
+                    if n as f64 > self.max_agent_share * free {
+                        plan.skipped.push(format!(
+                            "{w}x{h} at density {d} with {n} agents: more than {:.0} % of the ~{free:.0} free cells",
+                            100.0 * self.max_agent_share
                         ));
-                    }
-                }
-            }
-            Kind::Movingai => {
-                let dir = self.path.as_ref().expect("checked in parse");
-                let scenarios =
-                    read_scenarios(dir).map_err(|e| bad(&e.path, e.error.to_string()))?;
-                if scenarios.is_empty() {
-                    return Err(bad(dir, "no MovingAI scenarios (*.scen)"));
-                }
-                let mut per_map: BTreeMap<&Path, usize> = BTreeMap::new();
-                for s in &scenarios {
-                    let taken = per_map.entry(&s.map).or_default();
-                    *taken += 1;
-                    if *taken > self.maps_per_combo {
                         continue;
                     }
-                    let scenario = Arc::new(s.clone());
-                    for &n in &self.agents {
-                        let key = format!("movingai/{}/a{n}", s.name);
-                        plan.specs.push(self.spec(
-                            key,
-                            Source::Scenario {
-                                scenario: Arc::clone(&scenario),
-                                agents: n,
-                            },
-                        ));
+                    for m in 0..self.maps_per_combo {
+                        let key = format!("{}/{w}x{h}/d{d}/a{n}/{m}", self.kind_name());
+                        let source = Source::Generated {
+                            kind,
+                            width: w,
+                            height: h,
+                            density: d,
+                            agents: n,
+                        };
+                        plan.specs.push(self.spec(key, source));
                     }
                 }
             }
         }
-        Ok(plan)
+    }
+
+    /// The folder's instance files, sorted, at most `maps_per_combo` of them.
+    fn plan_folder(&self, plan: &mut Plan) -> Result<(), RecipeError> {
+        let dir = self.path.as_ref().expect("checked in parse");
+        let entries = std::fs::read_dir(dir).map_err(|e| bad(dir, e.to_string()))?;
+        let mut files: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        files.sort();
+        if files.is_empty() {
+            return Err(bad(dir, "no instance files (*.json)"));
+        }
+        for file in files.into_iter().take(self.maps_per_combo) {
+            let name = file
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or("?")
+                .to_string();
+            let key = format!("file/{name}");
+            plan.specs.push(self.spec(key, Source::File(file)));
+        }
+        Ok(())
+    }
+
+    /// Each of POGEMA's maps (at most `maps_per_combo`) at each agent count.
+    fn plan_pogema(&self, plan: &mut Plan) -> Result<(), RecipeError> {
+        let file = self.path.as_ref().expect("checked in parse");
+        let maps = pogema::read_maps(file).map_err(|e| bad(file, e.error.to_string()))?;
+        for map in maps.into_iter().take(self.maps_per_combo) {
+            for &n in &self.agents {
+                let key = format!("pogema/{}/a{n}", map.name);
+                let source = Source::Map {
+                    name: map.name.clone(),
+                    grid: map.grid.clone(),
+                    agents: n,
+                };
+                plan.specs.push(self.spec(key, source));
+            }
+        }
+        Ok(())
+    }
+
+    /// Each MovingAI scenario (at most `maps_per_combo` a map) at each agent count.
+    fn plan_movingai(&self, plan: &mut Plan) -> Result<(), RecipeError> {
+        let dir = self.path.as_ref().expect("checked in parse");
+        let scenarios = read_scenarios(dir).map_err(|e| bad(&e.path, e.error.to_string()))?;
+        if scenarios.is_empty() {
+            return Err(bad(dir, "no MovingAI scenarios (*.scen)"));
+        }
+        let mut per_map: BTreeMap<&Path, usize> = BTreeMap::new();
+        for s in &scenarios {
+            let taken = per_map.entry(&s.map).or_default();
+            *taken += 1;
+            if *taken > self.maps_per_combo {
+                continue;
+            }
+            let scenario = Arc::new(s.clone());
+            for &n in &self.agents {
+                let key = format!("movingai/{}/a{n}", s.name);
+                let source = Source::Scenario {
+                    scenario: Arc::clone(&scenario),
+                    agents: n,
+                };
+                plan.specs.push(self.spec(key, source));
+            }
+        }
+        Ok(())
     }
 
     fn kind_name(&self) -> &'static str {

@@ -12,39 +12,56 @@ pub struct Parsed {
     pub problems: usize,
 }
 
-/// Every balanced `{...}` of `text` that parses as JSON, in order.
-fn objects(text: &str) -> Vec<Value> {
+/// Bytes the search for the answer's object may read, whatever the answer's size: a
+/// huge or deeply nested answer costs at most this much, then counts as no answer.
+const SCAN_BUDGET: usize = 1 << 24;
+
+/// The `actions` of the last balanced `{...}` of `text` (by where it starts) that parses
+/// as JSON and has them. Starts are tried from the last, each scanned to its closing
+/// brace with strings skipped, until one is found or the scan budget is spent.
+fn last_actions(text: &str) -> Option<Value> {
     let bytes = text.as_bytes();
-    let mut out = Vec::new();
-    for start in (0..bytes.len()).filter(|&i| bytes[i] == b'{') {
-        let (mut depth, mut in_str, mut escaped) = (0usize, false, false);
-        for (j, &b) in bytes.iter().enumerate().skip(start) {
-            if in_str {
-                match (escaped, b) {
-                    (true, _) => escaped = false,
-                    (false, b'\\') => escaped = true,
-                    (false, b'"') => in_str = false,
-                    _ => {}
-                }
-                continue;
-            }
-            match b {
-                b'"' => in_str = true,
-                b'{' => depth += 1,
-                b'}' => {
-                    depth -= 1;
-                    if depth == 0 {
-                        if let Ok(v) = serde_json::from_str::<Value>(&text[start..=j]) {
-                            out.push(v);
-                        }
-                        break;
-                    }
-                }
-                _ => {}
+    let mut budget = SCAN_BUDGET;
+    for start in (0..bytes.len()).rev().filter(|&i| bytes[i] == b'{') {
+        let end = closing_brace(&bytes[start..], &mut budget)?;
+        if let Ok(v) = serde_json::from_str::<Value>(&text[start..=start + end]) {
+            if let Some(actions) = v.get("actions") {
+                return Some(actions.clone());
             }
         }
     }
-    out
+    None
+}
+
+/// Where the `{` that `bytes` starts with is closed (strings skipped); `None` once
+/// `budget` bytes have been read, `Some(last index)` for an unclosed one (it then fails
+/// to parse).
+fn closing_brace(bytes: &[u8], budget: &mut usize) -> Option<usize> {
+    let (mut depth, mut in_str, mut escaped) = (0usize, false, false);
+    for (j, &b) in bytes.iter().enumerate() {
+        *budget = budget.checked_sub(1)?;
+        if in_str {
+            match (escaped, b) {
+                (true, _) => escaped = false,
+                (false, b'\\') => escaped = true,
+                (false, b'"') => in_str = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'"' => in_str = true,
+            b'{' => depth += 1,
+            b'}' => {
+                depth -= 1;
+                if depth == 0 {
+                    return Some(j);
+                }
+            }
+            _ => {}
+        }
+    }
+    Some(bytes.len() - 1)
 }
 
 fn action_of(v: &Value) -> Option<Action> {
@@ -63,11 +80,7 @@ fn action_of(v: &Value) -> Option<Action> {
 /// `{"actions": ["up", ...]}`.
 pub fn parse_answer(text: &str, agents: usize) -> Parsed {
     let mut actions = vec![None; agents];
-    let Some(found) = objects(text)
-        .into_iter()
-        .rev()
-        .find_map(|v| v.get("actions").cloned())
-    else {
+    let Some(found) = last_actions(text) else {
         return Parsed {
             actions,
             problems: agents,
@@ -127,5 +140,31 @@ mod tests {
         let p = parse_answer("I cannot help with that.", 2);
         assert_eq!(p.actions, vec![None, None]);
         assert_eq!(p.problems, 2);
+    }
+
+    /// An answer of megabytes of open braces, or of deeply nested objects, costs at
+    /// most the scan budget (scanning every brace to the end was quadratic: 4 MB of
+    /// braces, about 8e12 byte reads), and a good answer after junk is still found.
+    #[test]
+    fn huge_and_deeply_nested_answers_cost_a_bounded_scan() {
+        let started = std::time::Instant::now();
+        let braces = "{".repeat(4 << 20);
+        assert_eq!(parse_answer(&braces, 2).problems, 2);
+        let nested = "{\"a\": ".repeat(200_000) + "1" + &"}".repeat(200_000);
+        assert_eq!(parse_answer(&nested, 2).problems, 2);
+        let after = format!("{}{{\"actions\": [\"up\", \"down\"]}}", "{".repeat(100_000));
+        let p = parse_answer(&after, 2);
+        assert_eq!(p.actions, vec![Some(Action::Up), Some(Action::Down)]);
+        assert!(started.elapsed().as_secs() < 30, "{:?}", started.elapsed());
+    }
+
+    /// An answer nested inside another object is found, as a fenced one is.
+    #[test]
+    fn an_answer_inside_another_object_is_found() {
+        let p = parse_answer(
+            r#"{"reply": {"actions": {"robot 1": "left"}}, "note": "}"}"#,
+            2,
+        );
+        assert_eq!(p.actions, vec![None, Some(Action::Left)]);
     }
 }

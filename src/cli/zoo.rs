@@ -89,115 +89,133 @@ pub enum ZooCommand {
 pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
     let mut registry = Registry::open(&args.zoo.dir(data_dir)?, data_dir).map_err(input)?;
     match args.command {
-        ZooCommand::List { json } => {
-            let entries = registry.entries();
-            let rows: Vec<_> = entries
-                .iter()
-                .map(|e| {
-                    json!({
-                        "name": e.name, "variant": e.variant, "shipped": e.shipped, "params": e.params,
-                        "path": e.path, "steps": e.training.get("steps"), "best_val_loss": e.training.get("best_val_loss"),
-                    })
-                })
-                .collect();
-            output(json, &rows, || {
-                if entries.is_empty() {
-                    return "the zoo is empty: `dtzoo train --variant tiny` adds a model".into();
-                }
-                let mut t = format!(
-                    "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
-                    "name", "variant", "params", "shipped", "steps", "checkpoint"
-                );
-                for e in &entries {
-                    let steps = e
-                        .training
-                        .get("steps")
-                        .map_or("-".into(), |v| v.to_string());
-                    t += &format!(
-                        "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
-                        e.name,
-                        e.variant,
-                        e.params,
-                        if e.shipped { "yes" } else { "no" },
-                        steps,
-                        e.path.display()
-                    );
-                }
-                t
-            })
-        }
+        ZooCommand::List { json } => list(&registry, json),
         ZooCommand::Show {
             name,
             json,
             plot,
             with,
-        } => {
-            if let Some(path) = &plot {
-                let curves = std::iter::once(&name)
-                    .chain(&with)
-                    .map(|m| {
-                        let e = registry.get(m).map_err(input)?;
-                        Curve::read(m, &e.path)
-                            .map_err(|p| input(anyhow::anyhow!("model {m}: {p}")))
-                    })
-                    .collect::<Result<Vec<_>, _>>()?;
-                let title = format!(
-                    "training curves: {}",
-                    curves
-                        .iter()
-                        .map(|c| c.label.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
-                curves::write(path, &title, &curves)
-                    .map_err(|e| Failure::Work(anyhow::anyhow!(e)))?;
-            }
-            let mut e = registry.get(&name).map_err(input)?.clone();
-            e.acting = e.presets();
-            output(json, &e, || {
-                let mut t = format!(
-                    "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
-                    e.name,
-                    e.variant,
-                    e.params,
-                    if e.shipped { ", shipped" } else { "" },
-                    e.path.display(),
-                    e.store,
-                    e.store_fingerprint
-                );
-                for (k, v) in &e.training {
-                    t += &format!("  {k} = {v}\n");
-                }
-                t += &format!(
-                    "acting presets (`dtzoo eval --model {} --acting NAME`; * is played without --acting):\n",
-                    e.name
-                );
-                for (name, p) in &e.acting {
-                    let mark = if name == e.default_preset() { '*' } else { ' ' };
-                    t += &format!("{mark} {name}: {}\n", p.about);
-                    let flags = p.flags();
-                    if !flags.is_empty() {
-                        t += &format!("    {}\n", flags.join(" "));
-                    }
-                    t += &figures_table(&p.eval);
-                }
-                t
-            })
-        }
-        ZooCommand::Remove { name } => {
-            let e = registry.remove(&name).map_err(input)?;
-            // The checkpoint is RUN/final: remove the whole run folder when it is one.
-            let run = e
-                .path
-                .parent()
-                .filter(|p| p.join("checkpoint").exists() || p.join("log.jsonl").exists());
-            if let Some(run) = run {
-                std::fs::remove_dir_all(run)
-                    .map_err(|err| Failure::Work(anyhow::anyhow!("{}: {err}", run.display())))?;
-            }
-            Ok(Output::Text(format!("removed `{}`", e.name)))
-        }
+        } => show(&registry, &name, json, plot.as_deref(), &with),
+        ZooCommand::Remove { name } => remove(&mut registry, &name),
     }
+}
+
+/// `zoo list`: every model, shipped and trained here.
+fn list(registry: &Registry, json: bool) -> Result<Output, Failure> {
+    let entries = registry.entries();
+    let rows: Vec<_> = entries
+        .iter()
+        .map(|e| {
+            json!({
+                "name": e.name, "variant": e.variant, "shipped": e.shipped, "params": e.params,
+                "path": e.path, "steps": e.training.get("steps"), "best_val_loss": e.training.get("best_val_loss"),
+            })
+        })
+        .collect();
+    output(json, &rows, || {
+        if entries.is_empty() {
+            return "the zoo is empty: `dtzoo train --variant tiny` adds a model".into();
+        }
+        let mut t = format!(
+            "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+            "name", "variant", "params", "shipped", "steps", "checkpoint"
+        );
+        for e in &entries {
+            let steps = e
+                .training
+                .get("steps")
+                .map_or("-".into(), |v| v.to_string());
+            t += &format!(
+                "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+                e.name,
+                e.variant,
+                e.params,
+                if e.shipped { "yes" } else { "no" },
+                steps,
+                e.path.display()
+            );
+        }
+        t
+    })
+}
+
+/// `zoo show`: one model's card, presets and figures; with `plot`, the training curves
+/// of it and `with` drawn into one figure.
+fn show(
+    registry: &Registry,
+    name: &str,
+    json: bool,
+    plot: Option<&Path>,
+    with: &[String],
+) -> Result<Output, Failure> {
+    if let Some(path) = plot {
+        plot_curves(registry, name, with, path)?;
+    }
+    let mut e = registry.get(name).map_err(input)?.clone();
+    e.acting = e.presets();
+    output(json, &e, || {
+        let mut t = format!(
+            "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
+            e.name,
+            e.variant,
+            e.params,
+            if e.shipped { ", shipped" } else { "" },
+            e.path.display(),
+            e.store,
+            e.store_fingerprint
+        );
+        for (k, v) in &e.training {
+            t += &format!("  {k} = {v}\n");
+        }
+        t += &format!(
+            "acting presets (`dtzoo eval --model {} --acting NAME`; * is played without --acting):\n",
+            e.name
+        );
+        for (name, p) in &e.acting {
+            let mark = if name == e.default_preset() { '*' } else { ' ' };
+            t += &format!("{mark} {name}: {}\n", p.about);
+            let flags = p.flags();
+            if !flags.is_empty() {
+                t += &format!("    {}\n", flags.join(" "));
+            }
+            t += &figures_table(&p.eval);
+        }
+        t
+    })
+}
+
+/// The training curves of `name` and `with` into one figure at `path`.
+fn plot_curves(
+    registry: &Registry,
+    name: &str,
+    with: &[String],
+    path: &Path,
+) -> Result<(), Failure> {
+    let curves = std::iter::once(name)
+        .chain(with.iter().map(String::as_str))
+        .map(|m| {
+            let e = registry.get(m).map_err(input)?;
+            Curve::read(m, &e.path).map_err(|p| input(anyhow::anyhow!("model {m}: {p}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let labels: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
+    let title = format!("training curves: {}", labels.join(", "));
+    curves::write(path, &title, &curves).map_err(|e| Failure::Work(anyhow::anyhow!(e)))
+}
+
+/// `zoo remove`: forgets a trained model and deletes its run folder.
+fn remove(registry: &mut Registry, name: &str) -> Result<Output, Failure> {
+    let e = registry.remove(name).map_err(input)?;
+    // The checkpoint is RUN/final: remove the whole run folder when it is one.
+    let run = e
+        .path
+        .parent()
+        .filter(|p| p.join("checkpoint").exists() || p.join("log.jsonl").exists());
+    if let Some(run) = run {
+        std::fs::remove_dir_all(run)
+            .map_err(|err| Failure::Work(anyhow::anyhow!("{}: {err}", run.display())))?;
+    }
+    Ok(Output::Text(format!("removed `{}`", e.name)))
 }
 
 /// A preset's figures, one line per suite and agent count.

@@ -241,6 +241,65 @@ fn keys_servers_and_prompt_limits_fail_clearly() {
     assert!(v["llm_calls"].as_u64().unwrap() > 0);
 }
 
+/// Hostile answers, one kind per request: a reply of megabytes, an answer nested
+/// 100,000 deep, moves for robots that do not exist and into walls, thousands of
+/// steps asked for, prose with no answer at all.
+fn hostile(i: usize, _body: &str) -> (u16, &'static str, String) {
+    let robots: Vec<String> = (0..1000).map(|r| format!("\"{r}\": \"up\"")).collect();
+    let content = match i % 5 {
+        0 => return (200, "", completion(&"x".repeat(6 << 20))),
+        1 => "{\"a\": ".repeat(100_000) + "1" + &"}".repeat(100_000),
+        2 => format!(
+            "{{\"actions\": {{{}}}, \"steps\": 100000}}",
+            robots.join(", ")
+        ),
+        3 => "{\"actions\": {\"robot 7777\": \"left\", \"-1\": \"up\", \"0\": [\"up\"]}}".into(),
+        _ => "{".repeat(200_000),
+    };
+    (200, "", completion(&content))
+}
+
+/// Whatever the answer, the episodes go on with the simulator's legal moves, each
+/// answer costs a bounded read, and the run says how many answers fell back or failed.
+#[test]
+fn hostile_answers_leave_legal_episodes_and_a_count_of_what_happened() {
+    let data = tempfile::tempdir().unwrap();
+    let (url, count) = serve(hostile);
+    let out = eval_llm(data.path(), &url, &["--llm-retries", "0"])
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let v = json(&out);
+    let calls = v["llm_calls"].as_u64().unwrap();
+    assert!(calls >= 5, "every kind of answer was met: {v}");
+    assert_eq!(count.load(Ordering::SeqCst) as u64, calls);
+    // The reply of megabytes is refused unread: an error, the DT acts.
+    assert!(v["llm_errors"].as_u64().unwrap() >= 1, "{v}");
+    assert!(v["llm_fallbacks"].as_u64().unwrap() >= 1, "{v}");
+    assert_eq!(v["episodes"], 6);
+    for key in ["CSR", "ISR"] {
+        let x = v[key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&x), "{key} {x}");
+    }
+    // The run is whole in the run store, every episode kept (the moves were the
+    // simulator's: an answer's actions only ever reach it as proposals).
+    let out = dtzoo(data.path())
+        .args(["runs", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let runs = json(&out);
+    let run = &runs.as_array().unwrap()[0];
+    assert_eq!(
+        (&run["status"], &run["episodes"]),
+        (&"done".into(), &6.into()),
+        "{run}"
+    );
+}
+
 #[test]
 fn the_oracle_helps_and_failures_are_mined_into_the_prompt() {
     let data = tempfile::tempdir().unwrap();

@@ -163,21 +163,7 @@ impl ChatClient {
 
     /// Sends `body` (from [`ChatClient::body`]), retrying what is worth retrying.
     pub async fn complete(&self, body: &Value) -> Result<Cached, LlmError> {
-        let text_len: usize = body["messages"]
-            .as_array()
-            .map(|m| {
-                m.iter()
-                    .map(|x| x["content"].as_str().map_or(0, str::len))
-                    .sum()
-            })
-            .unwrap_or(0);
-        let estimated = text_len / 4;
-        if estimated > self.config.max_prompt_tokens {
-            return Err(LlmError::ContextTooLong {
-                estimated,
-                limit: self.config.max_prompt_tokens,
-            });
-        }
+        let estimated = self.prompt_tokens(body)?;
         let _permit = self
             .limit
             .acquire()
@@ -193,76 +179,30 @@ impl ChatClient {
         );
         let attempts = self.config.retries + 1;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(clock_seed());
-        let mut last_status = None;
-        let mut last = String::new();
+        let (mut last_status, mut last) = (None, String::new());
         let mut attempt = 0;
         while attempt < attempts {
             attempt += 1;
-            let json_mode = self.json_mode();
-            let mut sent = body.clone();
-            if json_mode {
-                sent["response_format"] = json!({"type": "json_object"});
-            }
-            let mut req = self.http.post(&url).json(&sent);
-            if let Some(key) = &self.config.key {
-                req = req.bearer_auth(key.expose());
-            }
-            let mut retry_after = None;
-            match req.send().await {
-                Err(e) => {
-                    last_status = None;
-                    last = e.without_url().to_string();
+            let after = match self.attempt(&url, body, estimated, attempt).await {
+                Attempt::Done(result) => return result,
+                Attempt::WithoutJsonMode => {
+                    // Not the request's fault: the same again without the field, and no
+                    // later request asks for it.
+                    self.json_mode.store(false, Ordering::Relaxed);
+                    attempt -= 1;
+                    continue;
                 }
-                Ok(resp) => {
-                    let status = resp.status().as_u16();
-                    retry_after = resp
-                        .headers()
-                        .get(reqwest::header::RETRY_AFTER)
-                        .and_then(|v| v.to_str().ok())
-                        .and_then(|v| retry::retry_after(v, SystemTime::now()));
-                    let text = resp.text().await.unwrap_or_default();
-                    match status {
-                        200..=299 => return parse_reply(&url, &text),
-                        401 | 403 => {
-                            return Err(LlmError::Unauthorized {
-                                url,
-                                status,
-                                body: short(&text),
-                            });
-                        }
-                        400 | 422 if json_mode && rejects_json_mode(&text) => {
-                            // Not the request's fault: the same again without the field,
-                            // and no later request asks for it.
-                            self.json_mode.store(false, Ordering::Relaxed);
-                            attempt -= 1;
-                            continue;
-                        }
-                        400 | 413
-                            if text.contains("context_length")
-                                || text.contains("maximum context") =>
-                        {
-                            return Err(LlmError::ContextTooLong {
-                                estimated,
-                                limit: self.config.max_prompt_tokens,
-                            });
-                        }
-                        429 | 500..=599 => {
-                            last_status = Some(status);
-                            last = short(&text);
-                        }
-                        _ => {
-                            return Err(LlmError::Http {
-                                url,
-                                status,
-                                attempts: attempt,
-                                body: short(&text),
-                            });
-                        }
-                    }
+                Attempt::Retry {
+                    status,
+                    body,
+                    after,
+                } => {
+                    (last_status, last) = (status, body);
+                    after
                 }
-            }
+            };
             if attempt < attempts {
-                let wait = retry_after
+                let wait = after
                     .unwrap_or_else(|| retry::backoff(self.config.backoff, attempt, rng.random()));
                 tokio::time::sleep(wait).await;
             }
@@ -281,6 +221,123 @@ impl ChatClient {
             },
         })
     }
+
+    /// The prompt's size in tokens (four characters a token), refused over the limit.
+    fn prompt_tokens(&self, body: &Value) -> Result<usize, LlmError> {
+        let messages = body["messages"].as_array().map_or(&[][..], Vec::as_slice);
+        let text_len: usize = messages
+            .iter()
+            .map(|x| x["content"].as_str().map_or(0, str::len))
+            .sum();
+        let estimated = text_len / 4;
+        if estimated > self.config.max_prompt_tokens {
+            return Err(LlmError::ContextTooLong {
+                estimated,
+                limit: self.config.max_prompt_tokens,
+            });
+        }
+        Ok(estimated)
+    }
+
+    /// One request and what its answer means.
+    async fn attempt(&self, url: &str, body: &Value, estimated: usize, attempt: u32) -> Attempt {
+        let json_mode = self.json_mode();
+        let mut sent = body.clone();
+        if json_mode {
+            sent["response_format"] = json!({"type": "json_object"});
+        }
+        let mut req = self.http.post(url).json(&sent);
+        if let Some(key) = &self.config.key {
+            req = req.bearer_auth(key.expose());
+        }
+        let resp = match req.send().await {
+            Ok(resp) => resp,
+            Err(e) => {
+                return Attempt::Retry {
+                    status: None,
+                    body: e.without_url().to_string(),
+                    after: None,
+                };
+            }
+        };
+        let status = resp.status().as_u16();
+        let after = resp
+            .headers()
+            .get(reqwest::header::RETRY_AFTER)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| retry::retry_after(v, SystemTime::now()));
+        let text = match read_capped(resp, MAX_REPLY_BYTES).await {
+            Ok(text) => text,
+            Err(body) => {
+                let url = url.to_string();
+                return Attempt::Done(Err(LlmError::BadReply { url, body }));
+            }
+        };
+        let url = url.to_string();
+        Attempt::Done(Err(match status {
+            200..=299 => return Attempt::Done(parse_reply(&url, &text)),
+            401 | 403 => LlmError::Unauthorized {
+                url,
+                status,
+                body: short(&text),
+            },
+            400 | 422 if json_mode && rejects_json_mode(&text) => return Attempt::WithoutJsonMode,
+            400 | 413 if text.contains("context_length") || text.contains("maximum context") => {
+                LlmError::ContextTooLong {
+                    estimated,
+                    limit: self.config.max_prompt_tokens,
+                }
+            }
+            429 | 500..=599 => {
+                return Attempt::Retry {
+                    status: Some(status),
+                    body: short(&text),
+                    after,
+                };
+            }
+            _ => LlmError::Http {
+                url,
+                status,
+                attempts: attempt,
+                body: short(&text),
+            },
+        }))
+    }
+}
+
+/// What one request came to.
+enum Attempt {
+    /// A reply, or a failure that no retry mends.
+    Done(Result<Cached, LlmError>),
+    /// The server has no JSON mode: the same request again without it.
+    WithoutJsonMode,
+    /// Worth another try: the status (`None`: no answer), what came back, and when the
+    /// server asked to be tried again.
+    Retry {
+        status: Option<u16>,
+        body: String,
+        after: Option<Duration>,
+    },
+}
+
+/// The largest reply read: a chat completion of a few steps' moves is kilobytes, so a
+/// larger one is refused before it fills the memory.
+const MAX_REPLY_BYTES: usize = 4 << 20;
+
+/// The reply's body as text (lossy UTF-8), at most `limit` bytes of it.
+async fn read_capped(mut resp: reqwest::Response, limit: usize) -> Result<String, String> {
+    let mut bytes = Vec::new();
+    while let Some(chunk) = resp
+        .chunk()
+        .await
+        .map_err(|e| e.without_url().to_string())?
+    {
+        if bytes.len() + chunk.len() > limit {
+            return Err(format!("a reply of more than {} MB, not read", limit >> 20));
+        }
+        bytes.extend_from_slice(&chunk);
+    }
+    Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
 /// Whether a 400 or 422 answer says that the server has no `response_format`.

@@ -16,13 +16,19 @@ pub struct Parsed {
 /// huge or deeply nested answer costs at most this much, then counts as no answer.
 const SCAN_BUDGET: usize = 1 << 24;
 
+/// The bytes the scan tells apart.
+const OPEN: u8 = b'{';
+const CLOSE: u8 = b'}';
+const QUOTE: u8 = b'"';
+const ESCAPE: u8 = b'\\';
+
 /// The `actions` of the last balanced `{...}` of `text` (by where it starts) that parses
 /// as JSON and has them. Starts are tried from the last, each scanned to its closing
 /// brace with strings skipped, until one is found or the scan budget is spent.
 fn last_actions(text: &str) -> Option<Value> {
     let bytes = text.as_bytes();
     let mut budget = SCAN_BUDGET;
-    for start in (0..bytes.len()).rev().filter(|&i| bytes[i] == b'{') {
+    for start in (0..bytes.len()).rev().filter(|&i| bytes[i] == OPEN) {
         let end = closing_brace(&bytes[start..], &mut budget)?;
         if let Ok(v) = serde_json::from_str::<Value>(&text[start..=start + end]) {
             if let Some(actions) = v.get("actions") {
@@ -43,16 +49,16 @@ fn closing_brace(bytes: &[u8], budget: &mut usize) -> Option<usize> {
         if in_str {
             match (escaped, b) {
                 (true, _) => escaped = false,
-                (false, b'\\') => escaped = true,
-                (false, b'"') => in_str = false,
+                (false, ESCAPE) => escaped = true,
+                (false, QUOTE) => in_str = false,
                 _ => {}
             }
             continue;
         }
         match b {
-            b'"' => in_str = true,
-            b'{' => depth += 1,
-            b'}' => {
+            QUOTE => in_str = true,
+            OPEN => depth += 1,
+            CLOSE => {
                 depth -= 1;
                 if depth == 0 {
                     return Some(j);

@@ -95,15 +95,19 @@ fn in_slot(t: usize, steps: usize, dur: f64) -> String {
 
 /// The animated SVG of an episode.
 pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
-    let title = look.title;
     let grid = instance.grid();
     let (w, h) = (
         f64::from(grid.width()) * CELL,
         f64::from(grid.height()) * CELL,
     );
-    let n = instance.agents();
     let steps = trace.positions.len();
-    let dur = (steps.max(2) - 1) as f64 * look.step_seconds;
+    let frame = Frame {
+        w,
+        h,
+        steps,
+        dur: (steps.max(2) - 1) as f64 * look.step_seconds,
+        agents: instance.agents(),
+    };
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -112,7 +116,30 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
         w.max(320.0),
         (h + 20.0) * w.max(320.0) / w
     );
-    let _ = writeln!(s, "<title>{}</title>", escape(title));
+    let _ = writeln!(s, "<title>{}</title>", escape(look.title));
+    draw_map(&mut s, grid, &frame);
+    draw_trails_and_goals(&mut s, trace, &frame);
+    draw_agents(&mut s, trace, &frame);
+    draw_cancelled(&mut s, trace, &frame);
+    draw_steered(&mut s, look, &frame);
+    draw_counter(&mut s, &frame);
+    s.push_str("</svg>\n");
+    s
+}
+
+/// The picture's size and clock: the map's width and height in pixels, the steps and
+/// the loop's length in seconds.
+struct Frame {
+    w: f64,
+    h: f64,
+    steps: usize,
+    dur: f64,
+    agents: usize,
+}
+
+/// The floor and the obstacles.
+fn draw_map(s: &mut String, grid: &dtzoo_mapf::Grid, frame: &Frame) {
+    let (w, h) = (frame.w, frame.h);
     let _ = writeln!(s, r##"<rect width="{w}" height="{h}" fill="#fafafa"/>"##);
     for p in (0..grid.cells())
         .map(|i| grid.pos(i))
@@ -125,6 +152,11 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
             f64::from(p.row) * CELL
         );
     }
+}
+
+/// Each agent's trail, faint, and its goal, moving when the goal changes.
+fn draw_trails_and_goals(s: &mut String, trace: &Trace, frame: &Frame) {
+    let (n, dur) = (frame.agents, frame.dur);
     for i in 0..n {
         let c = colour(i, n);
         let pts: Vec<String> = trace
@@ -161,6 +193,11 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
             animate("y", &gy, dur)
         );
     }
+}
+
+/// The agents, numbered, moving step by step.
+fn draw_agents(s: &mut String, trace: &Trace, frame: &Frame) {
+    let (n, dur) = (frame.agents, frame.dur);
     for i in 0..n {
         let c = colour(i, n);
         let xs: Vec<f64> = trace.positions.iter().map(|p| centre(p[i]).0).collect();
@@ -184,8 +221,12 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
             animate("y", &ys, dur)
         );
     }
-    // Cancelled moves, in the slot of the step they ended: a red ring where another
-    // agent stopped the move (a soft collision), a grey one at a wall or the edge.
+}
+
+/// Cancelled moves, in the slot of the step they ended: a red ring where another agent
+/// stopped the move (a soft collision), a grey one at a wall or the edge.
+fn draw_cancelled(s: &mut String, trace: &Trace, frame: &Frame) {
+    let (steps, dur) = (frame.steps, frame.dur);
     for (t, agents) in trace
         .cancelled
         .iter()
@@ -205,7 +246,11 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
         }
         let _ = writeln!(s, "{}</g>", in_slot(t + 1, steps, dur));
     }
-    // The take-over's steps: a frame round the grid and a word beside the counter.
+}
+
+/// The take-over's steps: a frame round the grid and a word beside the counter.
+fn draw_steered(s: &mut String, look: &Look, frame: &Frame) {
+    let (w, h, steps, dur) = (frame.w, frame.h, frame.steps, frame.dur);
     for &t in look.steered.iter().filter(|&&t| (t as usize) < steps) {
         let _ = writeln!(
             s,
@@ -217,7 +262,11 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
             in_slot(t as usize, steps, dur)
         );
     }
-    // A step counter: one text per step, shown in its slot of the loop.
+}
+
+/// A step counter: one text per step, shown in its slot of the loop.
+fn draw_counter(s: &mut String, frame: &Frame) {
+    let (h, steps, dur) = (frame.h, frame.steps, frame.dur);
     for t in 0..steps {
         let _ = writeln!(
             s,
@@ -226,8 +275,6 @@ pub fn svg(instance: &Instance, trace: &Trace, look: &Look) -> String {
             in_slot(t, steps, dur)
         );
     }
-    s.push_str("</svg>\n");
-    s
 }
 
 fn escape(t: &str) -> String {

@@ -130,75 +130,9 @@ pub fn reasoning(grid: &Grid, positions: &[Pos], goals: &[Pos], next: &[Pos]) ->
         } else if let Some(d) = d {
             let _ = write!(t, ", {d} steps away");
         }
-        let (mut free, mut blocked) = (Vec::new(), Vec::new());
-        for m in Action::MOVES {
-            match grid.step(p, m) {
-                Some(c) => {
-                    let taken = positions.iter().position(|&o| o == c);
-                    match taken {
-                        Some(j) => blocked.push(format!("{} {} (robot {j})", m.name(), cell(c))),
-                        None => free.push(format!("{} {}", m.name(), cell(c))),
-                    }
-                }
-                None => blocked.push(format!("{} (obstacle or edge)", m.name())),
-            }
-        }
-        let _ = write!(
-            t,
-            ". Free: {}",
-            if free.is_empty() {
-                "none".into()
-            } else {
-                free.join(", ")
-            }
-        );
-        if !blocked.is_empty() {
-            let _ = write!(t, "; blocked: {}", blocked.join(", "));
-        }
-        let closer = match (field.get(q), d) {
-            (Some(a), Some(b)) => a < b,
-            _ => false,
-        };
-        if action == Action::Wait {
-            if p == g {
-                let _ = writeln!(t, ". It stays on its goal: wait.");
-            } else {
-                let other = nearest_mover(positions, next, i);
-                match other {
-                    Some(j) => {
-                        let _ =
-                            writeln!(t, ". It yields to robot {j}, which moves next to it: wait.");
-                    }
-                    None => {
-                        let _ = writeln!(t, ". Its way is taken for now: wait.");
-                    }
-                }
-            }
-        } else if closer {
-            let leaving = positions
-                .iter()
-                .position(|&o| o == q)
-                .map(|j| format!(" (robot {j} leaves it this turn)"))
-                .unwrap_or_default();
-            let _ = writeln!(
-                t,
-                ". It moves {} to {}{leaving}, one step closer.",
-                action.name(),
-                cell(q)
-            );
-        } else {
-            let other = nearest_mover(positions, next, i);
-            let why = match other {
-                Some(j) => format!("to let robot {j} pass"),
-                None => "to clear the way".into(),
-            };
-            let _ = writeln!(
-                t,
-                ". It steps aside {} to {} {why}.",
-                action.name(),
-                cell(q)
-            );
-        }
+        t += &surroundings(grid, positions, p);
+        let closer = matches!((field.get(q), d), (Some(a), Some(b)) if a < b);
+        t += &why_the_move(positions, next, i, action, p == g, closer);
     }
     let _ = writeln!(
         t,
@@ -211,6 +145,70 @@ pub fn reasoning(grid: &Grid, positions: &[Pos], goals: &[Pos], next: &[Pos]) ->
         .collect();
     let _ = write!(t, "{{\"actions\": {{{}}}}}", map.join(", "));
     t
+}
+
+/// ". Free: ...; blocked: ..." for the robot at `p`: each move's cell, and what blocks it.
+fn surroundings(grid: &Grid, positions: &[Pos], p: Pos) -> String {
+    let (mut free, mut blocked) = (Vec::new(), Vec::new());
+    for m in Action::MOVES {
+        match grid.step(p, m) {
+            Some(c) => match positions.iter().position(|&o| o == c) {
+                Some(j) => blocked.push(format!("{} {} (robot {j})", m.name(), cell(c))),
+                None => free.push(format!("{} {}", m.name(), cell(c))),
+            },
+            None => blocked.push(format!("{} (obstacle or edge)", m.name())),
+        }
+    }
+    let mut t = format!(
+        ". Free: {}",
+        if free.is_empty() {
+            "none".into()
+        } else {
+            free.join(", ")
+        }
+    );
+    if !blocked.is_empty() {
+        let _ = write!(t, "; blocked: {}", blocked.join(", "));
+    }
+    t
+}
+
+/// The sentence that ends robot `i`'s line: why the plan moves it as it does.
+fn why_the_move(
+    positions: &[Pos],
+    next: &[Pos],
+    i: usize,
+    action: Action,
+    on_goal: bool,
+    closer: bool,
+) -> String {
+    let q = next[i];
+    if action == Action::Wait {
+        if on_goal {
+            return ". It stays on its goal: wait.\n".into();
+        }
+        return match nearest_mover(positions, next, i) {
+            Some(j) => format!(". It yields to robot {j}, which moves next to it: wait.\n"),
+            None => ". Its way is taken for now: wait.\n".into(),
+        };
+    }
+    if closer {
+        let leaving = positions
+            .iter()
+            .position(|&o| o == q)
+            .map(|j| format!(" (robot {j} leaves it this turn)"))
+            .unwrap_or_default();
+        return format!(
+            ". It moves {} to {}{leaving}, one step closer.\n",
+            action.name(),
+            cell(q)
+        );
+    }
+    let why = match nearest_mover(positions, next, i) {
+        Some(j) => format!("to let robot {j} pass"),
+        None => "to clear the way".into(),
+    };
+    format!(". It steps aside {} to {} {why}.\n", action.name(), cell(q))
 }
 
 /// The robot other than `i` nearest to it that moves this turn.

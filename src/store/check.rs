@@ -79,62 +79,19 @@ pub fn check(path: &Path) -> Result<CheckReport, StoreError> {
     let mut rows = stmt.query([]).at(path)?;
     while let Some(row) = rows.next().at(path)? {
         r.instances += 1;
-        let id: i64 = row.get(0).at(path)?;
-        let key: String = row.get(1).at(path)?;
-        let agents: i64 = row.get(2).at(path)?;
-        let status: String = row.get(3).at(path)?;
-        let steps: i64 = row.get(4).at(path)?;
-        let success: bool = row.get(5).at(path)?;
-        let instance: String = row.get(6).at(path)?;
-        let first_step: u32 = row.get(7).at(path)?;
-        let trajectories = read_trajectories(&conn, path, id)?;
-        r.trajectories += trajectories.len() as u64;
-        let at = format!("instance {key:?}");
-        if status != "solved" {
-            if !trajectories.is_empty() {
-                r.problem(format!(
-                    "{at}: failed, yet it has {} trajectories",
-                    trajectories.len()
-                ));
-            }
-            continue;
-        }
-        for t in &trajectories {
-            check_blobs(&key, first_step, obs_size, agents, t, &mut r);
-            if t.length as i64 > steps || (!trimmed && t.length as i64 != steps) {
-                r.problem(format!(
-                    "{at}, agent {}: {} steps in an episode of {steps}",
-                    t.agent, t.length
-                ));
-            }
-        }
-        if !trimmed && steps > 0 && trajectories.len() as i64 != agents {
-            r.problem(format!(
-                "{at}: {} trajectories for {agents} agents",
-                trajectories.len()
-            ));
-        }
-        let parsed = match parse_instance(&instance, &key) {
-            Ok(i) => i,
-            Err(e) => {
-                r.problem(format!("{at}: its instance does not parse: {e}"));
-                continue;
-            }
+        let row = InstanceRow {
+            id: row.get(0).at(path)?,
+            key: row.get(1).at(path)?,
+            agents: row.get(2).at(path)?,
+            status: row.get(3).at(path)?,
+            steps: row.get(4).at(path)?,
+            success: row.get(5).at(path)?,
+            instance: row.get(6).at(path)?,
+            first_step: row.get(7).at(path)?,
         };
-        if parsed.agents() as i64 != agents {
-            r.problem(format!(
-                "{at}: {agents} agents in its row, {} in its instance",
-                parsed.agents()
-            ));
-            continue;
-        }
-        match replay(&parsed, obs_size, &trajectories, steps as u32) {
-            Ok(solved) if solved == success => r.replayed += 1,
-            Ok(solved) => r.problem(format!(
-                "{at}: replayed, every agent on its goal is {solved}, the row says {success}"
-            )),
-            Err(why) => r.problem(format!("{at}: {why}")),
-        }
+        let trajectories = read_trajectories(&conn, path, row.id)?;
+        r.trajectories += trajectories.len() as u64;
+        check_instance(&row, &trajectories, obs_size, trimmed, &mut r);
     }
     drop(rows);
     match digest::fingerprint(&conn, path) {
@@ -142,6 +99,78 @@ pub fn check(path: &Path) -> Result<CheckReport, StoreError> {
         Err(e) => r.problem(format!("no fingerprint: {e}")),
     }
     Ok(r)
+}
+
+/// One instance's row, as read back.
+struct InstanceRow {
+    id: i64,
+    key: String,
+    agents: i64,
+    status: String,
+    steps: i64,
+    success: bool,
+    instance: String,
+    first_step: u32,
+}
+
+/// One instance's checks: a failed one has no trajectories; a solved one's blobs have
+/// their sizes and digests, its trajectories the episode's length (untrimmed, one per
+/// agent), and they replay to the success its row records.
+fn check_instance(
+    row: &InstanceRow,
+    trajectories: &[Stored],
+    obs_size: usize,
+    trimmed: bool,
+    r: &mut CheckReport,
+) {
+    let (key, agents, steps) = (&row.key, row.agents, row.steps);
+    let at = format!("instance {key:?}");
+    if row.status != "solved" {
+        if !trajectories.is_empty() {
+            r.problem(format!(
+                "{at}: failed, yet it has {} trajectories",
+                trajectories.len()
+            ));
+        }
+        return;
+    }
+    for t in trajectories {
+        check_blobs(key, row.first_step, obs_size, agents, t, r);
+        if t.length as i64 > steps || (!trimmed && t.length as i64 != steps) {
+            r.problem(format!(
+                "{at}, agent {}: {} steps in an episode of {steps}",
+                t.agent, t.length
+            ));
+        }
+    }
+    if !trimmed && steps > 0 && trajectories.len() as i64 != agents {
+        r.problem(format!(
+            "{at}: {} trajectories for {agents} agents",
+            trajectories.len()
+        ));
+    }
+    let parsed = match parse_instance(&row.instance, key) {
+        Ok(i) => i,
+        Err(e) => {
+            r.problem(format!("{at}: its instance does not parse: {e}"));
+            return;
+        }
+    };
+    if parsed.agents() as i64 != agents {
+        r.problem(format!(
+            "{at}: {agents} agents in its row, {} in its instance",
+            parsed.agents()
+        ));
+        return;
+    }
+    match replay(&parsed, obs_size, trajectories, steps as u32) {
+        Ok(solved) if solved == row.success => r.replayed += 1,
+        Ok(solved) => r.problem(format!(
+            "{at}: replayed, every agent on its goal is {solved}, the row says {}",
+            row.success
+        )),
+        Err(why) => r.problem(format!("{at}: {why}")),
+    }
 }
 
 /// `PRAGMA integrity_check` and `PRAGMA foreign_key_check`.

@@ -220,6 +220,52 @@ fn bench(a: BenchArgs) -> Result<Output, Failure> {
     if let Some(out) = &a.out {
         std::fs::create_dir_all(out).map_err(|e| input(anyhow!("{}: {e}", out.display())))?;
     }
+    let rows = solve_in_parallel(expert.as_ref(), &instances, &budget, &a);
+    let report = bench_report(expert.as_ref(), &a, &rows);
+    output(a.json, &report, || bench_text(&report, &a, rows.len()))
+}
+
+/// The bench's table: one line per agent count and one for all.
+fn bench_text(report: &BenchReport, a: &BenchArgs, instances: usize) -> String {
+    let mut t = format!(
+        "{} on {} ({} instances, {} s each)\n",
+        report.expert,
+        a.instances.display(),
+        instances,
+        a.budget.time_limit
+    );
+    t += "agents  solved             median ms   mean SoC   mean makespan\n";
+    for g in report
+        .by_agents
+        .iter()
+        .chain(std::iter::once(&report.total))
+    {
+        t += &format!(
+            "{:>6}  {:>4}/{:<4} {:>6.1}%  {:>9}  {:>9}  {:>13}\n",
+            if g.agents == 0 {
+                "all".to_string()
+            } else {
+                g.agents.to_string()
+            },
+            g.solved,
+            g.instances,
+            100.0 * g.success_rate,
+            g.median_ms.map_or("-".into(), |v| format!("{v:.2}")),
+            g.mean_soc.map_or("-".into(), |v| format!("{v:.1}")),
+            g.mean_makespan.map_or("-".into(), |v| format!("{v:.1}")),
+        );
+    }
+    t
+}
+
+/// Every instance solved by `a.jobs` threads (each plan validated, and written to
+/// `a.out` if given), with a progress bar; rows in the order they finished.
+fn solve_in_parallel(
+    expert: &dyn Expert,
+    instances: &[Instance],
+    budget: &Budget,
+    a: &BenchArgs,
+) -> Vec<Row> {
     let bar = ProgressBar::new(instances.len() as u64).with_style(
         ProgressStyle::with_template("{bar:30} {pos}/{len} instances, {msg} [{elapsed} < {eta}]")
             .expect("a valid template"),
@@ -231,7 +277,7 @@ fn bench(a: BenchArgs) -> Result<Output, Failure> {
         for _ in 0..a.jobs.max(1) {
             s.spawn(|| {
                 while let Some(inst) = instances.get(next.fetch_add(1, Ordering::Relaxed)) {
-                    let result = solve_checked(expert.as_ref(), inst, &budget);
+                    let result = solve_checked(expert, inst, budget);
                     if let (Ok(sol), Some(out)) = (&result, &a.out) {
                         let _ = json::write_solution(
                             &out.join(format!("{}.sol.json", inst.name())),
@@ -256,39 +302,7 @@ fn bench(a: BenchArgs) -> Result<Output, Failure> {
         }
     });
     bar.finish_and_clear();
-    let rows = rows.into_inner().expect("threads are done");
-    let report = bench_report(expert.as_ref(), &a, &rows);
-    output(a.json, &report, || {
-        let mut t = format!(
-            "{} on {} ({} instances, {} s each)\n",
-            report.expert,
-            a.instances.display(),
-            rows.len(),
-            a.budget.time_limit
-        );
-        t += "agents  solved             median ms   mean SoC   mean makespan\n";
-        for g in report
-            .by_agents
-            .iter()
-            .chain(std::iter::once(&report.total))
-        {
-            t += &format!(
-                "{:>6}  {:>4}/{:<4} {:>6.1}%  {:>9}  {:>9}  {:>13}\n",
-                if g.agents == 0 {
-                    "all".to_string()
-                } else {
-                    g.agents.to_string()
-                },
-                g.solved,
-                g.instances,
-                100.0 * g.success_rate,
-                g.median_ms.map_or("-".into(), |v| format!("{v:.2}")),
-                g.mean_soc.map_or("-".into(), |v| format!("{v:.1}")),
-                g.mean_makespan.map_or("-".into(), |v| format!("{v:.1}")),
-            );
-        }
-        t
-    })
+    rows.into_inner().expect("threads are done")
 }
 
 #[derive(Debug, Serialize)]

@@ -117,7 +117,9 @@ fn validate(a: ValidateArgs) -> Result<Output, Failure> {
     }
 }
 
-fn gen_map(a: GenArgs) -> Result<Output, Failure> {
+/// What `map gen` is asked for, checked: the generator's spec and the extension
+/// (`json` or `map`) that says what to write.
+fn gen_spec(a: &GenArgs) -> Result<(GenSpec, &str), Failure> {
     let (width, height) = match (a.size, a.width, a.height) {
         (Some(s), _, _) => (s, s),
         (None, Some(w), Some(h)) => (w, h),
@@ -157,13 +159,19 @@ fn gen_map(a: GenArgs) -> Result<Output, Failure> {
         seed: a.seed,
         max_steps: a.max_steps,
     };
+    Ok((spec, ext))
+}
+
+fn gen_map(a: GenArgs) -> Result<Output, Failure> {
+    let (spec, ext) = gen_spec(&a)?;
     let stem = a
         .out
         .file_stem()
         .and_then(|s| s.to_str())
         .unwrap_or("instance")
         .to_string();
-    let instance = generate::instance(&spec, a.name.unwrap_or(stem)).map_err(input)?;
+    let name = a.name.clone().unwrap_or(stem);
+    let instance = generate::instance(&spec, name).map_err(input)?;
     let written = if ext == "json" {
         json::write_instance(&a.out, &instance).map_err(input)?;
         vec![a.out.clone()]

@@ -60,37 +60,8 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
             |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
         )
         .at(path)?;
-    let mut experts: Vec<String> = {
-        let mut stmt = conn
-            .prepare("SELECT DISTINCT expert FROM instances")
-            .at(path)?;
-        stmt.query_map([], |r| r.get(0))
-            .at(path)?
-            .collect::<Result<_, _>>()
-            .at(path)?
-    };
-    if experts.is_empty() {
-        experts.extend(schema::meta(&conn, path, "expert")?);
-    }
-    experts.sort();
-    let mut failures = BTreeMap::new();
-    {
-        let mut stmt = conn
-            .prepare("SELECT reason FROM instances WHERE status = 'failed'")
-            .at(path)?;
-        for reason in stmt
-            .query_map([], |r| r.get::<_, Option<String>>(0))
-            .at(path)?
-        {
-            let reason = reason.at(path)?.unwrap_or_default();
-            let head: String = reason
-                .split_whitespace()
-                .take(6)
-                .collect::<Vec<_>>()
-                .join(" ");
-            *failures.entry(head).or_insert(0) += 1;
-        }
-    }
+    let experts = experts(&conn, path)?;
+    let failures = failures(&conn, path)?;
     let bytes = ["", "-wal"]
         .iter()
         .filter_map(|s| std::fs::metadata(format!("{}{s}", path.display())).ok())
@@ -114,6 +85,44 @@ pub fn stats(path: &Path) -> Result<StoreStats, StoreError> {
         bytes,
         fingerprint: super::digest::fingerprint(&conn, path)?,
     })
+}
+
+/// The experts that solved its instances (the recipe's one for an empty store), sorted.
+fn experts(conn: &rusqlite::Connection, path: &Path) -> Result<Vec<String>, StoreError> {
+    let mut stmt = conn
+        .prepare("SELECT DISTINCT expert FROM instances")
+        .at(path)?;
+    let mut experts: Vec<String> = stmt
+        .query_map([], |r| r.get(0))
+        .at(path)?
+        .collect::<Result<_, _>>()
+        .at(path)?;
+    if experts.is_empty() {
+        experts.extend(schema::meta(conn, path, "expert")?);
+    }
+    experts.sort();
+    Ok(experts)
+}
+
+/// Failed instances counted by their reason's first six words.
+fn failures(conn: &rusqlite::Connection, path: &Path) -> Result<BTreeMap<String, u64>, StoreError> {
+    let mut failures = BTreeMap::new();
+    let mut stmt = conn
+        .prepare("SELECT reason FROM instances WHERE status = 'failed'")
+        .at(path)?;
+    for reason in stmt
+        .query_map([], |r| r.get::<_, Option<String>>(0))
+        .at(path)?
+    {
+        let reason = reason.at(path)?.unwrap_or_default();
+        let head: String = reason
+            .split_whitespace()
+            .take(6)
+            .collect::<Vec<_>>()
+            .join(" ");
+        *failures.entry(head).or_insert(0) += 1;
+    }
+    Ok(failures)
 }
 
 /// The store's fingerprint: a content hash of its trajectories ([`super::digest`]).

@@ -168,12 +168,23 @@ pub fn evaluate(
         steer.as_deref(),
         &on_wave,
     );
+    let disk = disk.into_inner().ok().flatten();
+    close_run(&mut store, run, started, played.map(drop), disk)
+}
+
+/// Marks the run done, or stopped (by Ctrl-C, or a full disk if it still takes that
+/// much), so that the same command goes on with it; a failure says how to resume.
+fn close_run(
+    store: &mut RunStore,
+    run: i64,
+    started: Instant,
+    played: Result<(), String>,
+    disk: Option<DiskError>,
+) -> Result<i64, ApiError> {
     if let Err(e) = played {
         let resume = format!("(or `dtzoo eval --resume {run}`)");
-        return Err(match disk.lock().ok().and_then(|mut d| d.take()) {
+        return Err(match disk {
             Some(d) => {
-                // Marked stopped if the disk still takes that much, so that the same
-                // command goes on with it.
                 let _ = store.stop(run, started.elapsed().as_secs_f64());
                 ApiError::request(format!("run {run}: {d} {resume}"))
             }

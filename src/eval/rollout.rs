@@ -456,6 +456,42 @@ fn take_over(plays: &mut [Play<'_>], steer: &dyn Steer) -> Result<(), String> {
     Ok(())
 }
 
+/// The episodes `todo` of `suite` cut into waves of at most `wave` episodes of one
+/// agent count (a wave's episodes are alike in length), longest first.
+fn waves<'a>(
+    suite: &'a [Instance],
+    todo: &[usize],
+    wave: usize,
+) -> Vec<Vec<(usize, &'a Instance)>> {
+    let mut by_agents: Vec<(usize, &Instance)> = todo
+        .iter()
+        .filter_map(|&i| suite.get(i).map(|inst| (i, inst)))
+        .collect();
+    by_agents.sort_by_key(|&(i, inst)| (inst.agents(), i));
+    let mut waves: Vec<Vec<(usize, &Instance)>> = Vec::new();
+    let mut rest = &by_agents[..];
+    while let Some(&(_, first)) = rest.first() {
+        let same = rest
+            .iter()
+            .take(wave.max(1))
+            .take_while(|(_, i)| i.agents() == first.agents())
+            .count();
+        let (wave, tail) = rest.split_at(same);
+        waves.push(wave.to_vec());
+        rest = tail;
+    }
+    // Longest first from one queue: the last waves to start are the shortest, so no
+    // core idles long at the end (a wave's work ~ agents × budget).
+    waves.sort_by_key(|w| {
+        std::cmp::Reverse(
+            w.iter()
+                .map(|(_, i)| i.agents() * i.max_steps() as usize)
+                .sum::<usize>(),
+        )
+    });
+    waves
+}
+
 /// Plays the instances of `suite` at `todo` (indices): waves of `wave` episodes
 /// of one agent count, one worker per core (rayon's thread count) taking the longest
 /// waves first, each worker with its own copy of the model; `on_wave` gets each wave's
@@ -474,33 +510,7 @@ pub fn evaluate(
     steer: Option<&dyn Steer>,
     on_wave: &(dyn Fn(&[Episode]) -> Result<(), String> + Sync),
 ) -> Result<Vec<Episode>, String> {
-    let mut by_agents: Vec<(usize, &Instance)> = todo
-        .iter()
-        .filter_map(|&i| suite.get(i).map(|inst| (i, inst)))
-        .collect();
-    by_agents.sort_by_key(|&(i, inst)| (inst.agents(), i));
-    // Waves never mix agent counts: a wave's episodes are alike in length.
-    let mut waves: Vec<&[(usize, &Instance)]> = Vec::new();
-    let mut rest = &by_agents[..];
-    while let Some(&(_, first)) = rest.first() {
-        let same = rest
-            .iter()
-            .take(wave.max(1))
-            .take_while(|(_, i)| i.agents() == first.agents())
-            .count();
-        let (wave, tail) = rest.split_at(same);
-        waves.push(wave);
-        rest = tail;
-    }
-    // Longest first from one queue: the last waves to start are the shortest, so no
-    // core idles long at the end (a wave's work ~ agents × budget).
-    waves.sort_by_key(|w| {
-        std::cmp::Reverse(
-            w.iter()
-                .map(|(_, i)| i.agents() * i.max_steps() as usize)
-                .sum::<usize>(),
-        )
-    });
+    let waves = waves(suite, todo, wave);
     let next = std::sync::atomic::AtomicUsize::new(0);
     let results = std::sync::Mutex::new(Vec::with_capacity(waves.len()));
     let workers = rayon::current_num_threads().clamp(1, waves.len().max(1));

@@ -30,10 +30,10 @@ fn last_actions(text: &str) -> Option<Value> {
     let mut budget = SCAN_BUDGET;
     for start in (0..bytes.len()).rev().filter(|&i| bytes[i] == OPEN) {
         let end = closing_brace(&bytes[start..], &mut budget)?;
-        if let Ok(v) = serde_json::from_str::<Value>(&text[start..=start + end]) {
-            if let Some(actions) = v.get("actions") {
-                return Some(actions.clone());
-            }
+        if let Ok(v) = serde_json::from_str::<Value>(&text[start..=start + end])
+            && let Some(actions) = v.get("actions")
+        {
+            return Some(actions.clone());
         }
     }
     None

@@ -601,6 +601,19 @@ mod tests {
         db
     }
 
+    /// Trajectory `id`'s agent and its instance.
+    fn agent_and_instance(conn: &Connection, id: i64) -> (u32, Instance) {
+        let (agent, text): (u32, String) = conn
+            .query_row(
+                "SELECT t.agent, i.instance FROM trajectories t JOIN instances i
+                 ON t.instance_id = i.id WHERE t.id = ?1",
+                [id],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .unwrap();
+        (agent, json::parse_instance(&text, "t").unwrap())
+    }
+
     /// The heuristic planes derived when reading (from the agent's start, actions and
     /// moved flags) are those of the cells the simulator puts the agent in, step by
     /// step; the paper's planes are unchanged beside them. Replanned returns are the
@@ -631,15 +644,7 @@ mod tests {
         let (n_paper, h) = (paper.obs_len(), HEURISTIC_PLANES * f);
         let mut checked = 0;
         for (index, entry) in guided.entries.iter().enumerate() {
-            let (agent, text): (u32, String) = conn
-                .query_row(
-                    "SELECT t.agent, i.instance FROM trajectories t JOIN instances i
-                     ON t.instance_id = i.id WHERE t.id = ?1",
-                    [entry.id],
-                    |r| Ok((r.get(0)?, r.get(1)?)),
-                )
-                .unwrap();
-            let instance = json::parse_instance(&text, "t").unwrap();
+            let (agent, instance) = agent_and_instance(&conn, entry.id);
             // Every agent's stored actions replay the episode.
             let mut joint_steps: Vec<Vec<Action>> = Vec::new();
             let mut stmt = conn
@@ -723,16 +728,8 @@ mod tests {
         let conn = schema::open(&db, true).unwrap();
         let (mut checked, mut neighbours) = (0, 0);
         for (index, entry) in stored.entries.iter().enumerate() {
-            let (agent, text): (u32, String) = conn
-                .query_row(
-                    "SELECT t.agent, i.instance FROM trajectories t JOIN instances i
-                     ON t.instance_id = i.id WHERE t.id = ?1",
-                    [entry.id],
-                    |r| Ok((r.get(0)?, r.get(1)?)),
-                )
-                .unwrap();
+            let (agent, instance) = agent_and_instance(&conn, entry.id);
             let agent = agent as usize;
-            let instance = json::parse_instance(&text, "t").unwrap();
             let crew = stored.crew(&conn, entry.id).unwrap();
             let fields: Vec<DistanceField> = instance
                 .goals()

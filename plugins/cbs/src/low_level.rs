@@ -17,6 +17,7 @@ const NONE: u32 = u32::MAX;
 
 /// A shortest path from `start` that ends on `goal` for good, under `constraints`;
 /// `Ok(None)` when the constraints leave none.
+/// (One A* loop over time-expanded cells; its state is local to the loop.)
 pub fn plan(
     graph: &CellGraph,
     dist: &[u32],

@@ -98,6 +98,8 @@ fn sign(from: u16, to: u16) -> i32 {
 
 /// The best rectangle conflict behind vertex conflict `c`, with its class, when one is
 /// harder than `c` itself; `mdd_a` and `mdd_b` are the agents' diagrams.
+/// (One search over the pairs of rectangle corners, with its geometry inline, as in
+/// Li et al.'s description.)
 pub fn find(
     graph: &CellGraph,
     paths: &[std::rc::Rc<Path>],

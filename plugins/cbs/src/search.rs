@@ -447,6 +447,8 @@ impl<'a> Search<'a> {
     }
 
     /// Splits node `id` on its chosen conflict, or improves the node by bypass.
+    /// (One node's expansion: the bypass, then both children, each replanned and
+    /// costed, in CBS's order.)
     fn expand(&mut self, id: u32, clock: &Clock) -> Result<Expansion, SolveError> {
         let node = &self.nodes[id as usize];
         let c = self.choose(node);
@@ -553,6 +555,7 @@ fn on(agent: u32, c: Constraint, goals: &[u32]) -> Option<Constraint> {
 
 /// The two children of a split on `c`: the agent each replans and the constraints each
 /// adds. `positive`: the agent a disjoint split of a vertex conflict puts on its cell.
+/// (One arm per kind of conflict, each a few lines: the table of CBS's splits.)
 fn split(
     c: &Conflict,
     graph: &CellGraph,

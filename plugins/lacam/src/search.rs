@@ -191,6 +191,8 @@ impl<'a> Search<'a> {
     /// Runs until the search space is exhausted, the first plan (`anytime` off), or
     /// the clocks: `clock` bounds the whole run, `refine` the improvement of a plan once
     /// there is one.
+    /// (One search loop, as lacam3's own: every branch reads and writes the open list,
+    /// the explored table and both clocks, so it stays one function.)
     pub fn run(
         &mut self,
         starts: &[u32],

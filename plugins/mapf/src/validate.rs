@@ -50,6 +50,8 @@ pub enum ValidationError {
 }
 
 /// Checks every rule and returns the recomputed costs.
+/// (The rulebook in order, one short check per rule over one pass of the plan: it
+/// stays one function so that it reads as the rules do.)
 pub fn validate(instance: &Instance, solution: &Solution) -> Result<Costs, ValidationError> {
     if !instance.goal_changes().is_empty() {
         return Err(ValidationError::GoalChanges);

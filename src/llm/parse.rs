@@ -26,10 +26,14 @@ const ESCAPE: u8 = b'\\';
 /// as JSON and has them. Starts are tried from the last, each scanned to its closing
 /// brace with strings skipped, until one is found or the scan budget is spent.
 fn last_actions(text: &str) -> Option<Value> {
+    last_actions_within(text, &mut SCAN_BUDGET.clone())
+}
+
+/// [`last_actions`] reading at most `budget` bytes (what is left stays in `budget`).
+fn last_actions_within(text: &str, budget: &mut usize) -> Option<Value> {
     let bytes = text.as_bytes();
-    let mut budget = SCAN_BUDGET;
     for start in (0..bytes.len()).rev().filter(|&i| bytes[i] == OPEN) {
-        let end = closing_brace(&bytes[start..], &mut budget)?;
+        let end = closing_brace(&bytes[start..], budget)?;
         if let Ok(v) = serde_json::from_str::<Value>(&text[start..=start + end])
             && let Some(actions) = v.get("actions")
         {
@@ -153,15 +157,19 @@ mod tests {
     /// braces, about 8e12 byte reads), and a good answer after junk is still found.
     #[test]
     fn huge_and_deeply_nested_answers_cost_a_bounded_scan() {
-        let started = std::time::Instant::now();
         let braces = "{".repeat(4 << 20);
         assert_eq!(parse_answer(&braces, 2).problems, 2);
         let nested = "{\"a\": ".repeat(200_000) + "1" + &"}".repeat(200_000);
         assert_eq!(parse_answer(&nested, 2).problems, 2);
+        // Both stop when the budget is spent, not at the end of the quadratic scan.
+        for text in [&braces, &nested] {
+            let mut budget = SCAN_BUDGET;
+            assert_eq!(last_actions_within(text, &mut budget), None);
+            assert_eq!(budget, 0, "the scan ran to its budget and stopped");
+        }
         let after = format!("{}{{\"actions\": [\"up\", \"down\"]}}", "{".repeat(100_000));
         let p = parse_answer(&after, 2);
         assert_eq!(p.actions, vec![Some(Action::Up), Some(Action::Down)]);
-        assert!(started.elapsed().as_secs() < 30, "{:?}", started.elapsed());
     }
 
     /// An answer nested inside another object is found, as a fenced one is.

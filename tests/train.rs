@@ -363,6 +363,19 @@ fn resumable_variant(data: &Path) -> PathBuf {
     variant
 }
 
+/// The tiny store, the resumable variant, and that variant trained undisturbed as
+/// "whole": what a disturbed training is compared with.
+fn trained_whole() -> (TempDir, PathBuf) {
+    let data = tiny_data();
+    let variant = resumable_variant(data.path());
+    dtzoo(data.path())
+        .args(["train", "--variant", variant.to_str().unwrap()])
+        .args(["--name", "whole", "--json"])
+        .assert()
+        .success();
+    (data, variant)
+}
+
 /// The final model's validation figures on the whole tiny store: equal to the last bit
 /// exactly when the weights are (the files differ in their parameter ids, drawn per
 /// process).
@@ -397,13 +410,8 @@ fn losses(data: &Path, name: &str) -> Vec<String> {
 
 #[test]
 fn a_training_killed_anywhere_resumes_to_the_same_model() {
-    let data = tiny_data();
-    let variant = resumable_variant(data.path());
+    let (data, variant) = trained_whole();
     let v = variant.to_str().unwrap();
-    dtzoo(data.path())
-        .args(["train", "--variant", v, "--name", "whole", "--json"])
-        .assert()
-        .success();
     let whole = (
         figures(data.path(), &variant, "whole"),
         losses(data.path(), "whole"),
@@ -589,13 +597,8 @@ fn ctrl_c_checkpoints_prints_the_resume_command_and_exits_130() {
 /// the model an undisturbed run makes (no checkpoint was whole, so it starts again).
 #[test]
 fn a_full_disk_stops_train_with_exit_2_and_the_same_command_goes_on() {
-    let data = tiny_data();
-    let variant = resumable_variant(data.path());
+    let (data, variant) = trained_whole();
     let v = variant.to_str().unwrap();
-    dtzoo(data.path())
-        .args(["train", "--variant", v, "--name", "whole", "--json"])
-        .assert()
-        .success();
     let dir = data.path().to_str().unwrap();
     let args = [
         "--data-dir",

@@ -82,7 +82,7 @@ impl Descent {
     pub fn from_field(grid: &Grid, field: &DistanceField) -> Descent {
         let mut masks = vec![0u8; grid.cells()];
         for p in grid.free_cells() {
-            masks[grid.index(p)] = descending(grid, field, p);
+            masks[grid.index(p)] = descending(grid, p, |q| field.get(q));
         }
         Descent {
             width: grid.width(),
@@ -108,15 +108,16 @@ impl Descent {
     }
 }
 
-/// The moves from `p` (bit m: `Action::MOVES[m]`) that lead one step closer along
-/// `field`; none from the goal, from an obstacle or from a cell cut off from it.
-fn descending(grid: &Grid, field: &DistanceField, p: Pos) -> u8 {
-    let Some(d) = field.get(p).filter(|&d| d > 0) else {
+/// The moves from `p` (bit m: `Action::MOVES[m]`) that lead one step closer by
+/// `distance` (moves to the goal, `None` where it cannot be reached); none from the goal,
+/// from an obstacle or from a cell cut off from it.
+pub(super) fn descending(grid: &Grid, p: Pos, distance: impl Fn(Pos) -> Option<u32>) -> u8 {
+    let Some(d) = distance(p).filter(|&d| d > 0) else {
         return 0;
     };
     let mut m = 0;
     for (k, a) in Action::MOVES.into_iter().enumerate() {
-        if grid.step(p, a).and_then(|q| field.get(q)) == Some(d - 1) {
+        if grid.step(p, a).and_then(&distance) == Some(d - 1) {
             m |= 1 << k;
         }
     }

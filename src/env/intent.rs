@@ -16,6 +16,7 @@
 //! training.
 
 use super::World;
+use super::heuristic::descending;
 use dtzoo_mapf::{Action, Grid, Pos};
 
 /// Number of intent planes.
@@ -93,7 +94,7 @@ pub fn write_intent(source: &impl IntentSource, me: usize, size: usize, out: &mu
                 continue;
             };
             let (p, goal) = (source.position(j), source.goal(j));
-            let greedy = descending(source, j, p);
+            let greedy = descending(grid, p, |q| source.distance(j, q));
             for m in 0..4 {
                 out[(GREEDY + m) * cells + k] = f32::from(greedy >> m & 1);
             }
@@ -118,21 +119,6 @@ fn offset(grid: &Grid, p: Pos, dr: i32, dc: i32) -> Option<Pos> {
         (0..i32::from(grid.height())).contains(&r) && (0..i32::from(grid.width())).contains(&c);
     let q = Pos::new(r as u16, c as u16);
     (on_map && !grid.is_blocked(q)).then_some(q)
-}
-
-/// Bit m: move `Action::MOVES[m]` from `p` brings `agent` one step closer to its goal.
-fn descending(source: &impl IntentSource, agent: usize, p: Pos) -> u8 {
-    let Some(d) = source.distance(agent, p).filter(|&d| d > 0) else {
-        return 0;
-    };
-    let grid = source.grid();
-    let mut bits = 0;
-    for (m, a) in Action::MOVES.into_iter().enumerate() {
-        if grid.step(p, a).and_then(|q| source.distance(agent, q)) == Some(d - 1) {
-            bits |= 1 << m;
-        }
-    }
-    bits
 }
 
 /// The index in `Action::MOVES` of the move from `from` to `to`, if they are adjacent.

@@ -274,34 +274,30 @@ impl ChatClient {
             }
         };
         let url = url.to_string();
-        Attempt::Done(Err(match status {
-            200..=299 => return Attempt::Done(parse_reply(&url, &text)),
-            401 | 403 => LlmError::Unauthorized {
-                url,
-                status,
-                body: short(&text),
-            },
-            400 | 422 if json_mode && rejects_json_mode(&text) => return Attempt::WithoutJsonMode,
+        let body = short(&text);
+        let failed = |e| Attempt::Done(Err(e));
+        match status {
+            200..=299 => Attempt::Done(parse_reply(&url, &text)),
+            401 | 403 => failed(LlmError::Unauthorized { url, status, body }),
+            400 | 422 if json_mode && rejects_json_mode(&text) => Attempt::WithoutJsonMode,
             400 | 413 if text.contains("context_length") || text.contains("maximum context") => {
-                LlmError::ContextTooLong {
+                failed(LlmError::ContextTooLong {
                     estimated,
                     limit: self.config.max_prompt_tokens,
-                }
+                })
             }
-            429 | 500..=599 => {
-                return Attempt::Retry {
-                    status: Some(status),
-                    body: short(&text),
-                    after,
-                };
-            }
-            _ => LlmError::Http {
+            429 | 500..=599 => Attempt::Retry {
+                status: Some(status),
+                body,
+                after,
+            },
+            _ => failed(LlmError::Http {
                 url,
                 status,
                 attempts: attempt,
-                body: short(&text),
-            },
-        }))
+                body,
+            }),
+        }
     }
 }
 
@@ -324,20 +320,20 @@ enum Attempt {
 /// larger one is refused before it fills the memory.
 const MAX_REPLY_BYTES: usize = 4 << 20;
 
-/// The reply's body as text (lossy UTF-8), at most `limit` bytes of it.
+/// The reply's body as text (lossy UTF-8; a body that breaks off reads as empty, so
+/// its status decides), refused past `limit` bytes.
 async fn read_capped(mut resp: reqwest::Response, limit: usize) -> Result<String, String> {
     let mut bytes = Vec::new();
-    while let Some(chunk) = resp
-        .chunk()
-        .await
-        .map_err(|e| e.without_url().to_string())?
-    {
-        if bytes.len() + chunk.len() > limit {
-            return Err(format!("a reply of more than {} MB, not read", limit >> 20));
+    loop {
+        match resp.chunk().await {
+            Ok(Some(chunk)) if bytes.len() + chunk.len() > limit => {
+                return Err(format!("a reply of more than {} MB, not read", limit >> 20));
+            }
+            Ok(Some(chunk)) => bytes.extend_from_slice(&chunk),
+            Ok(None) => return Ok(String::from_utf8_lossy(&bytes).into_owned()),
+            Err(_) => return Ok(String::new()),
         }
-        bytes.extend_from_slice(&chunk);
     }
-    Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
 /// Whether a 400 or 422 answer says that the server has no `response_format`.

@@ -4,7 +4,7 @@
 
 use assert_cmd::Command;
 use dtzoo::acting::Acting;
-use dtzoo::api::{self, ApiError, EvalRequest, Progress, Start, Workspace};
+use dtzoo::api::{self, ApiError, EvalRequest, OriginRef, Progress, Start, Workspace};
 use dtzoo::train::Backend;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -99,7 +99,7 @@ fn a_training_request_is_checked_before_it_trains() {
         backend: Backend::Flex,
         start: TrainStart::Fresh,
         mix: None,
-        init: None,
+        origin: OriginRef::Scratch,
         acting_from: None,
         progress: false,
     };

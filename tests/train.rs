@@ -641,6 +641,77 @@ fn a_full_disk_stops_train_with_exit_2_and_the_same_command_goes_on() {
     );
 }
 
+/// A branch of a run's checkpoint goes on as that run would (the same variant gives the
+/// undisturbed model, bit for bit, and its log from there); a variant that reads its data
+/// otherwise branches too, and one with another seed or schedule is refused.
+#[test]
+fn a_branch_goes_on_from_its_parents_step_as_the_parent_would() {
+    let (data, variant) = trained_whole();
+    let v = variant.to_str().unwrap();
+    let stem = dtzoo(data.path())
+        .args(["train", "--variant", v, "--name", "stem"])
+        .env("DTZOO_FAULT", "train:step@33")
+        .output()
+        .unwrap();
+    assert_eq!(stem.status.code(), None, "killed by a signal");
+    let at = data.path().join("runs/train/stem/checkpoint");
+    let ckpt = fs::read_dir(&at).unwrap().next().unwrap().unwrap().path();
+    let branch = |variant: &Path, name: &str| {
+        let mut c = dtzoo(data.path());
+        c.args([
+            "train",
+            "--variant",
+            variant.to_str().unwrap(),
+            "--name",
+            name,
+        ])
+        .arg("--branch")
+        .arg(&ckpt)
+        .arg("--json");
+        c.assert()
+    };
+    branch(&variant, "same").success();
+    let from = checkpoint::read_card(&ckpt).unwrap().step;
+    let after = |lines: Vec<String>| -> Vec<String> {
+        lines
+            .into_iter()
+            .filter(|l| l.split(' ').nth(1).unwrap().parse::<usize>().unwrap() > from)
+            .collect()
+    };
+    assert_eq!(
+        (
+            figures(data.path(), &variant, "same"),
+            losses(data.path(), "same")
+        ),
+        (
+            figures(data.path(), &variant, "whole"),
+            after(losses(data.path(), "whole"))
+        )
+    );
+    let text = fs::read_to_string(&variant).unwrap();
+    let fewer_waits = data.path().join("fewer-waits.toml");
+    fs::write(&fewer_waits, format!("goal_waits_kept = 0.3\n{text}")).unwrap();
+    let out = branch(&fewer_waits, "fewer")
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert_eq!(json(&out)["steps"], 80);
+    let card = data.path().join("runs/train/fewer/final");
+    let card = checkpoint::read_card(&card).unwrap();
+    assert_eq!(card.branch.as_deref(), ckpt.to_str());
+    assert_ne!(
+        figures(data.path(), &fewer_waits, "fewer"),
+        figures(data.path(), &variant, "whole")
+    );
+    let reseeded = data.path().join("reseeded.toml");
+    fs::write(&reseeded, text.replace("seed = 0", "seed = 7")).unwrap();
+    assert_ne!(fs::read_to_string(&reseeded).unwrap(), text);
+    branch(&reseeded, "reseeded")
+        .code(2)
+        .stderr(predicate::str::contains("cannot branch from it"));
+}
+
 #[test]
 fn bad_variants_stores_backends_and_checkpoints_exit_2() {
     let data = tiny_data();

@@ -17,5 +17,5 @@ pub use evaluate::{
     EvalReport, EvalRequest, ModelRef, Progress, Start, evaluate, model, report, run_options,
 };
 pub use steer::{LLM_TEMPERATURE, ORACLE_EXPERT, ORACLE_SECONDS, steerer};
-pub use train::{TrainRequest, TrainStart, Trained, VariantRef, train};
+pub use train::{OriginRef, TrainRequest, TrainStart, Trained, VariantRef, train};
 pub use workspace::Workspace;

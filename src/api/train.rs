@@ -4,7 +4,7 @@
 
 use super::{ApiError, Workspace};
 use crate::store::StoreError;
-use crate::train::{self, Backend, Mix, TrainError, TrainOptions, TrainSummary};
+use crate::train::{self, Backend, Mix, Origin, TrainError, TrainOptions, TrainSummary};
 use crate::zoo::{Registry, Variant, checkpoint};
 use std::path::{Path, PathBuf};
 
@@ -54,12 +54,24 @@ pub struct TrainRequest {
     pub start: TrainStart,
     /// A second store mixed into every batch.
     pub mix: Option<Mix>,
-    /// A zoo model (or checkpoint folder) whose weights it starts from.
-    pub init: Option<String>,
+    /// Where a new run starts: new weights, a zoo model's (or checkpoint folder's), or
+    /// another run's checkpoint as it stood.
+    pub origin: OriginRef,
     /// A zoo model whose acting presets the trained one gets.
     pub acting_from: Option<String>,
     /// Show a progress bar on the terminal.
     pub progress: bool,
+}
+
+/// Where a new run starts, as the user names it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum OriginRef {
+    #[default]
+    Scratch,
+    /// A zoo model or a checkpoint folder whose weights it starts from (`--init`).
+    Weights(String),
+    /// A checkpoint folder of another run it goes on from (`--branch`).
+    Branch(PathBuf),
 }
 
 /// A trained, registered model.
@@ -98,10 +110,19 @@ pub fn train(workspace: &Workspace, request: &TrainRequest) -> Result<Trained, A
             m.db.display()
         )));
     }
-    let init = match &request.init {
-        None => None,
-        Some(m) if Path::new(m).is_dir() => Some(PathBuf::from(m)),
-        Some(m) => Some(registry.get(m).map_err(ApiError::request)?.path.clone()),
+    let origin = match &request.origin {
+        OriginRef::Scratch => Origin::Scratch,
+        OriginRef::Weights(m) if Path::new(m).is_dir() => Origin::Weights(PathBuf::from(m)),
+        OriginRef::Weights(m) => {
+            Origin::Weights(registry.get(m).map_err(ApiError::request)?.path.clone())
+        }
+        OriginRef::Branch(dir) if dir.is_dir() => Origin::Branch(dir.clone()),
+        OriginRef::Branch(dir) => {
+            return Err(ApiError::request(format!(
+                "{}: no such checkpoint folder",
+                dir.display()
+            )));
+        }
     };
     let presets = match &request.acting_from {
         Some(m) => Some(registry.get(m).map_err(ApiError::request)?.clone()),
@@ -111,7 +132,7 @@ pub fn train(workspace: &Workspace, request: &TrainRequest) -> Result<Trained, A
         variant,
         db,
         mix: request.mix.clone(),
-        init,
+        origin,
         run_dir: workspace.training_run(&name),
         backend: request.backend,
         resume: request.start == TrainStart::Resume,

@@ -2,7 +2,7 @@
 
 use super::zoo::ZooFolder;
 use super::{Failure, Output, failure, output};
-use crate::api::{self, TrainRequest, TrainStart, VariantRef};
+use crate::api::{self, OriginRef, TrainRequest, TrainStart, VariantRef};
 use crate::train::{Backend, Mix};
 use clap::Args;
 use std::io::IsTerminal;
@@ -45,6 +45,11 @@ pub struct TrainArgs {
     /// instead of from scratch: a DAgger round fine-tunes the last round's model.
     #[arg(long, value_name = "MODEL")]
     init: Option<String>,
+    /// Go on from another run's checkpoint as it stood (weights, optimiser, step and so
+    /// learning rate and data order) under this variant: an ablation that shares that
+    /// run's first steps. Same model, optimiser, batch, steps and seed.
+    #[arg(long, value_name = "CHECKPOINT", conflicts_with = "init")]
+    branch: Option<PathBuf>,
     /// Give the trained model this zoo model's acting presets and its recommended one
     /// (without their figures, measured on the other model) [default: the paper's only].
     #[arg(long, value_name = "MODEL")]
@@ -75,7 +80,11 @@ pub fn run(args: TrainArgs, data_dir: &Path) -> Result<Output, Failure> {
             db: db.clone(),
             ratio: args.mix_ratio,
         }),
-        init: args.init.clone(),
+        origin: match (&args.init, &args.branch) {
+            (Some(m), _) => OriginRef::Weights(m.clone()),
+            (None, Some(dir)) => OriginRef::Branch(dir.clone()),
+            (None, None) => OriginRef::Scratch,
+        },
         acting_from: args.acting_from.clone(),
         progress: std::io::stderr().is_terminal(),
     };

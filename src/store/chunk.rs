@@ -13,6 +13,7 @@ use dtzoo_mapf::distance::DistanceField;
 use dtzoo_mapf::hash::FastHasher;
 use dtzoo_mapf::{Action, Grid, Instance, Pos, format::json};
 use rusqlite::{Connection, params};
+use serde::{Deserialize, Serialize};
 use std::hash::Hasher;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -61,6 +62,55 @@ pub struct ReadOptions {
     /// What a step's observation holds; heuristic planes are derived from the stored
     /// instance and the agent's moves, so one store serves both kinds.
     pub observation: ObsKind,
+    /// The share of the steps that wait on the agent's goal whose action the loss counts.
+    pub goal_waits_kept: GoalWaitsKept,
+}
+
+/// The share of the steps that wait on the agent's own goal that training learns
+/// from (MAPF-GPT keeps such waits to about a fifth of its samples). Which ones drop
+/// out is fixed by trajectory and step, the same in every epoch; they stay in the
+/// chunk as context, only their action is not a target.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "f64", into = "f64")]
+pub struct GoalWaitsKept(f64);
+
+impl GoalWaitsKept {
+    pub const ALL: GoalWaitsKept = GoalWaitsKept(1.0);
+
+    pub fn is_all(&self) -> bool {
+        *self == GoalWaitsKept::ALL
+    }
+
+    /// Whether step `t` of trajectory `id` stays a target.
+    fn keeps(self, id: i64, t: usize) -> bool {
+        let mut h = FastHasher::default();
+        h.write_i64(id);
+        h.write_usize(t);
+        ((h.finish() % 1_000_000) as f64) < self.0 * 1_000_000.0
+    }
+}
+
+impl Default for GoalWaitsKept {
+    fn default() -> Self {
+        GoalWaitsKept::ALL
+    }
+}
+
+impl TryFrom<f64> for GoalWaitsKept {
+    type Error = String;
+
+    fn try_from(share: f64) -> Result<Self, String> {
+        match share > 0.0 && share <= 1.0 {
+            true => Ok(GoalWaitsKept(share)),
+            false => Err(format!("goal_waits_kept = {share} is outside (0, 1]")),
+        }
+    }
+}
+
+impl From<GoalWaitsKept> for f64 {
+    fn from(kept: GoalWaitsKept) -> f64 {
+        kept.0
+    }
 }
 
 impl Default for ReadOptions {
@@ -72,6 +122,7 @@ impl Default for ReadOptions {
             off_goal: OffGoalReturn::Earned,
             split: Split::All,
             observation: ObsKind::Paper,
+            goal_waits_kept: GoalWaitsKept::ALL,
         }
     }
 }
@@ -87,7 +138,8 @@ pub struct Chunk {
     pub returns_to_go: Vec<f32>,
     /// `[K]`: the step's index in the episode.
     pub timesteps: Vec<i64>,
-    /// `[K]`: true on real steps, false on padding.
+    /// `[K]`: true on the steps the loss counts: real ones, less the waits on the goal
+    /// that [`GoalWaitsKept`] drops; false on padding.
     pub mask: Vec<bool>,
 }
 
@@ -114,6 +166,7 @@ pub struct TrajectoryStore {
     on_goal: OnGoalReturn,
     off_goal: OffGoalReturn,
     observation: ObsKind,
+    goal_waits_kept: GoalWaitsKept,
     entries: Vec<Entry>,
     chunks: u64,
 }
@@ -181,6 +234,7 @@ impl TrajectoryStore {
             on_goal: options.on_goal,
             off_goal: options.off_goal,
             observation: options.observation,
+            goal_waits_kept: options.goal_waits_kept,
             entries,
             chunks,
         })
@@ -289,7 +343,8 @@ impl TrajectoryStore {
             chunk.actions[j] = i64::from(actions[t]);
             chunk.returns_to_go[j] = rtg[t];
             chunk.timesteps[j] = i64::from(e.first_step) + t as i64;
-            chunk.mask[j] = true;
+            let goal_wait = actions[t] == Action::Wait as u8 && events[t].on_goal();
+            chunk.mask[j] = !goal_wait || self.goal_waits_kept.keeps(e.id, t);
         }
         Ok(chunk)
     }
@@ -612,6 +667,55 @@ mod tests {
             )
             .unwrap();
         (agent, json::parse_instance(&text, "t").unwrap())
+    }
+
+    /// Keeping a share of the waits on the goal takes out of the loss only steps that
+    /// wait on the agent's goal, about the share asked and the same ones on every read.
+    #[test]
+    fn goal_waits_kept_drops_only_waits_on_the_goal() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let open = |goal_waits_kept| {
+            let read = ReadOptions {
+                context: Some(1000),
+                goal_waits_kept,
+                ..ReadOptions::default()
+            };
+            TrajectoryStore::open(&db, read).unwrap()
+        };
+        let (all, some) = (open(GoalWaitsKept::ALL), open(0.3.try_into().unwrap()));
+        let conn = schema::open(&db, true).unwrap();
+        let (mut waits, mut kept) = (0, 0);
+        for (index, entry) in all.entries.iter().enumerate() {
+            let (actions, events): (Vec<u8>, Vec<u8>) = conn
+                .query_row(
+                    "SELECT actions, events FROM trajectories WHERE id = ?1",
+                    [entry.id],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .unwrap();
+            let (every, chosen) = (all.get(index).unwrap(), some.get(index).unwrap());
+            assert_eq!(
+                some.get(index).unwrap(),
+                chosen,
+                "the same steps on every read"
+            );
+            for (t, (&a, &e)) in actions.iter().zip(&events).enumerate() {
+                assert!(every.mask[t]);
+                if a == Action::Wait as u8 && StepEvent::from_bits(e).on_goal() {
+                    waits += 1;
+                    kept += usize::from(chosen.mask[t]);
+                } else {
+                    assert!(chosen.mask[t], "step {t} of trajectory {}", entry.id);
+                }
+            }
+        }
+        let share = kept as f64 / waits as f64;
+        assert!(
+            waits >= 20 && (0.15..0.45).contains(&share),
+            "{kept} of {waits}"
+        );
+        assert!(GoalWaitsKept::try_from(0.0).is_err() && GoalWaitsKept::try_from(1.5).is_err());
     }
 
     /// The heuristic planes derived when reading (from the agent's start, actions and

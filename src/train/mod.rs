@@ -7,6 +7,6 @@ mod trainer;
 
 pub use backend::Backend;
 pub use trainer::{
-    Mix, TrainError, TrainOptions, TrainSummary, evaluate, mix_read_options, read_options,
+    Mix, Origin, TrainError, TrainOptions, TrainSummary, evaluate, mix_read_options, read_options,
     store_fingerprint, train,
 };

@@ -6,7 +6,7 @@ use super::snapshot::{CommitError, Snapshots};
 use crate::disk::{DiskError, Trouble};
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{
-    self, Chunk, DtBatch, DtBatcher, ReadOptions, Split, StoreError, TrajectoryStore,
+    self, Chunk, DtBatch, DtBatcher, GoalWaitsKept, ReadOptions, Split, StoreError, TrajectoryStore,
 };
 use crate::zoo::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
 use crate::zoo::{Entry, Variant};
@@ -88,8 +88,39 @@ pub struct TrainOptions {
     pub progress: bool,
     /// A second store (relabelled states) and the share of each batch drawn from it.
     pub mix: Option<Mix>,
-    /// Start from this checkpoint's weights (same model shape) instead of from scratch.
-    pub init: Option<PathBuf>,
+    /// Where a new run starts (a resumed one goes on from its own checkpoint).
+    pub origin: Origin,
+}
+
+/// Where a new run's training starts.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Origin {
+    /// New weights.
+    #[default]
+    Scratch,
+    /// Another checkpoint's weights (same model shape), at step 0 with a new optimiser.
+    Weights(PathBuf),
+    /// Another run's checkpoint as it stood: weights, optimiser and step, so the
+    /// learning rate and the data order go on as that run's would. The variant may read
+    /// its data otherwise (an ablation that shares the first steps); its model,
+    /// optimiser, batch, steps and seed must be that run's.
+    Branch(PathBuf),
+}
+
+impl Origin {
+    fn weights(&self) -> Option<String> {
+        match self {
+            Origin::Weights(dir) => Some(dir.display().to_string()),
+            _ => None,
+        }
+    }
+
+    fn branch(&self) -> Option<String> {
+        match self {
+            Origin::Branch(dir) => Some(dir.display().to_string()),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -155,6 +186,18 @@ struct RunState {
     /// The logging window in progress (a checkpoint on Ctrl-C falls inside one).
     #[serde(default)]
     window: Window,
+}
+
+impl RunState {
+    /// The state a branch starts from: the parent's step and time, its own log and best.
+    fn branched(self) -> RunState {
+        RunState {
+            best_val_loss: None,
+            best_step: None,
+            log_bytes: 0,
+            ..self
+        }
+    }
 }
 
 /// Sums over the steps since the last training line of the log.
@@ -424,6 +467,11 @@ pub fn read_options(v: &Variant, split: Split) -> ReadOptions {
         off_goal: v.off_goal_return,
         split,
         observation: v.observation(),
+        goal_waits_kept: match split {
+            // Validation loss is over every step, so that variants compare on one measure.
+            Split::Validation { .. } => GoalWaitsKept::ALL,
+            _ => v.goal_waits_kept,
+        },
     }
 }
 
@@ -542,8 +590,8 @@ fn prepare_run_dir(
 }
 
 /// The model, the optimiser and the run's state at its start: from the checkpoint
-/// `from` (which must be of this variant, store, mix and init), from `--init`'s
-/// weights, or new.
+/// `from` (which must be of this variant, store, mix and origin), or as the options'
+/// [`Origin`] says.
 fn start(
     opts: &TrainOptions,
     data: &Data,
@@ -552,13 +600,26 @@ fn start(
 ) -> Result<(DecisionTransformer, ModuleOptimizer, RunState), TrainError> {
     let v = &opts.variant;
     let Some(ckpt) = from else {
-        let model = match &opts.init {
-            None => DecisionTransformer::new(&v.model, device),
-            Some(dir) => checkpoint::load(dir, Some(v), device)?.0,
+        return match &opts.origin {
+            Origin::Scratch => Ok((
+                DecisionTransformer::new(&v.model, device),
+                optimizer(v),
+                RunState::default(),
+            )),
+            Origin::Weights(dir) => Ok((
+                checkpoint::load(dir, Some(v), device)?.0,
+                optimizer(v),
+                RunState::default(),
+            )),
+            Origin::Branch(dir) => {
+                let (model, card, optim, state) = load_run(dir, v, device)?;
+                same_data(&card, data).map_err(|what| branch_error(dir, &what))?;
+                same_course(&card.variant, v).map_err(|what| branch_error(dir, &what))?;
+                Ok((model, optim, state.branched()))
+            }
         };
-        return Ok((model, optimizer(v), RunState::default()));
     };
-    let (model, card) = checkpoint::load(ckpt, Some(v), device)?;
+    let (model, card, optim, state) = load_run(ckpt, v, device)?;
     let other = |what: &str| {
         Err(TrainError::Input(format!(
             "{}: the run was {what}; `--force` to start again",
@@ -568,13 +629,22 @@ fn start(
     if card.variant != *v {
         return other(&format!("started with another `{}` variant", v.name));
     }
-    if card.store_fingerprint != data.fingerprint {
-        return other(&format!("trained on another store ({})", card.store));
+    if let Err(what) = same_data(&card, data) {
+        return other(&what);
     }
-    let init = opts.init.as_ref().map(|p| p.display().to_string());
-    if card.mix != data.mix.as_ref().map(|m| m.card.clone()) || card.init != init {
-        return other("started with another --mix or --init");
+    if card.init != opts.origin.weights() || card.branch != opts.origin.branch() {
+        return other("started with another --init or --branch");
     }
+    Ok((model, optim, state))
+}
+
+/// A checkpoint's weights, card, optimiser and run state.
+fn load_run(
+    ckpt: &Path,
+    v: &Variant,
+    device: &Device,
+) -> Result<(DecisionTransformer, Card, ModuleOptimizer, RunState), TrainError> {
+    let (model, card) = checkpoint::load(ckpt, Some(v), device)?;
     // A damaged file of the checkpoint is bad input (exit 2), named.
     let damaged = |path: &Path, e: &dyn std::fmt::Display| CheckpointError {
         path: path.to_path_buf(),
@@ -587,7 +657,36 @@ fn start(
     let state_path = ckpt.join("state.json");
     let text = std::fs::read_to_string(&state_path).map_err(|e| damaged(&state_path, &e))?;
     let state: RunState = serde_json::from_str(&text).map_err(|e| damaged(&state_path, &e))?;
-    Ok((model, optim, state))
+    Ok((model, card, optim, state))
+}
+
+/// Whether the checkpoint was trained on this run's store and mix; what differs if not.
+fn same_data(card: &Card, data: &Data) -> Result<(), String> {
+    if card.store_fingerprint != data.fingerprint {
+        return Err(format!("trained on another store ({})", card.store));
+    }
+    if card.mix != data.mix.as_ref().map(|m| m.card.clone()) {
+        return Err("started with another --mix".into());
+    }
+    Ok(())
+}
+
+/// Whether a branch of `parent` as `v` goes on along the same schedule and data order.
+fn same_course(parent: &Variant, v: &Variant) -> Result<(), String> {
+    let same = parent.optim == v.optim
+        && (parent.batch_size, parent.steps, parent.seed) == (v.batch_size, v.steps, v.seed)
+        && parent.validation == v.validation;
+    match same {
+        true => Ok(()),
+        false => Err(format!(
+            "trained as `{}`, whose optimiser, batch, steps, seed or validation share differ from `{}`'s",
+            parent.name, v.name
+        )),
+    }
+}
+
+fn branch_error(dir: &Path, what: &str) -> TrainError {
+    TrainError::Input(format!("{}: cannot branch from it: {what}", dir.display()))
 }
 
 /// The run's JSON-lines log, cut to the lines of the steps its checkpoint holds.
@@ -695,7 +794,8 @@ impl Session<'_> {
             store: self.opts.db.display().to_string(),
             store_fingerprint: self.data.fingerprint.clone(),
             mix: self.data.mix.as_ref().map(|m| m.card.clone()),
-            init: self.opts.init.as_ref().map(|p| p.display().to_string()),
+            init: self.opts.origin.weights(),
+            branch: self.opts.origin.branch(),
         }
     }
 

@@ -48,6 +48,9 @@ pub struct Card {
     /// The checkpoint whose weights training started from, if not from scratch.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init: Option<String>,
+    /// The checkpoint of another run this one branched from (`train --branch`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub branch: Option<String>,
 }
 
 /// The mixed-in store of a [`Card`].
@@ -174,6 +177,7 @@ mod tests {
             store_fingerprint: "0".into(),
             mix: None,
             init: None,
+            branch: None,
         }
     }
 

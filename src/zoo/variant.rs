@@ -3,6 +3,7 @@
 
 use crate::env::{ObsKind, OffGoalReturn, OnGoalReturn, RewardScheme};
 use crate::model::ModelConfig;
+use crate::store::GoalWaitsKept;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -91,6 +92,10 @@ pub struct Variant {
     /// `{ replan = R }` (what `--target replan --target-offset R` will tell it).
     #[serde(default)]
     pub off_goal_return: OffGoalReturn,
+    /// The share of the steps waiting on the agent's goal that the loss learns from
+    /// (in training, not validation; the mixed-in store too): 1 keeps them all.
+    #[serde(default, skip_serializing_if = "GoalWaitsKept::is_all")]
+    pub goal_waits_kept: GoalWaitsKept,
     /// How the store mixed into every batch (`train --mix`) is read, where it differs.
     #[serde(default, skip_serializing_if = "MixReading::is_same")]
     pub mix: MixReading,

@@ -1,9 +1,9 @@
 //! What ships with dtzoo, embedded in the binary: the zoo (registry, models, variants),
 //! the recipes and POGEMA's data (`datasets/`), the prompt templates and examples. The
-//! first command that needs them as files unpacks them once into
-//! `DATA/shipped/ID/` (ID: a hash of their content), so dtzoo works from any folder
-//! and after `cargo install`; `--zoo`, `--prompts` and the data folder add to or
-//! override them.
+//! first command that needs them as files unpacks them once into the user's cache
+//! folder, `CACHE/shipped/ID/` (ID: a hash of their content; see [`cache_dir`]), so
+//! dtzoo works from any folder and after `cargo install` and writes nothing where it
+//! runs; `--zoo`, `--prompts` and the data folder add to or override them.
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -26,16 +26,44 @@ pub fn files_under(dir: &str) -> impl Iterator<Item = (&'static str, &'static [u
         .map(|(p, b)| (*p, *b))
 }
 
-/// The folder holding the shipped files (unpacked under `data_dir` if not yet there).
-pub fn root(data_dir: &Path) -> io::Result<PathBuf> {
-    let root = data_dir.join("shipped").join(ID);
+/// The environment variable naming dtzoo's cache folder.
+pub const CACHE_VAR: &str = "DTZOO_CACHE";
+
+/// dtzoo's cache folder: `$DTZOO_CACHE`, else `$XDG_CACHE_HOME/dtzoo`, else
+/// `~/.cache/dtzoo` (`%LOCALAPPDATA%\dtzoo` on Windows), else one in the system's
+/// temporary folder. What lies there can always be made again.
+pub fn cache_dir() -> PathBuf {
+    let var = |name: &str| {
+        std::env::var_os(name)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if let Some(dir) = var(CACHE_VAR) {
+        return dir;
+    }
+    let base = var("XDG_CACHE_HOME")
+        .or_else(|| var("HOME").map(|h| h.join(".cache")))
+        .or_else(|| var("LOCALAPPDATA"));
+    match base {
+        Some(dir) => dir.join("dtzoo"),
+        None => std::env::temp_dir().join("dtzoo-cache"),
+    }
+}
+
+/// Where the shipped files of this build are (or will be) unpacked.
+pub fn unpacked_dir() -> PathBuf {
+    cache_dir().join("shipped").join(ID)
+}
+
+/// The folder holding the shipped files, unpacked into [`unpacked_dir`] if not yet there.
+pub fn root() -> io::Result<PathBuf> {
+    let root = unpacked_dir();
     if root.join(".complete").is_file() {
         return Ok(root);
     }
+    let parent = root.parent().unwrap_or(&root).to_path_buf();
     // Unpacked beside, then moved in whole: a kill leaves a stray folder, never half a zoo.
-    let tmp = data_dir
-        .join("shipped")
-        .join(format!("{ID}.tmp-{}", std::process::id()));
+    let tmp = parent.join(format!("{ID}.tmp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     for (rel, bytes) in FILES {
         let path = tmp.join(rel);
@@ -58,7 +86,7 @@ pub fn root(data_dir: &Path) -> io::Result<PathBuf> {
 
 /// A file the user names, or else the shipped file of that path or name: `--recipe
 /// datasets/paper.toml` and `--recipe paper` work from any folder.
-pub fn resolve(given: &Path, data_dir: &Path, folder: &str, ext: &str) -> io::Result<PathBuf> {
+pub fn resolve(given: &Path, folder: &str, ext: &str) -> io::Result<PathBuf> {
     if given.exists() {
         return Ok(given.to_path_buf());
     }
@@ -68,7 +96,7 @@ pub fn resolve(given: &Path, data_dir: &Path, folder: &str, ext: &str) -> io::Re
         candidates.push(format!("{folder}/{text}.{ext}"));
     }
     match candidates.iter().find(|c| file(c).is_some()) {
-        Some(rel) => Ok(root(data_dir)?.join(rel)),
+        Some(rel) => Ok(root()?.join(rel)),
         None => Ok(given.to_path_buf()),
     }
 }
@@ -94,18 +122,17 @@ mod tests {
 
     #[test]
     fn unpacks_once_and_finds_names() {
-        let data = std::env::temp_dir().join(format!("dtzoo-shipped-{}", std::process::id()));
-        let root = root(&data).unwrap();
-        let again = super::root(&data).unwrap();
+        let root = root().unwrap();
+        let again = super::root().unwrap();
         assert_eq!(root, again);
+        assert!(root.starts_with(cache_dir()));
         assert_eq!(
             std::fs::read(root.join("zoo/registry.toml")).unwrap(),
             file("zoo/registry.toml").unwrap()
         );
-        let paper = resolve(Path::new("paper"), &data, "datasets", "toml").unwrap();
+        let paper = resolve(Path::new("paper"), "datasets", "toml").unwrap();
         assert_eq!(paper, root.join("datasets/paper.toml"));
-        let missing = resolve(Path::new("nope"), &data, "datasets", "toml").unwrap();
+        let missing = resolve(Path::new("nope"), "datasets", "toml").unwrap();
         assert_eq!(missing, Path::new("nope"));
-        std::fs::remove_dir_all(data).unwrap();
     }
 }

@@ -11,7 +11,13 @@ use std::path::Path;
 fn dtzoo_in(dir: &Path) -> Command {
     let mut c = Command::cargo_bin("dtzoo").expect("the binary is built");
     c.current_dir(dir);
-    for var in ["DTZOO_DATA", "DTZOO_ZOO", "DTZOO_BASELINES", "DTZOO_SHARED"] {
+    for var in [
+        "DTZOO_DATA",
+        "DTZOO_ZOO",
+        "DTZOO_BASELINES",
+        "DTZOO_SHARED",
+        "DTZOO_CACHE",
+    ] {
         c.env_remove(var);
     }
     c
@@ -41,6 +47,24 @@ fn the_main_commands_work_from_an_empty_folder() {
         .assert()
         .success()
         .stdout(predicate::str::contains("decentralised"));
+    // Read-only commands leave the folder they run in as it was: the shipped files are
+    // unpacked into the user's cache folder (here one of the test's own).
+    let cache = tempfile::tempdir().unwrap();
+    let listed = dtzoo_in(dir.path())
+        .env("DTZOO_CACHE", cache.path())
+        .args(["zoo", "list"])
+        .assert()
+        .success();
+    assert!(String::from_utf8_lossy(&listed.get_output().stdout).contains("medium"));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    let unpacked = std::fs::read_dir(cache.path().join("shipped")).unwrap();
+    let zoo = unpacked
+        .flatten()
+        .next()
+        .unwrap()
+        .path()
+        .join("zoo/registry.toml");
+    assert!(zoo.is_file(), "{}", zoo.display());
 
     // POGEMA's benchmark with no flag, and its published rows beside the run.
     let run = json_of(dtzoo_in(dir.path()).args([

@@ -27,11 +27,6 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     if let Ok(entries) = fs::read_dir(dir) {
         for e in entries.flatten() {
             let p = e.path();
-            // DATA/shipped holds dtzoo's own files, unpacked from the binary once, the
-            // same whatever the command: not something a command wrote.
-            if p.ends_with("data/shipped") {
-                continue;
-            }
             if p.is_dir() {
                 out.extend(snapshot(&p));
             } else {

@@ -37,7 +37,7 @@ pub struct CollectRequest {
 pub fn collect(workspace: &Workspace, request: &CollectRequest) -> Result<CollectReport, ApiError> {
     check_time_limit(request.time_limit)?;
     let expert = expert(workspace, &request.expert)?;
-    let path = crate::shipped::resolve(&request.recipe, &workspace.data, "datasets", "toml")
+    let path = crate::shipped::resolve(&request.recipe, "datasets", "toml")
         .map_err(|e| workspace.unpack_failure(e))?;
     let recipe = Recipe::read(&path).map_err(ApiError::request)?;
     let options = CollectOptions {

@@ -44,11 +44,11 @@ impl Workspace {
         self.data.join("llm-cache.db")
     }
 
-    /// Why the shipped files (zoo, recipes, prompts) could not be unpacked into the data
-    /// folder: a full disk or a read-only folder is the request's (exit 2), in words a
-    /// person acts on; anything else the work's.
+    /// Why the shipped files (zoo, recipes, prompts) could not be unpacked into the
+    /// cache folder: a full disk or a read-only folder is the request's (exit 2), in
+    /// words a person acts on; anything else the work's.
     pub fn unpack_failure(&self, e: io::Error) -> super::ApiError {
-        let shipped = self.data.join("shipped");
+        let shipped = crate::shipped::unpacked_dir();
         match crate::disk::DiskError::io(&shipped, &e) {
             Some(disk) => super::ApiError::request(disk),
             None => super::ApiError::work(format!(
@@ -58,11 +58,11 @@ impl Workspace {
         }
     }
 
-    /// The zoo folder: the one given, or the shipped zoo (unpacked into the data folder).
+    /// The zoo folder: the one given, or the shipped zoo (unpacked into the cache folder).
     pub fn zoo_dir(&self) -> io::Result<PathBuf> {
         match &self.zoo {
             Some(dir) => Ok(dir.clone()),
-            None => Ok(crate::shipped::root(&self.data)?.join("zoo")),
+            None => Ok(crate::shipped::root()?.join("zoo")),
         }
     }
 }

@@ -1,6 +1,6 @@
 //! `dtzoo zoo list|show|remove`
 
-use super::{Failure, Output, input, output};
+use super::{Failure, Output, failure, input, output};
 use crate::train::curves::{self, Curve};
 use crate::zoo::Registry;
 use clap::{Args, Subcommand};
@@ -23,19 +23,11 @@ pub struct ZooFolder {
 }
 
 impl ZooFolder {
-    /// The folder given, or the shipped zoo (unpacked into the data folder).
+    /// The folder given, or the shipped zoo (unpacked into the cache folder).
     pub(crate) fn dir(&self, data_dir: &Path) -> Result<PathBuf, Failure> {
-        match &self.zoo {
-            Some(dir) => Ok(dir.clone()),
-            None => Ok(crate::shipped::root(data_dir)
-                .map_err(|e| {
-                    Failure::Work(anyhow::anyhow!(
-                        "unpacking the shipped zoo into {}: {e}",
-                        data_dir.display()
-                    ))
-                })?
-                .join("zoo")),
-        }
+        self.workspace(data_dir)
+            .zoo_dir()
+            .map_err(|e| failure(self.workspace(data_dir).unpack_failure(e), data_dir))
     }
 
     /// The library's workspace: `data_dir`, with this zoo folder if one is given.

@@ -2,11 +2,10 @@
 
 mod backend;
 pub mod curves;
+mod data;
 mod snapshot;
 mod trainer;
 
 pub use backend::Backend;
-pub use trainer::{
-    Mix, Origin, TrainError, TrainOptions, TrainSummary, evaluate, mix_read_options, read_options,
-    store_fingerprint, train,
-};
+pub use data::{BatchOrder, Mix, TrainingData, mix_read_options, read_options, store_fingerprint};
+pub use trainer::{Origin, TrainError, TrainOptions, TrainSummary, evaluate, train};

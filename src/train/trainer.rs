@@ -2,13 +2,12 @@
 //! validation on held-out instances, resumable checkpoints and a JSON-lines log.
 
 use super::backend::Backend;
+use super::data::{BatchOrder, Mix, TrainingData, read_chunks};
 use super::snapshot::{CommitError, Snapshots};
 use crate::disk::{DiskError, Trouble};
 use crate::model::{DecisionTransformer, Input};
-use crate::store::{
-    self, Chunk, DtBatch, DtBatcher, GoalWaitsKept, ReadOptions, Split, StoreError, TrajectoryStore,
-};
-use crate::zoo::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError, MixCard};
+use crate::store::{Chunk, DtBatch, DtBatcher, StoreError, TrajectoryStore};
+use crate::zoo::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError};
 use crate::zoo::{Entry, Variant};
 use crate::{fault, interrupt};
 use burn::data::dataloader::batcher::Batcher;
@@ -17,9 +16,6 @@ use burn::module::Module;
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::tensor::Device;
 use indicatif::{ProgressBar, ProgressStyle};
-use rand::SeedableRng;
-use rand::seq::SliceRandom;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -120,20 +116,6 @@ impl Origin {
             Origin::Branch(dir) => Some(dir.display().to_string()),
             _ => None,
         }
-    }
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Mix {
-    pub db: PathBuf,
-    pub ratio: f64,
-}
-
-impl Mix {
-    /// Chunks of a batch of `batch` drawn from the mixed-in store (at least one, and
-    /// at least one left for the main store).
-    pub fn take(&self, batch: usize) -> usize {
-        ((self.ratio * batch as f64).round() as usize).clamp(1, batch.saturating_sub(1).max(1))
     }
 }
 
@@ -253,47 +235,12 @@ enum LogLine {
     },
 }
 
-/// The store's identity: a content hash of its trajectories (not its path).
-pub fn store_fingerprint(db: &Path) -> Result<String, StoreError> {
-    store::fingerprint(db)
-}
-
-/// The chunk indices of step `step`: consecutive slices of one seeded permutation per
-/// epoch, so that any step's batch is known without replaying the ones before it.
-fn batch_indices(
-    seed: u64,
-    n: usize,
-    batch: usize,
-    step: usize,
-    perm: &mut (u64, usize, Vec<usize>),
-) -> Vec<usize> {
-    let mut out = Vec::with_capacity(batch);
-    let mut pos = step * batch;
-    while out.len() < batch {
-        let epoch = pos / n;
-        if (perm.0, perm.1, perm.2.len()) != (seed, epoch, n) {
-            perm.2 = (0..n).collect();
-            perm.2.shuffle(&mut ChaCha8Rng::seed_from_u64(
-                seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ epoch as u64,
-            ));
-            (perm.0, perm.1) = (seed, epoch);
-        }
-        out.push(perm.2[pos % n]);
-        pos += 1;
-    }
-    out
-}
-
 /// Steps of `chunks` that are not padding.
 fn real_steps(chunks: &[Chunk]) -> usize {
     chunks
         .iter()
         .map(|c| c.mask.iter().filter(|&&m| m).count())
         .sum()
-}
-
-fn read_chunks(store: &TrajectoryStore, indices: &[usize]) -> Result<Vec<Chunk>, StoreError> {
-    indices.iter().map(|&i| store.get(i)).collect()
 }
 
 fn input(batch: DtBatch) -> (Input, burn::tensor::Tensor<2, burn::tensor::Bool>) {
@@ -387,19 +334,6 @@ fn optimizer(v: &Variant) -> ModuleOptimizer {
 }
 
 /// Refuses a store whose observation window is not the variant's.
-fn same_window(store: &TrajectoryStore, db: &Path, v: &Variant) -> Result<(), TrainError> {
-    if store.obs_size() == v.model.obs_size {
-        return Ok(());
-    }
-    Err(TrainError::Input(format!(
-        "{}: observations are {1}x{1}, variant `{2}` reads {3}x{3}",
-        db.display(),
-        store.obs_size(),
-        v.name,
-        v.model.obs_size
-    )))
-}
-
 impl TrainSummary {
     /// The zoo's entry for this finished run, registered as `name`.
     pub fn zoo_entry(&self, name: &str, card: &Card) -> Entry {
@@ -439,112 +373,6 @@ impl TrainSummary {
             recommended: None,
             acting: BTreeMap::new(),
         }
-    }
-}
-
-/// The stores a run reads: training and validation chunks, and the mixed-in store.
-struct Data {
-    train: TrajectoryStore,
-    val: TrajectoryStore,
-    fingerprint: String,
-    mix: Option<Mixed>,
-}
-
-/// The store mixed into every batch, its card, and the chunks it gives each batch.
-struct Mixed {
-    store: TrajectoryStore,
-    card: MixCard,
-    take: usize,
-}
-
-/// How a variant reads its stores: its chunk length, reward scheme, return conventions
-/// and observation.
-pub fn read_options(v: &Variant, split: Split) -> ReadOptions {
-    ReadOptions {
-        context: Some(v.model.context),
-        scheme: v.reward,
-        on_goal: v.on_goal_return,
-        off_goal: v.off_goal_return,
-        split,
-        observation: v.observation(),
-        goal_waits_kept: match split {
-            // Validation loss is over every step, so that variants compare on one measure.
-            Split::Validation { .. } => GoalWaitsKept::ALL,
-            _ => v.goal_waits_kept,
-        },
-    }
-}
-
-/// How a variant reads the store mixed into its batches: as its main store, with the
-/// return conventions of its `[mix]` table where it has them.
-pub fn mix_read_options(v: &Variant) -> ReadOptions {
-    let main = read_options(v, Split::All);
-    ReadOptions {
-        on_goal: v.mix.on_goal_return.unwrap_or(main.on_goal),
-        off_goal: v.mix.off_goal_return.unwrap_or(main.off_goal),
-        ..main
-    }
-}
-
-impl Data {
-    fn open(opts: &TrainOptions) -> Result<Data, TrainError> {
-        let v = &opts.variant;
-        let read = |split| read_options(v, split);
-        let validation = v.validation;
-        let train = TrajectoryStore::open(&opts.db, read(Split::Train { validation }))?;
-        let val = TrajectoryStore::open(&opts.db, read(Split::Validation { validation }))?;
-        if train.is_empty() {
-            return Err(TrainError::Input(format!(
-                "{}: no training chunks (is it empty?)",
-                opts.db.display()
-            )));
-        }
-        same_window(&train, &opts.db, v)?;
-        let mix = match &opts.mix {
-            None if !v.mix.is_same() => {
-                return Err(TrainError::Input(format!(
-                    "variant `{}` says how a mixed-in store is read ([mix]), and no --mix was given",
-                    v.name
-                )));
-            }
-            None => None,
-            Some(m) => Some(Mixed::open(m, mix_read_options(v), v)?),
-        };
-        Ok(Data {
-            train,
-            val,
-            fingerprint: store_fingerprint(&opts.db)?,
-            mix,
-        })
-    }
-}
-
-impl Mixed {
-    fn open(m: &Mix, read: ReadOptions, v: &Variant) -> Result<Mixed, TrainError> {
-        if !(m.ratio > 0.0 && m.ratio < 1.0) {
-            return Err(TrainError::Input(format!(
-                "a mix ratio of {} is outside (0, 1)",
-                m.ratio
-            )));
-        }
-        let store = TrajectoryStore::open(&m.db, read)?;
-        if store.is_empty() {
-            return Err(TrainError::Input(format!(
-                "{}: no chunks to mix in (is it empty?)",
-                m.db.display()
-            )));
-        }
-        same_window(&store, &m.db, v)?;
-        let card = MixCard {
-            store: m.db.display().to_string(),
-            store_fingerprint: store_fingerprint(&m.db)?,
-            ratio: m.ratio,
-        };
-        Ok(Mixed {
-            store,
-            card,
-            take: m.take(v.batch_size),
-        })
     }
 }
 
@@ -594,7 +422,7 @@ fn prepare_run_dir(
 /// [`Origin`] says.
 fn start(
     opts: &TrainOptions,
-    data: &Data,
+    data: &TrainingData,
     from: Option<&Path>,
     device: &Device,
 ) -> Result<(DecisionTransformer, ModuleOptimizer, RunState), TrainError> {
@@ -661,7 +489,7 @@ fn load_run(
 }
 
 /// Whether the checkpoint was trained on this run's store and mix; what differs if not.
-fn same_data(card: &Card, data: &Data) -> Result<(), String> {
+fn same_data(card: &Card, data: &TrainingData) -> Result<(), String> {
     if card.store_fingerprint != data.fingerprint {
         return Err(format!("trained on another store ({})", card.store));
     }
@@ -733,43 +561,10 @@ fn progress(show: bool, total: usize, at: usize) -> ProgressBar {
     bar
 }
 
-/// Where each store's shuffled order stands (see [`batch_indices`]).
-struct Orders {
-    main: (u64, usize, Vec<usize>),
-    mix: (u64, usize, Vec<usize>),
-}
-
-impl Orders {
-    fn new() -> Orders {
-        Orders {
-            main: (0, usize::MAX, Vec::new()),
-            mix: (0, usize::MAX, Vec::new()),
-        }
-    }
-}
-
-/// Step `step`'s batch: the main store's chunks and the mixed-in store's.
-fn batch(
-    data: &Data,
-    v: &Variant,
-    step: usize,
-    orders: &mut Orders,
-) -> Result<Vec<Chunk>, TrainError> {
-    let main = v.batch_size - data.mix.as_ref().map_or(0, |m| m.take);
-    let indices = batch_indices(v.seed, data.train.len(), main, step, &mut orders.main);
-    let mut chunks = read_chunks(&data.train, &indices)?;
-    if let Some(m) = &data.mix {
-        let seed = v.seed ^ 0x6d69_7865_645f_696e; // its own order
-        let indices = batch_indices(seed, m.store.len(), m.take, step, &mut orders.mix);
-        chunks.extend(read_chunks(&m.store, &indices)?);
-    }
-    Ok(chunks)
-}
-
 /// A run in progress: what it reads, where it writes, where it stands.
 struct Session<'a> {
     opts: &'a TrainOptions,
-    data: &'a Data,
+    data: &'a TrainingData,
     snapshots: Snapshots,
     log: Log,
     state: RunState,
@@ -903,7 +698,7 @@ pub fn train(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
 
 fn run(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
     let v = &opts.variant;
-    let data = Data::open(opts)?;
+    let data = TrainingData::open(&opts.variant, &opts.db, opts.mix.as_ref())?;
     let plain = opts.backend.device().map_err(TrainError::Input)?;
     let device = plain.clone().autodiff();
     let snapshots = Snapshots::new(opts.run_dir.join("checkpoint"));
@@ -924,10 +719,10 @@ fn run(opts: &TrainOptions) -> Result<TrainSummary, TrainError> {
         window_start: Instant::now(),
         state,
     };
-    let mut orders = Orders::new();
+    let mut order = BatchOrder::default();
     const LOG_EVERY: usize = 10;
     for step in start_step..total {
-        let chunks = batch(&data, v, step, &mut orders)?;
+        let chunks = data.batch(v, step, &mut order)?;
         let real = real_steps(&chunks);
         let (inp, mask) = input(DtBatcher.batch(chunks, &device));
         let (loss, correct) = model.loss(inp, mask);
@@ -1006,7 +801,6 @@ fn summary(s: &Session<'_>, steps_run: usize, seconds: f64, checkpoint: PathBuf)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::{OffGoalReturn, OnGoalReturn};
 
     /// A write that fails for want of room becomes a disk error (burn's recorder gives
     /// its I/O error as text), and its words say `--resume` only where a checkpoint is.
@@ -1032,49 +826,5 @@ mod tests {
             .to_string()
         };
         assert!(with(true).contains("--resume") && !with(false).contains("--resume"));
-    }
-
-    #[test]
-    fn the_mixed_in_store_takes_the_mix_tables_returns_and_the_rest_from_the_variant() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("zoo/variants");
-        let plain = Variant::find(&dir, "medium-heuristic").unwrap();
-        assert_eq!(mix_read_options(&plain), read_options(&plain, Split::All));
-        let mut told = plain.clone();
-        told.on_goal_return = OnGoalReturn::Rest;
-        told.mix.off_goal_return = Some(OffGoalReturn::Replan(5.0));
-        let mix = mix_read_options(&told);
-        assert_eq!(
-            mix.on_goal,
-            OnGoalReturn::Rest,
-            "the variant's, the table has none"
-        );
-        assert_eq!(mix.off_goal, OffGoalReturn::Replan(5.0));
-        assert_eq!(
-            read_options(&told, Split::All).off_goal,
-            OffGoalReturn::Earned
-        );
-        told.mix.on_goal_return = Some(OnGoalReturn::Earned);
-        assert_eq!(mix_read_options(&told).on_goal, OnGoalReturn::Earned);
-        assert_eq!(mix.context, Some(plain.model.context));
-        assert_eq!(mix.observation, plain.observation());
-        assert_eq!(mix.split, Split::All);
-    }
-
-    #[test]
-    fn batches_cover_each_epoch_once_and_any_step_is_reproducible() {
-        let mut perm = (0, usize::MAX, Vec::new());
-        let mut seen: Vec<usize> = (0..10)
-            .flat_map(|s| batch_indices(3, 40, 4, s, &mut perm))
-            .collect();
-        seen.sort();
-        assert_eq!(seen, (0..40).collect::<Vec<_>>());
-        let later = batch_indices(3, 40, 4, 17, &mut perm);
-        let mut fresh = (0, usize::MAX, Vec::new());
-        assert_eq!(batch_indices(3, 40, 4, 17, &mut fresh), later);
-        assert_ne!(
-            batch_indices(4, 40, 4, 17, &mut fresh),
-            later,
-            "another seed, another order"
-        );
     }
 }

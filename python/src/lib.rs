@@ -12,6 +12,8 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+mod batches;
+
 type Cells = Vec<(u16, u16)>;
 
 /// One POGEMA episode (soft collisions): `step` returns POGEMA's values.
@@ -263,6 +265,7 @@ fn solve<'py>(
 #[pymodule]
 fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PogemaWorld>()?;
+    m.add_class::<batches::Batches>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(random_grid, m)?)?;
     m.add_function(wrap_pyfunction!(placement, m)?)?;

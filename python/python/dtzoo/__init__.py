@@ -14,6 +14,11 @@ for the same configuration, from dtzoo's simulator::
 
 ``dtzoo.solve(grid, starts, goals, expert="lacam")`` plans with one of dtzoo's experts
 (LaCAM, CBS, ODrM*) and returns the paths as a numpy array with the solver's figures.
+
+``dtzoo.Batches(variant, store)`` reads a trajectory store as ``dtzoo train`` does:
+``batches.batch(step)`` is that step's batch (numpy arrays: ``observations [B, K, P,
+F, F]``, ``actions``, ``returns_to_go``, ``timesteps``, ``mask [B, K]``), in the run's
+own seeded order, so a PyTorch model trains on the same data.
 """
 from dataclasses import dataclass, fields
 import random
@@ -23,7 +28,9 @@ import numpy as np
 
 from . import _dtzoo
 
-__all__ = ["GridConfig", "PogemaEnv", "pogema_v0", "solve"]
+__all__ = ["Batches", "GridConfig", "PogemaEnv", "pogema_v0", "solve"]
+
+Batches = _dtzoo.Batches
 
 
 @dataclass

@@ -1,7 +1,9 @@
 //! Reading a store for training: every agent's trajectory is cut into chunks of K
 //! steps (the last one zero-padded, with a mask), indexed so that chunk i can be read
-//! on its own without loading the store. Rewards and returns-to-go are computed when
-//! read, from the stored events and the chosen reward scheme.
+//! on its own without loading the store. Trajectories are in the order of their
+//! instance's key and agent, so that chunk i is the same in two stores of the same
+//! content whatever order their rows were written in. Rewards and returns-to-go are
+//! computed when read, from the stored events and the chosen reward scheme.
 
 use super::schema::{self, Context, StoreError};
 use crate::env::{
@@ -81,10 +83,10 @@ impl GoalWaitsKept {
         *self == GoalWaitsKept::ALL
     }
 
-    /// Whether step `t` of trajectory `id` stays a target.
-    fn keeps(self, id: i64, t: usize) -> bool {
+    /// Whether step `t` of the trajectory named `name` stays a target.
+    fn keeps(self, name: u64, t: usize) -> bool {
         let mut h = FastHasher::default();
-        h.write_i64(id);
+        h.write_u64(name);
         h.write_usize(t);
         ((h.finish() % 1_000_000) as f64) < self.0 * 1_000_000.0
     }
@@ -145,6 +147,8 @@ pub struct Chunk {
 
 struct Entry {
     id: i64,
+    /// A hash of its instance's key and its agent: what it is, whatever its row id.
+    name: u64,
     length: u32,
     success: bool,
     /// The episode step of the trajectory's first step (relabelled states).
@@ -186,8 +190,9 @@ impl TrajectoryStore {
         {
             let (first_step, join) = schema::first_step_sql(&conn, path)?;
             let query = format!(
-                "SELECT t.id, t.length, i.key, i.success, {first_step}
-                 FROM trajectories t JOIN instances i ON t.instance_id = i.id {join} ORDER BY t.id"
+                "SELECT t.id, t.length, i.key, i.success, {first_step}, t.agent
+                 FROM trajectories t JOIN instances i ON t.instance_id = i.id {join}
+                 ORDER BY i.key, t.agent"
             );
             let mut stmt = conn.prepare(&query).at(path)?;
             let rows = stmt
@@ -198,16 +203,21 @@ impl TrajectoryStore {
                         r.get::<_, String>(2)?,
                         r.get::<_, bool>(3)?,
                         r.get::<_, u32>(4)?,
+                        r.get::<_, u32>(5)?,
                     ))
                 })
                 .at(path)?;
             for row in rows {
-                let (id, length, key, success, first_step) = row.at(path)?;
+                let (id, length, key, success, first_step, agent) = row.at(path)?;
                 if length == 0 || !options.split.keeps(&key) {
                     continue;
                 }
+                let mut name = FastHasher::default();
+                name.write(key.as_bytes());
+                name.write_u32(agent);
                 entries.push(Entry {
                     id,
+                    name: name.finish(),
                     length,
                     success,
                     first_step,
@@ -344,7 +354,7 @@ impl TrajectoryStore {
             chunk.returns_to_go[j] = rtg[t];
             chunk.timesteps[j] = i64::from(e.first_step) + t as i64;
             let goal_wait = actions[t] == Action::Wait as u8 && events[t].on_goal();
-            chunk.mask[j] = !goal_wait || self.goal_waits_kept.keeps(e.id, t);
+            chunk.mask[j] = !goal_wait || self.goal_waits_kept.keeps(e.name, t);
         }
         Ok(chunk)
     }
@@ -667,6 +677,40 @@ mod tests {
             )
             .unwrap();
         (agent, json::parse_instance(&text, "t").unwrap())
+    }
+
+    /// Chunks follow what the trajectories are, not their row ids: a copy of the store
+    /// with its rows renumbered in reverse reads chunk for chunk the same, waits kept
+    /// included.
+    #[test]
+    fn chunks_do_not_depend_on_the_order_rows_were_written_in() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let copy = dir.path().join("reversed.db");
+        {
+            let conn = Connection::open(&db).unwrap();
+            conn.execute("VACUUM INTO ?1", [copy.to_str().unwrap()])
+                .unwrap();
+        }
+        let conn = Connection::open(&copy).unwrap();
+        conn.execute_batch(
+            "UPDATE trajectories SET id = -id; UPDATE trajectories SET id = 1000000 + id;",
+        )
+        .unwrap();
+        drop(conn);
+        let read = ReadOptions {
+            goal_waits_kept: 0.5.try_into().unwrap(),
+            ..ReadOptions::default()
+        };
+        let (a, b) = (
+            TrajectoryStore::open(&db, read).unwrap(),
+            TrajectoryStore::open(&copy, read).unwrap(),
+        );
+        assert_eq!(a.len(), b.len());
+        assert_ne!(a.entries[0].id, b.entries[0].id, "the rows were renumbered");
+        for i in 0..a.len() {
+            assert_eq!(a.get(i).unwrap(), b.get(i).unwrap(), "chunk {i}");
+        }
     }
 
     /// Keeping a share of the waits on the goal takes out of the loss only steps that

@@ -13,7 +13,8 @@ use std::str::FromStr;
 pub struct HistoryOptions {
     /// What a full history of K steps keeps: `chunked` (nothing: histories restart
     /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
-    /// `sliding` (the last K-1: the whole context recomputed every step) [paper: chunked].
+    /// `sliding` (the last K-1: the whole context recomputed every step) or `last:N`
+    /// (at most the last N steps; `last:1`: the present step alone) [paper: chunked].
     #[arg(long, required = false)]
     pub window: Window,
     /// The timesteps a history carries: `episode` (the episode's step, the paper's),
@@ -39,13 +40,25 @@ pub enum Window {
     Chunked,
     /// The last K/2 steps: histories of K/2..K steps, recomputed every K/2 steps.
     Half,
+    /// Histories of at most N steps (N < K): once N are held, the last N − 1 are kept,
+    /// so every prediction sees the last N steps; `last:1` acts on the present step
+    /// alone, as a policy with no memory does.
+    Last(usize),
 }
 
 impl Window {
-    /// Steps kept when a history of `k` steps is full.
+    /// The steps a history holds when it is full, in a context of `k`.
+    pub fn capacity(self, k: usize) -> usize {
+        match self {
+            Window::Last(n) => n.clamp(1, k),
+            _ => k,
+        }
+    }
+
+    /// Steps kept when a history of `k` steps (its capacity) is full.
     pub fn keep(self, k: usize) -> usize {
         match self {
-            Window::Sliding => k - 1,
+            Window::Sliding | Window::Last(_) => k - 1,
             Window::Chunked => 0,
             Window::Half => k / 2,
         }
@@ -59,18 +72,24 @@ impl FromStr for Window {
             "sliding" => Ok(Window::Sliding),
             "chunked" => Ok(Window::Chunked),
             "half" => Ok(Window::Half),
-            _ => Err(format!("unknown window `{s}` (chunked, half, sliding)")),
+            _ => match s.strip_prefix("last:").map(str::parse::<usize>) {
+                Some(Ok(n)) if n >= 1 => Ok(Window::Last(n)),
+                _ => Err(format!(
+                    "unknown window `{s}` (chunked, half, sliding, last:N with N >= 1)"
+                )),
+            },
         }
     }
 }
 
 impl fmt::Display for Window {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Window::Sliding => "sliding",
-            Window::Chunked => "chunked",
-            Window::Half => "half",
-        })
+        match self {
+            Window::Sliding => f.write_str("sliding"),
+            Window::Chunked => f.write_str("chunked"),
+            Window::Half => f.write_str("half"),
+            Window::Last(n) => write!(f, "last:{n}"),
+        }
     }
 }
 

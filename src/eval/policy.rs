@@ -127,17 +127,16 @@ impl DtPolicy {
     /// Makes room for the new step when the histories are full, keeping what the
     /// window keeps; the cache then has to be rebuilt from the kept steps.
     fn push_slot(&mut self) -> usize {
-        let k = self.context;
-        if self.len == k {
-            let keep = self.window.keep(k);
+        let (k, full) = (self.context, self.window.capacity(self.context));
+        if self.len == full {
+            let keep = self.window.keep(full);
             let n = self.obs_len;
             for a in 0..self.lanes {
-                let from = k - keep;
-                self.obs
-                    .copy_within((a * k + from) * n..(a + 1) * k * n, a * k * n);
-                self.rtg.copy_within(a * k + from..(a + 1) * k, a * k);
-                self.actions.copy_within(a * k + from..(a + 1) * k, a * k);
-                self.steps.copy_within(a * k + from..(a + 1) * k, a * k);
+                let (from, to) = (a * k + full - keep, a * k + full);
+                self.obs.copy_within(from * n..to * n, a * k * n);
+                self.rtg.copy_within(from..to, a * k);
+                self.actions.copy_within(from..to, a * k);
+                self.steps.copy_within(from..to, a * k);
                 if self.clock == Clock::History {
                     for (j, step) in self.steps[a * k..a * k + keep].iter_mut().enumerate() {
                         *step = j as i64;
@@ -354,7 +353,13 @@ mod tests {
         let n = instance.agents();
         let olen = PLANES * config.obs_size * config.obs_size;
         let t_max = 16;
-        for window in [Window::Sliding, Window::Chunked, Window::Half] {
+        for window in [
+            Window::Sliding,
+            Window::Chunked,
+            Window::Half,
+            Window::Last(1),
+            Window::Last(3),
+        ] {
             let mut policy = DtPolicy::new(
                 model.clone(),
                 device.clone(),
@@ -391,8 +396,8 @@ mod tests {
                     seq_act[at] = i64::from(joint[a].index());
                 }
                 // The history the window leaves: steps start..=t.
-                if len == config.context {
-                    len = window.keep(config.context);
+                if len == window.capacity(config.context) {
+                    len = window.keep(window.capacity(config.context));
                 }
                 len += 1;
                 let start = t + 1 - len;

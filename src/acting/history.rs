@@ -12,7 +12,7 @@ use std::str::FromStr;
 #[serde(default, deny_unknown_fields)]
 pub struct HistoryOptions {
     /// What a full history of K steps keeps: `chunked` (nothing: histories restart
-    /// every K steps, as training's chunks do; incremental), `half` (the last K/2) or
+    /// every K steps, as training's chunks do; incremental), `half` (the last K/2),
     /// `sliding` (the last K-1: the whole context recomputed every step) or `last:N`
     /// (at most the last N steps; `last:1`: the present step alone) [paper: chunked].
     #[arg(long, required = false)]

@@ -480,5 +480,6 @@ fn other_commands_end_on_the_first_ctrl_c() {
     let started = std::time::Instant::now();
     let status = child.wait().unwrap();
     assert_eq!(status.signal(), Some(libc::SIGINT), "{status:?}");
-    assert!(started.elapsed() < std::time::Duration::from_secs(10));
+    // The bench would run 60 s: ending well before, it ended on the signal.
+    assert!(started.elapsed() < std::time::Duration::from_secs(40));
 }

@@ -10,7 +10,7 @@ use std::fs;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 use tempfile::TempDir;
 
 mod common;
@@ -523,13 +523,13 @@ fn chunks_read_back_with_rewards_computed_on_the_fly() {
     )
     .unwrap();
     assert!(long.len() <= store.len());
-    let started = Instant::now();
-    let mut n = 0;
-    while started.elapsed() < Duration::from_millis(200) {
-        store.get(n % store.len()).unwrap();
-        n += 1;
+    // Every chunk reads, in order and alone (how fast: `cargo bench --bench store`).
+    for i in (0..store.len()).rev() {
+        let chunk = store.get(i).unwrap();
+        assert_eq!(chunk.actions.len(), store.context());
+        assert!(chunk.mask[0], "chunk {i} starts with a real step");
     }
-    assert!(n > 100, "{n} chunks in 0.2 s");
+    assert!(store.get(store.len()).is_err());
 }
 
 /// `store check --json` on `db`: its exit code, report and standard error.

@@ -471,10 +471,12 @@ fn chunks_read_back_with_rewards_computed_on_the_fly() {
         real as i64, steps,
         "every stored step is in exactly one chunk"
     );
-    // A whole trajectory: its first chunk's return-to-go is the sum of its rewards.
+    // A whole trajectory (the first by instance key and agent, the reading order): its
+    // first chunk's return-to-go is the sum of its rewards.
     let (length, events): (i64, Vec<u8>) = conn
         .query_row(
-            "SELECT length, events FROM trajectories ORDER BY id LIMIT 1",
+            "SELECT t.length, t.events FROM trajectories t JOIN instances i
+             ON t.instance_id = i.id ORDER BY i.key, t.agent LIMIT 1",
             [],
             |r| Ok((r.get(0)?, r.get(1)?)),
         )

@@ -66,6 +66,45 @@ pub struct ReadOptions {
     pub observation: ObsKind,
     /// The share of the steps that wait on the agent's goal whose action the loss counts.
     pub goal_waits_kept: GoalWaitsKept,
+    /// Where trajectories are cut into chunks.
+    pub chunk_starts: ChunkStarts,
+}
+
+/// Where a trajectory's chunks start.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ChunkStarts {
+    /// At steps 0, K, 2K…: a history's first step is always one of those.
+    #[default]
+    Aligned,
+    /// At 0 and then at an offset of the trajectory's own (0..K, fixed by what it is)
+    /// plus multiples of K, so that every place in a history is seen at every step of
+    /// an episode: what an agent acting on a short memory (`--window last:N`) reads.
+    Shifted,
+}
+
+impl ChunkStarts {
+    pub fn is_aligned(&self) -> bool {
+        *self == ChunkStarts::Aligned
+    }
+}
+
+/// The first step of chunk `j` of a trajectory cut at `offset` + multiples of `k`.
+fn chunk_start(j: u64, offset: u64, k: u64) -> u64 {
+    match (offset, j) {
+        (0, _) => j * k,
+        (_, 0) => 0,
+        _ => offset + (j - 1) * k,
+    }
+}
+
+/// How many chunks a trajectory of `len` steps is cut into.
+fn chunk_count(len: u64, offset: u64, k: u64) -> u64 {
+    match offset {
+        0 => len.div_ceil(k),
+        o if o >= len => 1,
+        o => 1 + (len - o).div_ceil(k),
+    }
 }
 
 /// The share of the steps that wait on the agent's own goal that training learns
@@ -125,6 +164,7 @@ impl Default for ReadOptions {
             split: Split::All,
             observation: ObsKind::Paper,
             goal_waits_kept: GoalWaitsKept::ALL,
+            chunk_starts: ChunkStarts::Aligned,
         }
     }
 }
@@ -155,6 +195,8 @@ struct Entry {
     first_step: u32,
     /// Index of this trajectory's first chunk.
     first_chunk: u64,
+    /// Where its chunks after the first start (see [`ChunkStarts`]); 0 when aligned.
+    offset: u64,
 }
 
 /// A store opened for reading chunks. Safe to share between data-loading threads: it
@@ -215,15 +257,21 @@ impl TrajectoryStore {
                 let mut name = FastHasher::default();
                 name.write(key.as_bytes());
                 name.write_u32(agent);
+                let name = name.finish();
+                let offset = match options.chunk_starts {
+                    ChunkStarts::Aligned => 0,
+                    ChunkStarts::Shifted => name % context as u64,
+                };
                 entries.push(Entry {
                     id,
-                    name: name.finish(),
+                    name,
+                    offset,
                     length,
                     success,
                     first_step,
                     first_chunk: chunks,
                 });
-                chunks += u64::from(length).div_ceil(context as u64);
+                chunks += chunk_count(u64::from(length), offset, context as u64);
             }
         }
         let readers = std::thread::available_parallelism()
@@ -295,7 +343,9 @@ impl TrajectoryStore {
             ));
         }
         let e = &self.entries[self.entries.partition_point(|e| e.first_chunk <= i) - 1];
-        let start = ((i - e.first_chunk) as usize) * self.context;
+        let (j, k) = (i - e.first_chunk, self.context as u64);
+        let start = chunk_start(j, e.offset, k) as usize;
+        let end = (chunk_start(j + 1, e.offset, k) as usize).min(e.length as usize);
         let Read {
             actions,
             events,
@@ -324,7 +374,7 @@ impl TrajectoryStore {
             timesteps: vec![0; k],
             mask: vec![false; k],
         };
-        let steps = start..len.min(start + k);
+        let steps = start..end;
         let f = self.obs_size;
         let heuristic = self.observation.has_heuristic();
         let intent = match (&walk, crew) {
@@ -710,6 +760,55 @@ mod tests {
         assert_ne!(a.entries[0].id, b.entries[0].id, "the rows were renumbered");
         for i in 0..a.len() {
             assert_eq!(a.get(i).unwrap(), b.get(i).unwrap(), "chunk {i}");
+        }
+    }
+
+    /// Shifted chunks cut each trajectory at an offset of its own: every stored step is
+    /// in exactly one chunk, in order, and a history's first step falls at every place
+    /// of the context, not only at multiples of K.
+    #[test]
+    fn shifted_chunks_cover_every_step_once_and_start_anywhere() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let k = 4;
+        let open = |chunk_starts| {
+            let read = ReadOptions {
+                context: Some(k),
+                chunk_starts,
+                ..ReadOptions::default()
+            };
+            TrajectoryStore::open(&db, read).unwrap()
+        };
+        let (aligned, shifted) = (open(ChunkStarts::Aligned), open(ChunkStarts::Shifted));
+        assert_eq!(aligned.trajectories(), shifted.trajectories());
+        let walk = |store: &TrajectoryStore| {
+            let (mut steps, mut starts) = (Vec::new(), std::collections::BTreeSet::new());
+            for i in 0..store.len() {
+                let c = store.get(i).unwrap();
+                let n = c.mask.iter().take_while(|&&m| m).count();
+                assert!(n >= 1 && c.mask[n..].iter().all(|&m| !m), "chunk {i}");
+                starts.insert(c.timesteps[0] as usize % k);
+                steps.extend(
+                    c.timesteps[..n]
+                        .iter()
+                        .zip(&c.actions[..n])
+                        .map(|(t, a)| (*t, *a)),
+                );
+            }
+            (steps, starts)
+        };
+        let ((every, at), (cut, shifted_at)) = (walk(&aligned), walk(&shifted));
+        assert_eq!(every, cut, "the same steps, in the same order");
+        assert_eq!(at.len(), 1, "aligned histories start at multiples of K");
+        assert_eq!(
+            shifted_at.len(),
+            k,
+            "shifted ones at every place: {shifted_at:?}"
+        );
+        for (len, offset) in [(1, 3), (7, 0), (7, 3), (8, 3), (3, 3), (9, 1)] {
+            let n = chunk_count(len, offset, 4);
+            assert!(chunk_start(n - 1, offset, 4) < len, "{len} {offset}");
+            assert!(chunk_start(n, offset, 4) >= len, "{len} {offset}");
         }
     }
 

@@ -13,7 +13,7 @@ mod schema;
 
 pub use admin::{MergeReport, StoreStats, fingerprint, merge, stats};
 pub use check::{CheckReport, check};
-pub use chunk::{Chunk, GoalWaitsKept, ReadOptions, Split, TrajectoryStore};
+pub use chunk::{Chunk, ChunkStarts, GoalWaitsKept, ReadOptions, Split, TrajectoryStore};
 pub use collect::{CollectOptions, CollectReport, collect};
 pub use dataset::{ChunkDataset, DtBatch, DtBatcher};
 pub use recipe::{Recipe, RecipeError};

@@ -4,7 +4,9 @@
 //! can read as the trainer does.
 
 use super::trainer::TrainError;
-use crate::store::{self, Chunk, GoalWaitsKept, ReadOptions, Split, StoreError, TrajectoryStore};
+use crate::store::{
+    self, Chunk, ChunkStarts, GoalWaitsKept, ReadOptions, Split, StoreError, TrajectoryStore,
+};
 use crate::zoo::Variant;
 use crate::zoo::checkpoint::MixCard;
 use rand::SeedableRng;
@@ -107,10 +109,15 @@ pub fn read_options(v: &Variant, split: Split) -> ReadOptions {
         off_goal: v.off_goal_return,
         split,
         observation: v.observation(),
+        // Validation reads every step, cut as usual, so that variants compare on one
+        // measure.
         goal_waits_kept: match split {
-            // Validation loss is over every step, so that variants compare on one measure.
             Split::Validation { .. } => GoalWaitsKept::ALL,
             _ => v.goal_waits_kept,
+        },
+        chunk_starts: match split {
+            Split::Validation { .. } => ChunkStarts::Aligned,
+            _ => v.chunk_starts,
         },
     }
 }

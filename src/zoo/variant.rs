@@ -3,7 +3,7 @@
 
 use crate::env::{ObsKind, OffGoalReturn, OnGoalReturn, RewardScheme};
 use crate::model::ModelConfig;
-use crate::store::GoalWaitsKept;
+use crate::store::{ChunkStarts, GoalWaitsKept};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -96,6 +96,10 @@ pub struct Variant {
     /// (in training, not validation; the mixed-in store too): 1 keeps them all.
     #[serde(default, skip_serializing_if = "GoalWaitsKept::is_all")]
     pub goal_waits_kept: GoalWaitsKept,
+    /// Where its trajectories are cut into chunks in training: `aligned` (0, K, 2K…)
+    /// or `shifted` (an offset of each trajectory's own), for a short memory.
+    #[serde(default, skip_serializing_if = "ChunkStarts::is_aligned")]
+    pub chunk_starts: ChunkStarts,
     /// How the store mixed into every batch (`train --mix`) is read, where it differs.
     #[serde(default, skip_serializing_if = "MixReading::is_same")]
     pub mix: MixReading,

@@ -483,3 +483,19 @@ fn other_commands_end_on_the_first_ctrl_c() {
     // The bench would run 60 s: ending well before, it ended on the signal.
     assert!(started.elapsed() < std::time::Duration::from_secs(40));
 }
+
+#[test]
+fn an_unknown_recipe_is_refused_with_the_shipped_ones_named() {
+    let dir = TempDir::new().unwrap();
+    dtzoo()
+        .arg("--data-dir")
+        .arg(dir.path())
+        .args(["collect", "--recipe", "nosuch", "--expert", "lacam"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("nosuch: no such recipe")
+                .and(predicate::str::contains("paper"))
+                .and(predicate::str::contains("tiny")),
+        );
+}

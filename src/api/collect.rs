@@ -39,6 +39,13 @@ pub fn collect(workspace: &Workspace, request: &CollectRequest) -> Result<Collec
     let expert = expert(workspace, &request.expert)?;
     let path = crate::shipped::resolve(&request.recipe, "datasets", "toml")
         .map_err(|e| workspace.unpack_failure(e))?;
+    if !path.exists() {
+        return Err(ApiError::request(format!(
+            "{}: no such recipe (shipped: {}; or a recipe file)",
+            path.display(),
+            shipped_recipes().join(", ")
+        )));
+    }
     let recipe = Recipe::read(&path).map_err(ApiError::request)?;
     let options = CollectOptions {
         db: request
@@ -54,6 +61,15 @@ pub fn collect(workspace: &Workspace, request: &CollectRequest) -> Result<Collec
         progress: request.progress,
     };
     store::collect(&recipe, expert.as_ref(), &options).map_err(failure)
+}
+
+/// The names of the shipped recipes (`datasets/NAME.toml`).
+fn shipped_recipes() -> Vec<String> {
+    crate::shipped::files_under("datasets")
+        .filter_map(|(path, _)| path.strip_prefix("datasets/")?.strip_suffix(".toml"))
+        .filter(|name| !name.contains('/'))
+        .map(str::to_string)
+        .collect()
 }
 
 /// What to relabel: the states a run's agents reached, solved again.

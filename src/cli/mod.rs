@@ -72,7 +72,7 @@ pub enum Command {
     Render(runs::RenderArgs),
     /// A run's failures into the prompt's worked examples (prompts/examples).
     Mine(mine::MineArgs),
-    /// The whole pipeline in minutes: collect tiny, train tiny, evaluate it and the
+    /// The whole pipeline in seconds: collect tiny, train tiny, evaluate it and the
     /// shipped model, compare.
     Quickstart(quickstart::QuickstartArgs),
 }

@@ -108,22 +108,34 @@ fn list(registry: &Registry, json: bool) -> Result<Output, Failure> {
         if entries.is_empty() {
             return "the zoo is empty: `dtzoo train --variant tiny` adds a model".into();
         }
+        let steps = |e: &crate::zoo::Entry| {
+            e.training
+                .get("steps")
+                .map_or("-".into(), |v| v.to_string())
+        };
+        // Columns as wide as their longest cell, so long variant names stay aligned.
+        let wide = |head: &str, cell: &dyn Fn(&crate::zoo::Entry) -> String| {
+            entries
+                .iter()
+                .map(|e| cell(e).len())
+                .fold(head.len(), usize::max)
+        };
+        let (n, v) = (
+            wide("name", &|e| e.name.clone()),
+            wide("variant", &|e| e.variant.clone()),
+        );
         let mut t = format!(
-            "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+            "{:<n$}  {:<v$}  {:>9}  {:>7}  {:>6}  {}\n",
             "name", "variant", "params", "shipped", "steps", "checkpoint"
         );
         for e in &entries {
-            let steps = e
-                .training
-                .get("steps")
-                .map_or("-".into(), |v| v.to_string());
             t += &format!(
-                "{:<16} {:<10} {:>9} {:>7} {:>9}  {}\n",
+                "{:<n$}  {:<v$}  {:>9}  {:>7}  {:>6}  {}\n",
                 e.name,
                 e.variant,
                 e.params,
                 if e.shipped { "yes" } else { "no" },
-                steps,
+                steps(e),
                 e.path.display()
             );
         }

@@ -3,6 +3,7 @@
 use super::eval::run_store;
 use super::merge::MergeArgs;
 use super::{Failure, Output, input, output};
+use crate::acting::RunOptions;
 use crate::acting::value::positive;
 use crate::eval::{render, steps};
 use crate::runs::RunStore;
@@ -58,16 +59,19 @@ pub fn run(args: RunsArgs, data_dir: &Path) -> Result<Output, Failure> {
                     r.episodes.to_string(),
                     r.status.clone(),
                     format!("{:.1}", r.seconds),
-                    r.options.to_string(),
+                    // The preset and the flags that changed it, as `compare` labels runs.
+                    RunOptions::from_json(&r.options).map_or_else(|e| e.to_string(), |o| o.label()),
                 ]
             })
             .collect();
-        crate::eval::report::table(
+        // Text columns left, numbers right.
+        crate::eval::report::table_aligned(
             &[
-                "run", "model", "suite", "episodes", "status", "seconds", "options",
+                "run", "model", "suite", "episodes", "status", "seconds", "acting",
             ],
             &body,
             false,
+            |i| matches!(i, 1 | 2 | 4 | 6),
         )
     })
 }

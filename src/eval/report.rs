@@ -219,6 +219,16 @@ pub fn table(header: &[&str], body: &[Vec<String>], markdown: bool) -> String {
 
 /// [`table`] with the first `left` columns left-aligned.
 pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: usize) -> String {
+    table_aligned(header, body, markdown, |i| i < left)
+}
+
+/// [`table`] with the columns `is_left` names left-aligned, the others right-aligned.
+pub fn table_aligned(
+    header: &[&str],
+    body: &[Vec<String>],
+    markdown: bool,
+    is_left: impl Fn(usize) -> bool,
+) -> String {
     let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
     for line in body {
         for (w, cell) in width.iter_mut().zip(line) {
@@ -246,7 +256,7 @@ pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: u
         header
             .iter()
             .enumerate()
-            .map(|(i, h)| pad(h, width[i], i < left))
+            .map(|(i, h)| pad(h, width[i], is_left(i)))
             .collect(),
     );
     if markdown {
@@ -254,7 +264,7 @@ pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: u
             .iter()
             .enumerate()
             .map(|(i, &w)| {
-                if i < left {
+                if is_left(i) {
                     "-".repeat(w.max(3))
                 } else {
                     format!("{}:", "-".repeat(w.max(3) - 1))
@@ -268,7 +278,7 @@ pub fn table_left(header: &[&str], body: &[Vec<String>], markdown: bool, left: u
             &mut out,
             line.iter()
                 .enumerate()
-                .map(|(i, c)| pad(c, width[i], i < left))
+                .map(|(i, c)| pad(c, width[i], is_left(i)))
                 .collect(),
         );
     }

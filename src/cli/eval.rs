@@ -185,12 +185,13 @@ pub(crate) fn report_text(r: &EvalReport) -> String {
         })
         .collect();
     let mut t = format!(
-        "run {}: {} ({}) on {} ({} episodes, {:.1} s)\n",
+        "run {}: {} ({}) on {} ({} episode{}, {:.1} s)\n",
         r.run,
         r.model,
         r.options.label(),
         r.suite,
         r.episodes,
+        if r.episodes == 1 { "" } else { "s" },
         r.seconds
     );
     t += &report::table(

@@ -18,7 +18,7 @@ pub enum ZooError {
         name: String,
         known: String,
     },
-    #[error("`{0}` is a shipped model: it lives in the repository's zoo/ and is not removed")]
+    #[error("`{0}` is a shipped model: it comes inside dtzoo itself and is not removed")]
     Shipped(String),
 }
 

@@ -325,7 +325,17 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
     assert_ne!(losses(data.path(), "seeded"), losses(data.path(), "carded"));
     seeded(&["--resume"])
         .code(2)
-        .stderr(predicate::str::contains("another `tiny` variant"));
+        .stderr(predicate::str::contains(
+            "started with seed 7, not 0 (--seed)",
+        ));
+    dtzoo(data.path())
+        .args(["train", "--variant", "tiny", "--name", "seeded"])
+        .args(["--steps", "6", "--seed", "7", "--resume"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "started for 5 steps, not 6 (--steps)",
+        ));
     // Resumed when done, it registers again with the rate it trained at.
     let rate = |name: &str| shown(name)["training"]["samples_per_s"].as_f64().unwrap();
     let trained_at = rate("seeded");

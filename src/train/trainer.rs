@@ -455,7 +455,7 @@ fn start(
         )))
     };
     if card.variant != *v {
-        return other(&format!("started with another `{}` variant", v.name));
+        return other(&variant_change(&card.variant, v));
     }
     if let Err(what) = same_data(&card, data) {
         return other(&what);
@@ -464,6 +464,24 @@ fn start(
         return other("started with another --init or --branch");
     }
     Ok((model, optim, state))
+}
+
+/// How the variant a run was started with differs from `v`, in the flags that would
+/// make them one where a flag is all it is.
+fn variant_change(was: &Variant, v: &Variant) -> String {
+    let only = |f: fn(&mut Variant)| {
+        let (mut a, mut b) = (was.clone(), v.clone());
+        f(&mut a);
+        f(&mut b);
+        a == b
+    };
+    if was.steps != v.steps && only(|x| x.steps = 0) {
+        format!("started for {} steps, not {} (--steps)", was.steps, v.steps)
+    } else if was.seed != v.seed && only(|x| x.seed = 0) {
+        format!("started with seed {}, not {} (--seed)", was.seed, v.seed)
+    } else {
+        format!("started with another `{}` variant", v.name)
+    }
 }
 
 /// A checkpoint's weights, card, optimiser and run state.

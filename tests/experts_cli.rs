@@ -316,6 +316,10 @@ fn bench_reports_per_agent_count() {
         .success();
     let v = json(&out.get_output().stdout);
     assert_eq!(v["total"]["instances"], 4);
+    assert!(
+        v["total"].get("agents").is_none(),
+        "the total is over every count"
+    );
     assert_eq!(v["total"]["solved"], 4);
     let groups: Vec<u64> = v["by_agents"]
         .as_array()

@@ -177,7 +177,9 @@ struct Row {
 
 #[derive(Debug, Serialize)]
 struct Group {
-    agents: usize,
+    /// The agent count of its instances; none for the total over every count.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    agents: Option<usize>,
     instances: usize,
     solved: usize,
     success_rate: f64,
@@ -242,11 +244,7 @@ fn bench_text(report: &BenchReport, a: &BenchArgs, instances: usize) -> String {
     {
         t += &format!(
             "{:>6}  {:>4}/{:<4} {:>6.1}%  {:>9}  {:>9}  {:>13}\n",
-            if g.agents == 0 {
-                "all".to_string()
-            } else {
-                g.agents.to_string()
-            },
+            g.agents.map_or("all".to_string(), |n| n.to_string()),
             g.solved,
             g.instances,
             100.0 * g.success_rate,
@@ -318,7 +316,7 @@ struct BenchReport {
     instances_dir: PathBuf,
     time_limit_s: f64,
     jobs: usize,
-    /// Every instance together (`agents` is 0 there).
+    /// Every instance together.
     total: Group,
     by_agents: Vec<Group>,
     failures: Vec<BenchFailure>,
@@ -346,7 +344,7 @@ fn bench_report(expert: &dyn Expert, a: &BenchArgs, rows: &[Row]) -> BenchReport
     for r in rows {
         by_agents.entry(r.agents).or_default().push(r);
     }
-    let group = |agents: usize, rows: &[&Row]| {
+    let group = |agents: Option<usize>, rows: &[&Row]| {
         let solved: Vec<(u64, u64, f64)> = rows
             .iter()
             .filter_map(|r| r.result.as_ref().ok().copied())
@@ -367,8 +365,11 @@ fn bench_report(expert: &dyn Expert, a: &BenchArgs, rows: &[Row]) -> BenchReport
         instances_dir: a.instances.clone(),
         time_limit_s: a.budget.time_limit,
         jobs: a.jobs,
-        total: group(0, &all),
-        by_agents: by_agents.iter().map(|(&n, rows)| group(n, rows)).collect(),
+        total: group(None, &all),
+        by_agents: by_agents
+            .iter()
+            .map(|(&n, rows)| group(Some(n), rows))
+            .collect(),
         failures: rows
             .iter()
             .filter_map(|r| {

@@ -25,9 +25,10 @@ pub struct ZooFolder {
 impl ZooFolder {
     /// The folder given, or the shipped zoo (unpacked into the cache folder).
     pub(crate) fn dir(&self, data_dir: &Path) -> Result<PathBuf, Failure> {
-        self.workspace(data_dir)
+        let workspace = self.workspace(data_dir);
+        workspace
             .zoo_dir()
-            .map_err(|e| failure(self.workspace(data_dir).unpack_failure(e), data_dir))
+            .map_err(|e| failure(workspace.unpack_failure(e), data_dir))
     }
 
     /// The library's workspace: `data_dir`, with this zoo folder if one is given.

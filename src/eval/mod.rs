@@ -14,6 +14,6 @@ pub mod steps;
 pub mod suite;
 
 pub use policy::{DtPolicy, Policy, Seen};
-pub use rollout::{evaluate, play_wave};
+pub use rollout::{Wave, evaluate, play_wave, policy};
 pub use shortest::ShortestPath;
 pub use suite::Suite;

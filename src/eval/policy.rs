@@ -468,16 +468,7 @@ mod tests {
 
     /// A one-layer model with K = 4 and a two-agent 8×8 instance, for the clock tests.
     fn clock_fixture() -> (Device, ModelConfig, DecisionTransformer, Instance) {
-        let device = Device::flex();
-        let config = ModelConfig {
-            d_model: 16,
-            layers: 1,
-            heads: 2,
-            context: 4,
-            max_timestep: 64,
-            ..ModelConfig::default()
-        };
-        let model = DecisionTransformer::new(&config, &device);
+        let (device, config, model) = crate::model::untrained(1, 4);
         let spec = GenSpec {
             kind: MapKind::Random,
             width: 8,

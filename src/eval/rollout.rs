@@ -17,12 +17,13 @@ use burn::tensor::Device;
 use dtzoo_mapf::{Action, Instance, Pos};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::borrow::Cow;
 use std::collections::HashMap;
 
 /// One running episode of a wave.
 struct Play<'a> {
     index: usize,
-    instance: &'a Instance,
+    instance: Cow<'a, Instance>,
     world: World,
     observer: Observer,
     obs: Observations,
@@ -66,17 +67,17 @@ fn episode_seed(instance: &Instance, seed: u64) -> u64 {
 impl<'a> Play<'a> {
     fn new(
         index: usize,
-        instance: &'a Instance,
+        instance: Cow<'a, Instance>,
         acting: &Acting,
         observation: ObsKind,
         obs_size: usize,
     ) -> Result<Play<'a>, String> {
         let n = instance.agents();
+        let observer = Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?;
         Ok(Play {
             index,
-            instance,
-            world: World::new(instance, OnTarget::Nothing),
-            observer: Observer::new(instance.grid(), obs_size).map_err(|e| e.to_string())?,
+            world: World::new(&instance, OnTarget::Nothing),
+            observer,
             obs: Observations::new(n, obs_size),
             heuristic: match observation.has_heuristic() {
                 true => vec![0; n * HEURISTIC_PLANES * obs_size],
@@ -93,7 +94,7 @@ impl<'a> Play<'a> {
             actions: Vec::with_capacity(n * instance.max_steps() as usize),
             collisions: vec![0; n],
             fields: Fields::default(),
-            rng: ChaCha8Rng::seed_from_u64(episode_seed(instance, acting.seed)),
+            rng: ChaCha8Rng::seed_from_u64(episode_seed(&instance, acting.seed)),
             llm: Tally::default(),
             steered: Vec::new(),
             best: vec![u32::MAX; n],
@@ -102,7 +103,8 @@ impl<'a> Play<'a> {
             new_goal: vec![false; n],
             ways: vec![None; n],
             returns: vec![None; n],
-            levers: acting.levers(instance),
+            levers: acting.levers(&instance),
+            instance,
         })
     }
 
@@ -110,7 +112,7 @@ impl<'a> Play<'a> {
     fn begin(&mut self) -> Vec<f32> {
         let mut returns = vec![0.0; self.instance.agents()];
         for l in &mut self.levers {
-            l.begin(self.instance, &mut returns);
+            l.begin(&self.instance, &mut returns);
         }
         returns
     }
@@ -127,7 +129,7 @@ impl<'a> Play<'a> {
         }
         self.ways.fill(None);
         self.returns.fill(None);
-        let scene = scene(self.instance, &self.world, &self.stalled);
+        let scene = scene(&self.instance, &self.world, &self.stalled);
         let mut ctx = Prepare {
             scene,
             fields: &mut self.fields,
@@ -188,7 +190,7 @@ impl<'a> Play<'a> {
 
     /// Whether the episode's steerer chooses this step's actions.
     fn wants_steer(&mut self) -> bool {
-        let scene = scene(self.instance, &self.world, &self.stalled);
+        let scene = scene(&self.instance, &self.world, &self.stalled);
         let mut wants = false;
         for l in &mut self.levers {
             wants |= l.steer(&scene);
@@ -199,7 +201,7 @@ impl<'a> Play<'a> {
     /// The levers' last word on the joint action.
     fn resolve(&mut self) {
         let steered = self.steered.last() == Some(&self.world.steps());
-        let scene = scene(self.instance, &self.world, &self.stalled);
+        let scene = scene(&self.instance, &self.world, &self.stalled);
         let mut ctx = Resolve {
             scene,
             fields: &self.fields,
@@ -235,7 +237,7 @@ impl<'a> Play<'a> {
     /// the returns-to-go they set.
     fn stepped(&mut self) {
         self.returns.fill(None);
-        let scene = scene(self.instance, &self.world, &self.stalled);
+        let scene = scene(&self.instance, &self.world, &self.stalled);
         let mut ctx = Stepped {
             scene,
             fields: &mut self.fields,
@@ -330,6 +332,136 @@ impl<'a> Play<'a> {
     }
 }
 
+/// A wave of episodes played one step at a time, all of them one batch of `policy`:
+/// [`Wave::choose`] leaves every running episode's joint action, [`Wave::step`] plays
+/// it. [`play_wave`] drives a wave to its end; an agent acting in another program's
+/// environment drives one step by step, reading the joint actions between.
+pub struct Wave<'a> {
+    plays: Vec<Play<'a>>,
+    done: Vec<Episode>,
+    obs_size: usize,
+    events: Vec<StepEvent>,
+}
+
+impl<'a> Wave<'a> {
+    /// The episodes of `wave` (their indices in the suite and their instances) at their
+    /// first step; `policy` forgets what it played before.
+    pub fn new(
+        wave: Vec<(usize, Cow<'a, Instance>)>,
+        policy: &mut dyn Policy,
+        acting: &Acting,
+        obs_size: usize,
+    ) -> Result<Wave<'a>, String> {
+        let mut plays = Vec::with_capacity(wave.len());
+        let mut targets = Vec::new();
+        for (index, instance) in wave {
+            let mut play = Play::new(index, instance, acting, policy.observation(), obs_size)?;
+            targets.extend(play.begin());
+            plays.push(play);
+        }
+        policy.reset(&targets);
+        Ok(Wave {
+            plays,
+            done: Vec::new(),
+            obs_size,
+            events: Vec::new(),
+        })
+    }
+
+    /// Whether every episode has ended.
+    pub fn is_over(&self) -> bool {
+        self.plays.is_empty()
+    }
+
+    /// Chooses every running episode's joint action: the policy's logits, the levers
+    /// around them, and `steer` where the take-over lever asks for it.
+    pub fn choose(
+        &mut self,
+        policy: &mut dyn Policy,
+        steer: Option<&dyn Steer>,
+    ) -> Result<(), String> {
+        let mut lane = 0;
+        for p in &mut self.plays {
+            p.prepare(self.obs_size);
+            set_returns(policy, lane, &p.returns);
+            lane += p.instance.agents();
+        }
+        let views: Vec<Seen<'_>> = self
+            .plays
+            .iter()
+            .map(|p| Seen {
+                planes: &p.obs,
+                heuristic: &p.heuristic,
+                intent: &p.intent,
+            })
+            .collect();
+        let logits = policy.logits(&views);
+        let mut lane = 0;
+        for p in &mut self.plays {
+            let n = p.instance.agents();
+            p.choose(&logits[lane * ACTIONS..(lane + n) * ACTIONS]);
+            lane += n;
+        }
+        if let Some(steer) = steer {
+            take_over(&mut self.plays, steer)?;
+        }
+        for p in &mut self.plays {
+            p.resolve();
+        }
+        Ok(())
+    }
+
+    /// Every running episode's index, its world (where its agents stand) and the joint
+    /// action [`Wave::choose`] left for it.
+    pub fn running(&self) -> impl Iterator<Item = (usize, &World, &[Action])> {
+        self.plays
+            .iter()
+            .map(|p| (p.index, &p.world, p.joint.as_slice()))
+    }
+
+    /// Plays the chosen joint actions; the episodes that end leave the batch.
+    pub fn step(&mut self, policy: &mut dyn Policy) -> Result<(), String> {
+        let joint: Vec<Action> = self
+            .plays
+            .iter()
+            .flat_map(|p| p.joint.iter().copied())
+            .collect();
+        policy.record(&joint);
+        self.events.clear();
+        let mut keep = Vec::with_capacity(policy.lanes());
+        for p in &mut self.plays {
+            let over = p.step()?;
+            self.events.extend_from_slice(&p.events);
+            keep.extend(std::iter::repeat_n(!over, p.instance.agents()));
+        }
+        policy.observe(&self.events);
+        let mut lane = 0;
+        for p in &mut self.plays {
+            p.stepped();
+            set_returns(policy, lane, &p.returns);
+            lane += p.instance.agents();
+        }
+        policy.retain(&keep);
+        let (running, over): (Vec<_>, Vec<_>) = std::mem::take(&mut self.plays)
+            .into_iter()
+            .partition(|p| !p.world.is_done());
+        self.done.extend(over.into_iter().map(Play::finish));
+        self.plays = running;
+        Ok(())
+    }
+
+    /// The episodes that have ended so far, in the order they ended.
+    pub fn ended(&self) -> &[Episode] {
+        &self.done
+    }
+
+    /// The episodes that have ended, in suite order.
+    pub fn finish(mut self) -> Vec<Episode> {
+        self.done.sort_by_key(|e| e.index);
+        self.done
+    }
+}
+
 /// Plays `wave` (indices into the suite and their instances, all of one agent count
 /// for a full batch, though any mix works) to the end with `policy`, the levers of
 /// `acting` around it, and `steer` taking over when the take-over lever says.
@@ -340,68 +472,13 @@ pub fn play_wave(
     obs_size: usize,
     steer: Option<&dyn Steer>,
 ) -> Result<Vec<Episode>, String> {
-    let mut plays = Vec::with_capacity(wave.len());
-    let mut targets = Vec::new();
-    for &(index, instance) in wave {
-        let mut play = Play::new(index, instance, acting, policy.observation(), obs_size)?;
-        targets.extend(play.begin());
-        plays.push(play);
+    let wave = wave.iter().map(|&(i, inst)| (i, Cow::Borrowed(inst)));
+    let mut wave = Wave::new(wave.collect(), policy, acting, obs_size)?;
+    while !wave.is_over() {
+        wave.choose(policy, steer)?;
+        wave.step(policy)?;
     }
-    policy.reset(&targets);
-    let mut done = Vec::with_capacity(wave.len());
-    let mut events = Vec::new();
-    while !plays.is_empty() {
-        let mut lane = 0;
-        for p in &mut plays {
-            p.prepare(obs_size);
-            set_returns(policy, lane, &p.returns);
-            lane += p.instance.agents();
-        }
-        let views: Vec<Seen<'_>> = plays
-            .iter()
-            .map(|p| Seen {
-                planes: &p.obs,
-                heuristic: &p.heuristic,
-                intent: &p.intent,
-            })
-            .collect();
-        let logits = policy.logits(&views);
-        let mut lane = 0;
-        for p in &mut plays {
-            let n = p.instance.agents();
-            p.choose(&logits[lane * ACTIONS..(lane + n) * ACTIONS]);
-            lane += n;
-        }
-        if let Some(steer) = steer {
-            take_over(&mut plays, steer)?;
-        }
-        let mut joint = Vec::with_capacity(policy.lanes());
-        for p in &mut plays {
-            p.resolve();
-            joint.extend_from_slice(&p.joint);
-        }
-        policy.record(&joint);
-        events.clear();
-        let mut keep = Vec::with_capacity(policy.lanes());
-        for p in &mut plays {
-            let over = p.step()?;
-            events.extend_from_slice(&p.events);
-            keep.extend(std::iter::repeat_n(!over, p.instance.agents()));
-        }
-        policy.observe(&events);
-        let mut lane = 0;
-        for p in &mut plays {
-            p.stepped();
-            set_returns(policy, lane, &p.returns);
-            lane += p.instance.agents();
-        }
-        policy.retain(&keep);
-        let (running, over): (Vec<_>, Vec<_>) = plays.into_iter().partition(|p| !p.world.is_done());
-        done.extend(over.into_iter().map(Play::finish));
-        plays = running;
-    }
-    done.sort_by_key(|e| e.index);
-    Ok(done)
+    Ok(wave.finish())
 }
 
 /// An episode at a step, as the levers read it.
@@ -492,6 +569,25 @@ fn waves<'a>(
     waves
 }
 
+/// Who proposes the moves as `acting` says: `model`'s logits with its history
+/// options, or the shortest path.
+pub fn policy(
+    acting: &Acting,
+    model: &DecisionTransformer,
+    device: &Device,
+    config: &ModelConfig,
+    scheme: RewardScheme,
+) -> Box<dyn Policy> {
+    match acting.moves.moves {
+        Proposer::Dt => Box::new(
+            DtPolicy::new(model.clone(), device.clone(), config, scheme)
+                .with_window(acting.history.window)
+                .with_clock(acting.history.clock),
+        ),
+        Proposer::ShortestPath => Box::new(ShortestPath::new()),
+    }
+}
+
 /// Plays the instances of `suite` at `todo` (indices): waves of `wave` episodes
 /// of one agent count, one worker per core (rayon's thread count) taking the longest
 /// waves first, each worker with its own copy of the model; `on_wave` gets each wave's
@@ -519,14 +615,7 @@ pub fn evaluate(
     rayon::scope(|scope| {
         for _ in 0..workers {
             scope.spawn(|_| {
-                let mut policy: Box<dyn Policy> = match acting.moves.moves {
-                    Proposer::Dt => Box::new(
-                        DtPolicy::new(model.clone(), device.clone(), config, scheme)
-                            .with_window(acting.history.window)
-                            .with_clock(acting.history.clock),
-                    ),
-                    Proposer::ShortestPath => Box::new(ShortestPath::new()),
-                };
+                let mut policy = policy(acting, model, device, config, scheme);
                 // After Ctrl-C no new wave starts; the ones in flight end and are stored.
                 while !crate::interrupt::requested() {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -579,27 +668,12 @@ mod tests {
         assert_eq!(shortest_path_target(None, 5.0), 0.0);
     }
 
-    /// A small untrained model on the CPU, its config and device.
-    fn untrained() -> (Device, ModelConfig, DecisionTransformer) {
-        let device = Device::flex();
-        let config = ModelConfig {
-            d_model: 16,
-            layers: 2,
-            heads: 2,
-            context: 8,
-            max_timestep: 64,
-            ..ModelConfig::default()
-        };
-        let model = DecisionTransformer::new(&config, &device);
-        (device, config, model)
-    }
-
     /// A wave plays each episode as it would be played alone, and a whole suite gives
     /// the same episodes whatever the wave size.
     #[test]
     fn waves_play_each_episode_as_alone() {
         use dtzoo_mapf::generate::{GenSpec, MapKind};
-        let (device, config, model) = untrained();
+        let (device, config, model) = crate::model::untrained(2, 8);
         let suite: Vec<Instance> = (0..5)
             .map(|seed| {
                 let spec = GenSpec {
@@ -673,7 +747,7 @@ mod tests {
     #[test]
     fn an_instance_plays_alike_in_any_suite() {
         use dtzoo_mapf::generate::{GenSpec, MapKind};
-        let (device, config, model) = untrained();
+        let (device, config, model) = crate::model::untrained(2, 8);
         let instance = |seed: u64| {
             let spec = GenSpec {
                 kind: MapKind::Random,

@@ -35,6 +35,17 @@ impl<T> FromArgMatches for Overrides<T> {
 }
 
 impl<T: Args + FromArgMatches + Clone> Overrides<T> {
+    /// The flags `args` (`["--sample", "true"]`, no program name), parsed as the
+    /// command line parses them: for callers that are not the command line.
+    pub fn parse<S: AsRef<str>>(args: &[S]) -> Result<Overrides<T>, clap::Error> {
+        let cmd = T::augment_args(Command::new("flags").no_binary_name(true));
+        let matches = cmd.try_get_matches_from(args.iter().map(AsRef::as_ref))?;
+        Ok(Overrides {
+            matches,
+            of: PhantomData,
+        })
+    }
+
     /// `base` with every given flag's value in place of its own.
     pub fn over(&self, base: &T) -> Result<T, clap::Error> {
         let mut value = base.clone();

@@ -2,6 +2,7 @@
 //! do dtzoo's work with typed options and typed results. The CLI parses flags into
 //! these requests, calls, and prints what comes back; nothing here prints.
 
+mod agent;
 mod collect;
 mod compare;
 mod error;
@@ -10,6 +11,7 @@ mod steer;
 mod train;
 mod workspace;
 
+pub use agent::{ActError, Agent};
 pub use collect::{CollectRequest, RelabelRequest, Relabelled, collect, relabel};
 pub use compare::{Baselines, Comparison, compare};
 pub use error::{ApiError, Stopped};

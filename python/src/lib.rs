@@ -12,6 +12,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+mod agent;
 mod batches;
 
 type Cells = Vec<(u16, u16)>;
@@ -266,6 +267,7 @@ fn solve<'py>(
 fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PogemaWorld>()?;
     m.add_class::<batches::Batches>()?;
+    m.add_class::<agent::Agent>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(random_grid, m)?)?;
     m.add_function(wrap_pyfunction!(placement, m)?)?;

@@ -19,6 +19,10 @@ for the same configuration, from dtzoo's simulator::
 ``batches.batch(step)`` is that step's batch (numpy arrays: ``observations [B, K, P,
 F, F]``, ``actions``, ``returns_to_go``, ``timesteps``, ``mask [B, K]``), in the run's
 own seeded order, so a PyTorch model trains on the same data.
+
+``dtzoo.Agent("medium")`` is a zoo model's agents acting on POGEMA's observations
+(``observation_type="MAPF"``) as ``dtzoo eval`` makes them act;
+``dtzoo.toolbox.register()`` makes it an algorithm of pogema-toolbox's evaluator.
 """
 from dataclasses import dataclass, fields
 import random
@@ -27,8 +31,9 @@ from typing import Optional, Sequence
 import numpy as np
 
 from . import _dtzoo
+from .agent import Agent
 
-__all__ = ["Batches", "GridConfig", "PogemaEnv", "pogema_v0", "solve"]
+__all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "pogema_v0", "solve"]
 
 Batches = _dtzoo.Batches
 

@@ -100,6 +100,15 @@ def test_the_agents_play_pogema_to_the_end_and_again():
     assert play(env, agent) == first, "the same episode and seed play alike"
 
 
+def test_the_agents_play_dtzoo_s_environment_as_pogema_s():
+    config = dict(num_agents=24, size=16, density=0.3, seed=11, obs_radius=5, observation_type="MAPF",
+                  collision_system="soft", on_target="nothing", max_episode_steps=64)
+    agent = dtzoo.Agent("medium")
+    theirs = play(pogema_v0(grid_config=GridConfig(**config)), agent)
+    ours = play(dtzoo.pogema_v0(**config), agent)
+    assert ours == theirs
+
+
 def test_an_episode_not_begun_anew_is_named():
     env, agent = mapf_env(), dtzoo.Agent("medium")
     play(env, agent)

@@ -27,6 +27,7 @@ def configs(count):
             num_agents=rng.randint(1, max(1, min(24, free // 3))),
             obs_radius=rng.randint(1, 5), max_episode_steps=rng.randint(4, 48),
             on_target=rng.choice(["nothing", "finish"]), collision_system="soft",
+            observation_type=rng.choice(["default", "default", "POMAPF", "MAPF"]),
         )
         try:
             pogema.pogema_v0(grid_config=gc).reset()
@@ -53,6 +54,10 @@ def same_types(a, b):
     """Equal and of the same types all the way down (1 and 1.0 are not the same)."""
     if isinstance(b, dict):
         return isinstance(a, dict) and a.keys() == b.keys() and all(same_types(a[k], b[k]) for k in b)
+    if isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
+    if isinstance(b, tuple):
+        return type(a) is tuple and len(a) == len(b) and all(same_types(x, y) for x, y in zip(a, b))
     return type(a) is type(b) and a == b
 
 

@@ -58,6 +58,7 @@ class GridConfig:
     agents_xy: Optional[Sequence] = None
     targets_xy: Optional[Sequence] = None
     empty_outside: bool = True
+    observation_type: str = "default"
 
 
 def _config(grid_config, overrides):
@@ -169,6 +170,8 @@ class PogemaEnv:
             raise ValueError(f"on_target: {c.on_target!r} (nothing, finish)")
         if not c.empty_outside:
             raise ValueError("empty_outside: False (random obstacles outside the map) is not supported")
+        if c.observation_type not in ("default", "POMAPF", "MAPF"):
+            raise ValueError(f"observation_type: {c.observation_type!r} (default, POMAPF, MAPF)")
         if c.num_agents is None or c.num_agents < 1:
             raise ValueError(f"num_agents: {c.num_agents!r}; at least 1")
         self.grid_config = c
@@ -189,14 +192,22 @@ class PogemaEnv:
                 obstacles[r, col] = 0
         else:
             starts, goals = _dtzoo.placement(obstacles, c.num_agents, c.seed)
+        self._episode = _Episode(obstacles, starts, goals, c.obs_radius)
         return _dtzoo.PogemaWorld(obstacles, starts, goals, c.max_episode_steps, c.on_target, c.obs_radius)
+
+    def _observations(self, obs):
+        """POGEMA's observations of the configuration's ``observation_type``."""
+        kind = self.grid_config.observation_type
+        if kind == "default":
+            return list(obs)
+        return self._episode.dicts(obs, self._world.positions(), kind == "MAPF")
 
     def reset(self, seed=None, options=None):
         """A new episode of the configuration (POGEMA ignores ``seed`` here too: its
         episode comes from ``grid_config.seed``)."""
         self._world = self._make()
         obs = self._world.reset()
-        return list(obs), [{"is_active": True} for _ in range(len(obs))]
+        return self._observations(obs), [{"is_active": True} for _ in range(len(obs))]
 
     def step(self, actions):
         if self._world is None:
@@ -206,7 +217,7 @@ class PogemaEnv:
         infos = [{"is_active": a} for a in active.tolist()]
         if metrics is not None:
             infos[0]["metrics"] = metrics
-        return list(obs), rewards.tolist(), terminated.tolist(), [truncated] * n, infos
+        return self._observations(obs), rewards.tolist(), terminated.tolist(), [truncated] * n, infos
 
     def get_num_agents(self):
         return self.grid_config.num_agents
@@ -216,6 +227,33 @@ class PogemaEnv:
         ``ignore_borders`` (its border is ``obs_radius`` cells wide)."""
         r = 0 if ignore_borders else self.grid_config.obs_radius
         return [(x + r, y + r) for x, y in self._world.positions()]
+
+
+class _Episode:
+    """What POGEMA's ``POMAPF`` and ``MAPF`` observations add to the planes: cells
+    relative to each agent's start, and the whole map on POGEMA's padded grid (the map
+    ``obs_radius`` cells in from the edge, walled in by one ring of obstacles, free
+    beyond) with the agents' cells on it."""
+
+    def __init__(self, obstacles, starts, goals, r):
+        h, w = obstacles.shape
+        padded = np.zeros((h + 2 * r, w + 2 * r))
+        padded[r - 1, r - 1 : w + r + 1] = padded[h + r, r - 1 : w + r + 1] = 1.0
+        padded[r - 1 : h + r + 1, r - 1] = padded[r - 1 : h + r + 1, w + r] = 1.0
+        padded[r : h + r, r : w + r] = obstacles
+        self.padded, self.r = padded, r
+        self.starts = [(int(x), int(y)) for x, y in starts]
+        self.goals = [(int(x), int(y)) for x, y in goals]
+
+    def dicts(self, obs, positions, whole):
+        r, padded = self.r, self.padded.copy() if whole else None
+        out = []
+        for i, ((x, y), (sx, sy), (gx, gy)) in enumerate(zip(positions, self.starts, self.goals)):
+            o = {"obstacles": obs[i][0], "agents": obs[i][1], "xy": (x - sx, y - sy), "target_xy": (gx - sx, gy - sy)}
+            if whole:
+                o.update(global_obstacles=padded, global_xy=(x + r, y + r), global_target_xy=(gx + r, gy + r))
+            out.append(o)
+        return out
 
 
 def pogema_v0(grid_config=None, **overrides):

@@ -6,7 +6,9 @@
 Both get the same configuration (soft collisions, on_target 'nothing', 20 % obstacles,
 a map of about 4 cells per agent) and the same random joint actions; prints agent-steps
 per second of each through POGEMA's API (observations, rewards, flags and infos built
-every step) and the ratio.
+every step) and the ratio; then, with ``--envs E`` (default 16), the same for
+``dtzoo.VecEnv`` stepping E copies of the configuration (other seeds) in one call,
+with POGEMA's ``float32`` observations and with ``uint8`` ones.
 """
 import argparse
 import gc
@@ -35,11 +37,23 @@ def rate(make, agents, steps, seed):
     return steps * agents / (time.perf_counter() - started)
 
 
+def vec_rate(configs, agents, steps, seed, dtype=np.float32):
+    env = dtzoo.VecEnv(configs, dtype=dtype)
+    env.reset()
+    rng = np.random.default_rng(seed)
+    actions = [rng.integers(0, 5, size=(len(configs), agents)) for _ in range(steps)]
+    started = time.perf_counter()
+    for joint in actions:
+        env.step(joint)
+    return steps * agents * len(configs) / (time.perf_counter() - started)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--agents", type=int, nargs="+", default=[8, 64, 256])
     ap.add_argument("--agent-steps", type=int, default=400_000)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--envs", type=int, default=16)
     a = ap.parse_args()
     for n in a.agents:
         size = max(16, int((4 * n) ** 0.5))
@@ -48,8 +62,14 @@ def main():
         steps = max(10, a.agent_steps // n)
         theirs = rate(lambda: pogema.pogema_v0(grid_config=config), n, max(10, steps // 20), a.seed)
         ours = rate(lambda: dtzoo.pogema_v0(config), n, steps, a.seed)
+        configs = [pogema.GridConfig(**{**config.dict(), "seed": a.seed + i}) for i in range(a.envs)]
+        vec = vec_rate(configs, n, max(10, steps // a.envs), a.seed)
+        vec_bytes = vec_rate(configs, n, max(10, steps // a.envs), a.seed, np.uint8)
         print(json.dumps({"agents": n, "size": size, "pogema_agent_steps_per_s": round(theirs),
-                          "dtzoo_agent_steps_per_s": round(ours), "ratio": round(ours / theirs, 1)}), flush=True)
+                          "dtzoo_agent_steps_per_s": round(ours), "ratio": round(ours / theirs, 1),
+                          "envs": a.envs, "vec_agent_steps_per_s": round(vec), "vec_ratio": round(vec / theirs, 1),
+                          "vec_uint8_agent_steps_per_s": round(vec_bytes), "vec_uint8_ratio": round(vec_bytes / theirs, 1)}),
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 //! the experts, as Python sees them. Arrays in and out are numpy's; every rule lives in the library
 //! (`dtzoo::env`, `dtzoo_mapf::generate`), this layer only converts and names errors.
 
-use dtzoo::env::{Observer, OnTarget, POGEMA_PLANES, StepEvent, World, pogema};
+use dtzoo::env::{Cell, Observer, OnTarget, POGEMA_PLANES, StepEvent, World, pogema};
 use dtzoo::experts::{Registry, solve_checked};
 use dtzoo_mapf::generate::{pogema_placement, pogema_random_grid};
 use dtzoo_mapf::{Action, Budget, Grid, Instance, Pos};
@@ -14,13 +14,15 @@ use pyo3::types::PyDict;
 
 mod agent;
 mod batches;
+mod vector;
 
-type Cells = Vec<(u16, u16)>;
+pub(crate) type Cells = Vec<(u16, u16)>;
 
 /// One POGEMA episode (soft collisions): `step` returns POGEMA's values.
 #[pyclass(module = "dtzoo._dtzoo")]
-struct PogemaWorld {
-    world: World,
+#[derive(Clone)]
+pub(crate) struct PogemaWorld {
+    pub(crate) world: World,
     observer: Observer,
     events: Vec<StepEvent>,
     actions: Vec<Action>,
@@ -62,8 +64,7 @@ impl PogemaWorld {
 
     /// Back to the starts; the observations `[agents, 3, F, F]`.
     fn reset<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray4<f32>> {
-        self.world.reset();
-        self.before.copy_from_slice(self.world.positions());
+        self.rewind();
         self.observe(py)
     }
 
@@ -84,29 +85,12 @@ impl PogemaWorld {
         Option<Bound<'py, PyDict>>,
     )> {
         let n = self.world.agents();
-        if actions.len() != n {
-            return Err(PyValueError::new_err(format!(
-                "actions: {} for {n} agents",
-                actions.len()
-            )));
-        }
-        for (slot, &a) in self.actions.iter_mut().zip(&actions) {
-            *slot = u8::try_from(a)
-                .ok()
-                .and_then(Action::from_index)
-                .ok_or_else(|| PyValueError::new_err(format!("actions: {a} is not in 0..=4")))?;
-        }
-        self.before.copy_from_slice(self.world.positions());
-        self.world
-            .step(&self.actions, &mut self.events)
-            .map_err(|e| PyRuntimeError::new_err(format!("{e}; call reset()")))?;
         let (mut rewards, mut terminated) = (Array1::zeros(n), Array1::from_elem(n, false));
-        let truncated = pogema::step_values(
-            &self.world,
-            &self.events,
+        let truncated = self.play(
+            &actions,
             rewards.as_slice_mut().expect("contiguous"),
             terminated.as_slice_mut().expect("contiguous"),
-        );
+        )?;
         let over = truncated || terminated.iter().all(|&t| t);
         let metrics = over.then(|| metrics_dict(py, &self.world)).transpose()?;
         let active = Array1::from_vec(self.world.active().to_vec());
@@ -139,17 +123,63 @@ impl PogemaWorld {
     fn observe<'py>(&mut self, py: Python<'py>) -> Bound<'py, PyArray4<f32>> {
         let f = self.observer.size();
         let mut obs = Array4::zeros((self.world.agents(), POGEMA_PLANES, f, f));
-        self.observer.observe_all_pogema(
-            &self.world,
-            &self.before,
-            obs.as_slice_mut().expect("contiguous"),
-        );
+        self.observe_into(obs.as_slice_mut().expect("contiguous"));
         obs.into_pyarray(py)
+    }
+
+    /// The observations `[agents, 3, F, F]` into `out`.
+    pub(crate) fn observe_into<T: Cell>(&mut self, out: &mut [T]) {
+        self.observer
+            .observe_all_pogema(&self.world, &self.before, out);
+    }
+
+    /// Plays POGEMA's `actions`; leaves POGEMA's rewards and terminated flags in the
+    /// slices and says whether the episode is truncated.
+    pub(crate) fn play(
+        &mut self,
+        actions: &[i64],
+        rewards: &mut [f32],
+        terminated: &mut [bool],
+    ) -> PyResult<bool> {
+        let n = self.world.agents();
+        if actions.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "actions: {} for {n} agents",
+                actions.len()
+            )));
+        }
+        for (slot, &a) in self.actions.iter_mut().zip(actions) {
+            *slot = u8::try_from(a)
+                .ok()
+                .and_then(Action::from_index)
+                .ok_or_else(|| PyValueError::new_err(format!("actions: {a} is not in 0..=4")))?;
+        }
+        self.before.copy_from_slice(self.world.positions());
+        self.world
+            .step(&self.actions, &mut self.events)
+            .map_err(|e| PyRuntimeError::new_err(format!("{e}; call reset()")))?;
+        Ok(pogema::step_values(
+            &self.world,
+            &self.events,
+            rewards,
+            terminated,
+        ))
+    }
+
+    /// Back to the starts, before any step.
+    pub(crate) fn rewind(&mut self) {
+        self.world.reset();
+        self.before.copy_from_slice(self.world.positions());
+    }
+
+    /// The planes' side, F.
+    pub(crate) fn side(&self) -> usize {
+        self.observer.size()
     }
 }
 
 /// POGEMA's end-of-episode metrics as a dict, ints and floats as POGEMA has them.
-fn metrics_dict<'py>(py: Python<'py>, world: &World) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn metrics_dict<'py>(py: Python<'py>, world: &World) -> PyResult<Bound<'py, PyDict>> {
     let dict = PyDict::new(py);
     for (name, value) in pogema::metrics(world) {
         match value {
@@ -160,7 +190,7 @@ fn metrics_dict<'py>(py: Python<'py>, world: &World) -> PyResult<Bound<'py, PyDi
     Ok(dict)
 }
 
-fn grid_of(obstacles: &PyReadonlyArray2<'_, u8>) -> PyResult<Grid> {
+pub(crate) fn grid_of(obstacles: &PyReadonlyArray2<'_, u8>) -> PyResult<Grid> {
     let a = obstacles.as_array();
     let (h, w) = a.dim();
     let side = |x: usize| u16::try_from(x).ok().filter(|&x| x > 0);
@@ -268,6 +298,7 @@ fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PogemaWorld>()?;
     m.add_class::<batches::Batches>()?;
     m.add_class::<agent::Agent>()?;
+    m.add_class::<vector::PogemaWorlds>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
     m.add_function(wrap_pyfunction!(random_grid, m)?)?;
     m.add_function(wrap_pyfunction!(placement, m)?)?;

@@ -38,8 +38,8 @@ pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, write_window};
 pub use intent::{COST_CLIP, INTENT_PLANES, InWorld, IntentSource, write_intent};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
-    DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES, Plane,
-    SizeError, in_window, rows_f32, unpack_f32,
+    Cell, DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES,
+    Plane, SizeError, in_window, rows_f32, unpack_f32,
 };
 pub use reward::{
     OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return,

@@ -361,7 +361,7 @@ impl Observer {
     /// clearing its old cell, so an agent that followed a higher-numbered one into the
     /// cell it left is missing from the agents plane for that step; so it is here.
     /// Made with [`Observer::pogema`].
-    pub fn observe_all_pogema(&mut self, world: &World, before: &[Pos], out: &mut [f32]) {
+    pub fn observe_all_pogema<T: Cell>(&mut self, world: &World, before: &[Pos], out: &mut [T]) {
         let f = self.size;
         let per_agent = POGEMA_PLANES * f * f;
         assert_eq!(f % 2, 1, "POGEMA's window has an odd side");
@@ -396,12 +396,12 @@ impl Observer {
                     _ => 0,
                 };
                 let a = self.agents.window(top + k, left, self.mask);
-                rows_f32(&[o], f, &mut obstacles[k * f..(k + 1) * f]);
-                rows_f32(&[a], f, &mut agents[k * f..(k + 1) * f]);
+                T::rows(&[o], f, &mut obstacles[k * f..(k + 1) * f]);
+                T::rows(&[a], f, &mut agents[k * f..(k + 1) * f]);
             }
-            target.fill(0.0);
+            target.fill(T::ZERO);
             let (wr, wc, _) = self.goal_cell(p, world.goals()[i]);
-            target[wr * f + wc] = 1.0;
+            target[wr * f + wc] = T::ONE;
         }
     }
 
@@ -413,6 +413,52 @@ impl Observer {
             .fold(0, |m, j| m | 1 << j)
     }
 }
+
+/// What an observation's 0/1 cells are written as: POGEMA's floats, or bytes (a
+/// quarter of the memory, for loops where writing the planes is the cost).
+pub trait Cell: Copy {
+    const ZERO: Self;
+    const ONE: Self;
+    /// Rows of bit planes (bit j of a row is column j) as the cells of `[P, F, F]`.
+    fn rows(rows: &[u64], size: usize, out: &mut [Self]);
+}
+
+impl Cell for f32 {
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    fn rows(rows: &[u64], size: usize, out: &mut [f32]) {
+        rows_f32(rows, size, out);
+    }
+}
+
+impl Cell for u8 {
+    const ZERO: u8 = 0;
+    const ONE: u8 = 1;
+    fn rows(rows: &[u64], size: usize, out: &mut [u8]) {
+        assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
+        for (&bits, row) in rows.iter().zip(out.chunks_exact_mut(size)) {
+            for (k, chunk) in row.chunks_mut(8).enumerate() {
+                let byte = usize::from((bits >> (8 * k)) as u8);
+                chunk.copy_from_slice(&BYTE_CELLS[byte][..chunk.len()]);
+            }
+        }
+    }
+}
+
+/// Every byte's eight bits as 0/1 bytes, lowest bit first.
+const BYTE_CELLS: [[u8; 8]; 256] = {
+    let mut table = [[0; 8]; 256];
+    let mut b = 0;
+    while b < 256 {
+        let mut j = 0;
+        while j < 8 {
+            table[b][j] = ((b >> j) & 1) as u8;
+            j += 1;
+        }
+        b += 1;
+    }
+    table
+};
 
 /// Every byte's eight bits as 0/1 floats, lowest bit first.
 const BYTE_FLOATS: [[f32; 8]; 256] = {

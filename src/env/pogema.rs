@@ -136,6 +136,11 @@ mod tests {
         assert_eq!(plane(0, 1), [0., 0., 0., 0., 0., 1., 0., 0., 0.]);
         // Its goal (0, 3), two cells right, drawn on the window's right border.
         assert_eq!(plane(0, 2), [0., 0., 0., 0., 0., 1., 0., 0., 0.]);
+        // As bytes, the same cells.
+        let mut bytes = vec![7u8; out.len()];
+        observer.observe_all_pogema(&world, &starts, &mut bytes);
+        let floats: Vec<f32> = bytes.iter().map(|&b| f32::from(b)).collect();
+        assert_eq!(floats, out);
     }
 
     #[test]

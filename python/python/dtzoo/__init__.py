@@ -33,7 +33,7 @@ import numpy as np
 from . import _dtzoo
 from .agent import Agent
 
-__all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "pogema_v0", "solve"]
+__all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "VecEnv", "pogema_v0", "solve"]
 
 Batches = _dtzoo.Batches
 
@@ -254,6 +254,66 @@ class _Episode:
                 o.update(global_obstacles=padded, global_xy=(x + r, y + r), global_target_xy=(gx + r, gy + r))
             out.append(o)
         return out
+
+
+class VecEnv:
+    """Many of POGEMA's environments stepped in one call, for the loops where Python's
+    per-step overhead is the cost: ``step(actions)`` takes an ``[E, N]`` array and
+    returns numpy arrays, ``observations [E, N, 3, F, F]`` (``float32``), ``rewards``,
+    ``terminated`` and ``truncated`` ``[E, N]``, and ``infos``.
+
+    Every configuration needs one agent count, ``obs_radius``, and the planes
+    (``observation_type="default"``). An episode that ends is reset in the same call,
+    as gymnasium's vector environments do: its row of observations is then its next
+    episode's first, and ``infos["final_observation"][e]`` and
+    ``infos["final_info"][e]["metrics"]`` hold how it ended (``infos["_final_info"]``
+    says which ended). A configuration whose ``seed`` is ``None`` draws a new episode
+    each time, as ``pogema_v0`` does; one with a seed replays it.
+
+    ``dtype=np.uint8`` writes the observations' 0/1 cells as bytes, a quarter of the
+    memory that POGEMA's ``float32`` takes (writing them is most of a step's cost).
+    """
+
+    def __init__(self, grid_configs, dtype=np.float32):
+        if np.dtype(dtype) not in (np.dtype(np.float32), np.dtype(np.uint8)):
+            raise ValueError(f"dtype: {np.dtype(dtype)} (float32 or uint8)")
+        self._bytes = np.dtype(dtype) == np.dtype(np.uint8)
+        self.envs = [PogemaEnv(c) for c in grid_configs]
+        if not self.envs:
+            raise ValueError("grid_configs: none given")
+        if any(env.grid_config.observation_type != "default" for env in self.envs):
+            raise ValueError("observation_type: VecEnv gives the planes only ('default')")
+        self._worlds = None
+
+    @property
+    def num_envs(self):
+        return len(self.envs)
+
+    def reset(self, seed=None, options=None):
+        """Every environment's next episode; the observations ``[E, N, 3, F, F]``."""
+        self._worlds = _dtzoo.PogemaWorlds([env._make() for env in self.envs], self._bytes)
+        return self._worlds.reset(), {}
+
+    def step(self, actions):
+        if self._worlds is None:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions)
+        if not np.issubdtype(a.dtype, np.integer):
+            raise ValueError(f"actions: integers are needed, got {a.dtype}")
+        obs, rewards, terminated, truncated, ended = self._worlds.step(a.astype(np.int64, copy=False))
+        done = np.array([e is not None for e in ended])
+        infos = {}
+        if done.any():
+            final_obs, final_info = np.empty(len(ended), dtype=object), np.empty(len(ended), dtype=object)
+            for i, e in enumerate(ended):
+                if e is not None:
+                    final_obs[i], final_info[i] = e[0], {"metrics": e[1]}
+                    if self.envs[i].grid_config.seed is None:
+                        obs[i] = self._worlds.replace(i, self.envs[i]._make())
+            infos = {"final_observation": final_obs, "_final_observation": done,
+                     "final_info": final_info, "_final_info": done}
+        truncated = np.repeat(np.array(truncated)[:, None], obs.shape[1], axis=1)
+        return obs, rewards, terminated, truncated, infos
 
 
 def pogema_v0(grid_config=None, **overrides):

@@ -59,6 +59,7 @@ class GridConfig:
     targets_xy: Optional[Sequence] = None
     empty_outside: bool = True
     observation_type: str = "default"
+    integration: Optional[str] = None
 
 
 def _config(grid_config, overrides):
@@ -172,6 +173,8 @@ class PogemaEnv:
             raise ValueError("empty_outside: False (random obstacles outside the map) is not supported")
         if c.observation_type not in ("default", "POMAPF", "MAPF"):
             raise ValueError(f"observation_type: {c.observation_type!r} (default, POMAPF, MAPF)")
+        if c.integration not in (None, "PettingZoo", "gymnasium"):
+            raise ValueError(f"integration: {c.integration!r} (None, 'PettingZoo', 'gymnasium')")
         if c.num_agents is None or c.num_agents < 1:
             raise ValueError(f"num_agents: {c.num_agents!r}; at least 1")
         self.grid_config = c
@@ -221,6 +224,23 @@ class PogemaEnv:
 
     def get_num_agents(self):
         return self.grid_config.num_agents
+
+    @property
+    def observation_space(self):
+        """POGEMA's observation space (gymnasium's, so gymnasium must be installed)."""
+        return self._spaces()[0]
+
+    @property
+    def action_space(self):
+        """POGEMA's five actions, ``Discrete(5)``."""
+        return self._spaces()[1]
+
+    def _spaces(self):
+        if getattr(self, "_made_spaces", None) is None:
+            from .integrations import spaces
+
+            self._made_spaces = spaces(self.grid_config)
+        return self._made_spaces
 
     def get_agents_xy(self, ignore_borders=False):
         """The agents' cells; as in POGEMA, counted on its padded grid unless
@@ -317,5 +337,13 @@ class VecEnv:
 
 
 def pogema_v0(grid_config=None, **overrides):
-    """POGEMA's ``pogema_v0`` on dtzoo's simulator (see :class:`PogemaEnv`)."""
-    return PogemaEnv(grid_config, **overrides)
+    """POGEMA's ``pogema_v0`` on dtzoo's simulator (see :class:`PogemaEnv`); with
+    ``integration="PettingZoo"`` or ``"gymnasium"``, POGEMA's wrappers of it."""
+    env = PogemaEnv(grid_config, **overrides)
+    from . import integrations
+
+    if env.grid_config.integration == "PettingZoo":
+        return integrations.ParallelEnv(env)
+    if env.grid_config.integration == "gymnasium":
+        return integrations.SingleAgentEnv(env)
+    return env

@@ -14,6 +14,7 @@ use pyo3::types::PyDict;
 
 mod agent;
 mod batches;
+mod runs;
 mod vector;
 
 pub(crate) type Cells = Vec<(u16, u16)>;
@@ -300,6 +301,8 @@ fn _dtzoo(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agent::Agent>()?;
     m.add_class::<vector::PogemaWorlds>()?;
     m.add_function(wrap_pyfunction!(solve, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::runs_table, m)?)?;
+    m.add_function(wrap_pyfunction!(runs::episodes_table, m)?)?;
     m.add_function(wrap_pyfunction!(random_grid, m)?)?;
     m.add_function(wrap_pyfunction!(placement, m)?)?;
     Ok(())

@@ -33,7 +33,7 @@ import numpy as np
 from . import _dtzoo
 from .agent import Agent
 
-__all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "VecEnv", "pogema_v0", "solve"]
+__all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "VecEnv", "episodes", "pogema_v0", "runs", "solve"]
 
 Batches = _dtzoo.Batches
 
@@ -156,6 +156,30 @@ def solve(grid, starts, goals, expert="lacam", time_limit=1.0, work_limit=None, 
     if work_limit is not None and (isinstance(work_limit, bool) or not isinstance(work_limit, int)):
         raise ValueError(f"work_limit: {work_limit!r} is not a whole number")
     return _dtzoo.solve(obstacles, starts, goals, expert, float(time_limit), work_limit)
+
+
+def _runs_db(data_dir):
+    import os
+
+    return os.path.join(str(data_dir or os.environ.get("DTZOO_DATA", "data")), "runs.db")
+
+
+def runs(data_dir=None):
+    """The run store's runs as a table (a dict of columns; ``pandas.DataFrame(runs())``):
+    ``id``, ``model``, ``variant``, ``suite``, ``acting`` (the preset and its flags, as
+    ``dtzoo runs`` labels them), ``status``, ``episodes``, ``seconds``, ``created``, ...
+    ``data_dir``: the data folder (``$DTZOO_DATA``, else ``data``)."""
+    return _dtzoo.runs_table(_runs_db(data_dir))
+
+
+def episodes(run, data_dir=None):
+    """Run ``run``'s episodes as a table (a dict of columns): ``episode`` (its index in
+    the suite), ``instance``, ``agents``, ``width``, ``height``, ``density``, ``changed``
+    (goal changes), POGEMA's metrics (``CSR``, ``ISR``, ``SoC``, ``makespan``,
+    ``ep_length``, ...) and the LLM's counts."""
+    if isinstance(run, bool) or not isinstance(run, int):
+        raise ValueError(f"run: {run!r} is not a run's id")
+    return _dtzoo.episodes_table(_runs_db(data_dir), run)
 
 
 class PogemaEnv:

@@ -57,6 +57,26 @@ fn simulator(c: &mut Criterion) {
                 black_box(floats[0])
             })
         });
+        // A step of dtzoo.VecEnv's, per agent: the step, POGEMA's values, the planes
+        // (as bytes: VecEnv's dtype=uint8).
+        let mut bytes = vec![0u8; floats.len()];
+        let (mut rewards, mut done) = (vec![0f32; agents], vec![false; agents]);
+        group.throughput(Throughput::Elements((spec.steps * agents) as u64));
+        group.bench_function(BenchmarkId::new("pogema_step_bytes", agents), |b| {
+            b.iter(|| {
+                world.reset();
+                let mut before = world.positions().to_vec();
+                for joint in actions.chunks_exact(agents) {
+                    before.copy_from_slice(world.positions());
+                    if world.step(joint, &mut events).unwrap_or(true) {
+                        world.reset();
+                    }
+                    dtzoo::env::pogema::step_values(&world, &events, &mut rewards, &mut done);
+                    pogema.observe_all_pogema(&world, &before, &mut bytes);
+                }
+                black_box(bytes[0])
+            })
+        });
         // Every agent's way round the agents in its window, from a state 100 steps in.
         world.reset();
         for joint in actions.chunks_exact(agents).take(100) {

@@ -396,8 +396,8 @@ impl Observer {
                     _ => 0,
                 };
                 let a = self.agents.window(top + k, left, self.mask);
-                T::rows(&[o], f, &mut obstacles[k * f..(k + 1) * f]);
-                T::rows(&[a], f, &mut agents[k * f..(k + 1) * f]);
+                T::row(o, &mut obstacles[k * f..(k + 1) * f]);
+                T::row(a, &mut agents[k * f..(k + 1) * f]);
             }
             target.fill(T::ZERO);
             let (wr, wc, _) = self.goal_cell(p, world.goals()[i]);
@@ -407,42 +407,61 @@ impl Observer {
 
     /// The window columns around `p` on a map `width` wide or on the ring around it.
     fn ring_columns(&self, p: Pos, width: u16) -> u64 {
+        // Window column j is map column first + j; those in -1..=width count.
         let first = i32::from(p.col) + self.lo;
-        (0..self.size)
-            .filter(|&j| (-1..=i32::from(width)).contains(&(first + j as i32)))
-            .fold(0, |m, j| m | 1 << j)
+        let lo = (-1 - first).max(0);
+        let hi = (i32::from(width) - first).min(self.size as i32 - 1);
+        if lo > hi {
+            return 0;
+        }
+        (u64::MAX >> (63 - hi)) & (u64::MAX << lo)
     }
 }
 
 /// What an observation's 0/1 cells are written as: POGEMA's floats, or bytes (a
 /// quarter of the memory, for loops where writing the planes is the cost).
-pub trait Cell: Copy {
+pub trait Cell: Copy + 'static {
     const ZERO: Self;
     const ONE: Self;
+    /// Every byte's eight bits as cells, lowest bit first.
+    const TABLE: &'static [[Self; 8]; 256];
+
     /// Rows of bit planes (bit j of a row is column j) as the cells of `[P, F, F]`.
-    fn rows(rows: &[u64], size: usize, out: &mut [Self]);
+    fn rows(rows: &[u64], size: usize, out: &mut [Self]) {
+        assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
+        for (&bits, row) in rows.iter().zip(out.chunks_exact_mut(size)) {
+            Self::row(bits, row);
+        }
+    }
+
+    /// One row of bits as `out.len()` cells: eight at a time from the table.
+    #[inline(always)]
+    fn row(bits: u64, out: &mut [Self]) {
+        let (mut eights, mut b) = (out.chunks_exact_mut(8), bits);
+        for chunk in &mut eights {
+            chunk.copy_from_slice(&Self::TABLE[(b & 0xff) as usize]);
+            b >>= 8;
+        }
+        for (j, cell) in eights.into_remainder().iter_mut().enumerate() {
+            *cell = if (b >> j) & 1 == 1 {
+                Self::ONE
+            } else {
+                Self::ZERO
+            };
+        }
+    }
 }
 
 impl Cell for f32 {
     const ZERO: f32 = 0.0;
     const ONE: f32 = 1.0;
-    fn rows(rows: &[u64], size: usize, out: &mut [f32]) {
-        rows_f32(rows, size, out);
-    }
+    const TABLE: &'static [[f32; 8]; 256] = &BYTE_FLOATS;
 }
 
 impl Cell for u8 {
     const ZERO: u8 = 0;
     const ONE: u8 = 1;
-    fn rows(rows: &[u64], size: usize, out: &mut [u8]) {
-        assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
-        for (&bits, row) in rows.iter().zip(out.chunks_exact_mut(size)) {
-            for (k, chunk) in row.chunks_mut(8).enumerate() {
-                let byte = usize::from((bits >> (8 * k)) as u8);
-                chunk.copy_from_slice(&BYTE_CELLS[byte][..chunk.len()]);
-            }
-        }
-    }
+    const TABLE: &'static [[u8; 8]; 256] = &BYTE_CELLS;
 }
 
 /// Every byte's eight bits as 0/1 bytes, lowest bit first.
@@ -467,7 +486,7 @@ const BYTE_FLOATS: [[f32; 8]; 256] = {
     while b < 256 {
         let mut j = 0;
         while j < 8 {
-            table[b][j] = ((b >> j) & 1) as f32;
+            table[b][j] = BYTE_CELLS[b][j] as f32;
             j += 1;
         }
         b += 1;
@@ -478,13 +497,7 @@ const BYTE_FLOATS: [[f32; 8]; 256] = {
 /// Rows of bit planes (bit j of a row is column j) as the 0/1 floats of `[P, F, F]`,
 /// eight floats at a time from a table.
 pub fn rows_f32(rows: &[u64], size: usize, out: &mut [f32]) {
-    assert_eq!(out.len(), rows.len() * size, "a [P, F, F] buffer");
-    for (&bits, row) in rows.iter().zip(out.chunks_exact_mut(size)) {
-        for (k, chunk) in row.chunks_mut(8).enumerate() {
-            let byte = (bits >> (8 * k)) as u8;
-            chunk.copy_from_slice(&BYTE_FLOATS[usize::from(byte)][..chunk.len()]);
-        }
-    }
+    f32::rows(rows, size, out);
 }
 
 /// Whether `q` lies in the F×F window around `from` (`size` = F), placed as the

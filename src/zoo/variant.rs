@@ -168,6 +168,58 @@ fn default_checkpoint_every() -> usize {
     500
 }
 
+/// Variants extend at most this deep (deeper is taken for a cycle).
+const MAX_EXTENDS: usize = 8;
+
+/// The TOML table of the variant at `path`, its `extends` chain merged in.
+fn extended_table(path: &Path, depth: usize) -> Result<toml::Table, VariantError> {
+    let bad = |problem: String| VariantError {
+        path: path.to_path_buf(),
+        problem,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    let mut table: toml::Table =
+        toml::from_str(&text).map_err(|e| bad(crate::toml_error::describe(&text, &e)))?;
+    let base = match table.remove("extends") {
+        None => return Ok(table),
+        Some(toml::Value::String(base)) => base,
+        Some(other) => {
+            return Err(bad(format!(
+                "extends: the name of a variant in the same folder, not {other}"
+            )));
+        }
+    };
+    if !table.contains_key("name") {
+        return Err(bad(
+            "a variant that extends another names itself (`name`)".into()
+        ));
+    }
+    if depth >= MAX_EXTENDS {
+        return Err(bad(format!(
+            "extends: a chain longer than {MAX_EXTENDS} (a cycle?)"
+        )));
+    }
+    let base_path = path.with_file_name(format!("{base}.toml"));
+    if !base_path.is_file() {
+        return Err(bad(format!("extends: no variant `{base}` beside it")));
+    }
+    let mut merged = extended_table(&base_path, depth + 1)?;
+    overlay(&mut merged, table);
+    Ok(merged)
+}
+
+/// `over`'s values in place of `base`'s; tables in both are merged the same way.
+fn overlay(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => overlay(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 impl Variant {
     /// What its agents observe: the paper's planes, or those and the derived ones.
     pub fn observation(&self) -> ObsKind {
@@ -191,12 +243,28 @@ impl Variant {
         Variant::read(&path)
     }
 
+    /// Reads the variant at `path`; one that `extends = "BASE"` is `BASE.toml` of the
+    /// same folder with its own values over the base's (tables merged key by key).
     pub fn read(path: &Path) -> Result<Variant, VariantError> {
-        let text = std::fs::read_to_string(path).map_err(|e| VariantError {
+        let bad = |problem: String| VariantError {
             path: path.to_path_buf(),
-            problem: e.to_string(),
-        })?;
-        Variant::parse(&text, path)
+            problem,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        if !text.contains("extends") {
+            return Variant::parse(&text, path);
+        }
+        let table = extended_table(path, 0)?;
+        if !table.contains_key("name") {
+            return Err(bad(
+                "a variant that extends another names itself (`name`)".into()
+            ));
+        }
+        let v: Variant = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e| bad(format!("{e}")))?;
+        v.check().map_err(bad)?;
+        Ok(v)
     }
 
     /// Parses and checks a variant's text; `path` names it in errors.
@@ -274,6 +342,52 @@ fn check_off_goal(field: &str, off: OffGoalReturn) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A variant that extends another is the base with its own values over it, tables
+    /// merged key by key, through a chain; a cycle, a missing base or name is named.
+    #[test]
+    fn a_variant_extends_another_key_by_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, text: &str| {
+            std::fs::write(dir.path().join(format!("{name}.toml")), text).unwrap()
+        };
+        write(
+            "base",
+            "name = \"base\"\nrecipe = \"small\"\nsteps = 100\n[model]\nd_model = 32\nheads = 2\n[optim]\nlr = 1e-3\n",
+        );
+        write(
+            "child",
+            "extends = \"base\"\nname = \"child\"\nsteps = 50\n[model]\nheads = 4\n",
+        );
+        write(
+            "grandchild",
+            "extends = \"child\"\nname = \"grandchild\"\n[optim]\nwarmup_steps = 7\n",
+        );
+        write(
+            "full",
+            "name = \"grandchild\"\nrecipe = \"small\"\nsteps = 50\n[model]\nd_model = 32\nheads = 4\n[optim]\nlr = 1e-3\nwarmup_steps = 7\n",
+        );
+        let read = |name: &str| Variant::find(dir.path(), name);
+        assert_eq!(read("grandchild").unwrap(), read("full").unwrap());
+        assert_eq!(read("child").unwrap().model.d_model, 32);
+        write("a", "extends = \"b\"\nname = \"a\"\n");
+        write("b", "extends = \"a\"\nname = \"b\"\n");
+        assert!(read("a").unwrap_err().problem.contains("cycle"));
+        write("orphan", "extends = \"nowhere\"\nname = \"orphan\"\n");
+        assert!(
+            read("orphan")
+                .unwrap_err()
+                .problem
+                .contains("no variant `nowhere`")
+        );
+        write("nameless", "extends = \"base\"\nsteps = 3\n");
+        assert!(
+            read("nameless")
+                .unwrap_err()
+                .problem
+                .contains("names itself")
+        );
+    }
 
     /// The model's plane counts are the simulator's kinds of observation.
     #[test]

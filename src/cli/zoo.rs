@@ -160,15 +160,27 @@ fn show(
     e.acting = e.presets();
     output(json, &e, || {
         let mut t = format!(
-            "{} (variant {}, {} parameters{})\n  checkpoint {}\n  store {} ({})\n",
+            "{} (variant {}, {} parameters{})\n  checkpoint {}\n",
             e.name,
             e.variant,
             e.params,
             if e.shipped { ", shipped" } else { "" },
             e.path.display(),
-            e.store,
-            e.store_fingerprint
         );
+        let fingerprint = &e.store_fingerprint;
+        match (&e.data, &e.store) {
+            (Some(d), _) => {
+                t += &format!(
+                    "  data: recipe {}, expert {} (store fingerprint {fingerprint})\n",
+                    d.recipe, d.expert
+                );
+            }
+            (None, Some(store)) => t += &format!("  store {store} ({fingerprint})\n"),
+            (None, None) => t += &format!("  store fingerprint {fingerprint}\n"),
+        }
+        if let Some(commands) = e.reproduce() {
+            t += &format!("  to make it again: {commands}\n");
+        }
         for (k, v) in &e.training {
             t += &format!("  {k} = {v}\n");
         }

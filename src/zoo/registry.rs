@@ -41,8 +41,13 @@ pub struct Entry {
     #[serde(default)]
     pub shipped: bool,
     pub params: usize,
-    pub store: String,
+    /// The store it was trained on, where it was trained here (a path of that machine).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub store: Option<String>,
     pub store_fingerprint: String,
+    /// How that store is made again: the recipe and the expert collected with it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data: Option<DataSource>,
     /// Training figures: steps, losses, samples/s, seconds, backend.
     #[serde(default)]
     pub training: BTreeMap<String, toml::Value>,
@@ -56,7 +61,27 @@ pub struct Entry {
     pub acting: BTreeMap<String, Preset>,
 }
 
+/// The recipe and expert a store is collected from: `dtzoo collect --recipe R --expert E`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataSource {
+    pub recipe: String,
+    pub expert: String,
+}
+
 impl Entry {
+    /// The commands that make this model again from nothing, where its card says how
+    /// its data was collected.
+    pub fn reproduce(&self) -> Option<String> {
+        let d = self.data.as_ref()?;
+        let backend = self.training.get("backend").and_then(|b| b.as_str());
+        let backend = backend.map(|b| format!(" --backend {b}")).unwrap_or_default();
+        Some(format!(
+            "dtzoo collect --recipe {} --expert {} && dtzoo train --variant {}{backend}",
+            d.recipe, d.expert, self.variant
+        ))
+    }
+
     /// The name of the preset played with no `--acting`.
     pub fn default_preset(&self) -> &str {
         self.recommended.as_deref().unwrap_or(PAPER)

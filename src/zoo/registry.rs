@@ -75,7 +75,9 @@ impl Entry {
     pub fn reproduce(&self) -> Option<String> {
         let d = self.data.as_ref()?;
         let backend = self.training.get("backend").and_then(|b| b.as_str());
-        let backend = backend.map(|b| format!(" --backend {b}")).unwrap_or_default();
+        let backend = backend
+            .map(|b| format!(" --backend {b}"))
+            .unwrap_or_default();
         Some(format!(
             "dtzoo collect --recipe {} --expert {} && dtzoo train --variant {}{backend}",
             d.recipe, d.expert, self.variant

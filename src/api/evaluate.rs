@@ -17,7 +17,7 @@ use std::time::Instant;
 /// A model as a request names it: a zoo model, or a checkpoint folder (RUN/best, ...).
 #[derive(Debug, Clone)]
 pub enum ModelRef {
-    Zoo(Entry),
+    Zoo(Box<Entry>),
     Checkpoint(PathBuf),
 }
 
@@ -31,7 +31,7 @@ pub fn model(workspace: &Workspace, name: &str) -> Result<ModelRef, ApiError> {
         .map_err(|e| workspace.unpack_failure(e))?;
     let registry = Registry::open(&zoo, &workspace.data).map_err(ApiError::request)?;
     let entry = registry.get(name).map_err(ApiError::request)?;
-    Ok(ModelRef::Zoo(entry.clone()))
+    Ok(ModelRef::Zoo(Box::new(entry.clone())))
 }
 
 impl ModelRef {

@@ -101,7 +101,8 @@ fn list(registry: &Registry, json: bool) -> Result<Output, Failure> {
         .map(|e| {
             json!({
                 "name": e.name, "variant": e.variant, "shipped": e.shipped, "params": e.params,
-                "path": e.path, "steps": e.training.get("steps"), "best_val_loss": e.training.get("best_val_loss"),
+                "path": e.path, "steps": e.training.as_ref().map(|t| t.steps),
+                "best_val_loss": e.training.as_ref().and_then(|t| t.best_val_loss),
             })
         })
         .collect();
@@ -111,8 +112,8 @@ fn list(registry: &Registry, json: bool) -> Result<Output, Failure> {
         }
         let steps = |e: &crate::zoo::Entry| {
             e.training
-                .get("steps")
-                .map_or("-".into(), |v| v.to_string())
+                .as_ref()
+                .map_or("-".into(), |t| t.steps.to_string())
         };
         // Columns as wide as their longest cell, so long variant names stay aligned.
         let wide = |head: &str, cell: &dyn Fn(&crate::zoo::Entry) -> String| {
@@ -181,7 +182,11 @@ fn show(
         if let Some(commands) = e.reproduce() {
             t += &format!("  to make it again: {commands}\n");
         }
-        for (k, v) in &e.training {
+        let figures = e
+            .training
+            .as_ref()
+            .and_then(|t| toml::Table::try_from(t).ok());
+        for (k, v) in figures.iter().flatten() {
             t += &format!("  {k} = {v}\n");
         }
         t += &format!(

@@ -8,7 +8,7 @@ use crate::disk::{DiskError, Trouble};
 use crate::model::{DecisionTransformer, Input};
 use crate::store::{Chunk, DtBatch, DtBatcher, StoreError, TrajectoryStore};
 use crate::zoo::checkpoint::{self, CARD_FORMAT, CARD_VERSION, Card, CheckpointError};
-use crate::zoo::{Entry, Variant};
+use crate::zoo::{Entry, TrainingFigures, Variant};
 use crate::{fault, interrupt};
 use burn::data::dataloader::batcher::Batcher;
 use burn::grad_clipping::GradientClippingConfig;
@@ -338,29 +338,19 @@ impl TrainSummary {
     /// The zoo's entry for this finished run, registered as `name`.
     pub fn zoo_entry(&self, name: &str, card: &Card) -> Entry {
         let summary = self;
-        let mut training = BTreeMap::new();
-        let mut put = |k: &str, v: toml::Value| {
-            training.insert(k.to_string(), v);
+        let training = TrainingFigures {
+            backend: summary.backend.clone(),
+            batch_size: summary.batch_size,
+            steps: summary.steps,
+            initial_loss: summary.initial_loss,
+            final_loss: summary.final_loss,
+            final_val_loss: summary.final_val_loss,
+            final_val_accuracy: summary.final_val_accuracy,
+            best_val_loss: summary.best_val_loss,
+            best_step: None,
+            samples_per_s: summary.samples_per_s,
+            seconds: summary.seconds,
         };
-        put("steps", toml::Value::Integer(summary.steps as i64));
-        put(
-            "batch_size",
-            toml::Value::Integer(summary.batch_size as i64),
-        );
-        put("backend", toml::Value::String(summary.backend.clone()));
-        put("initial_loss", toml::Value::Float(summary.initial_loss));
-        put("final_loss", toml::Value::Float(summary.final_loss));
-        if let Some(x) = summary.final_val_loss {
-            put("final_val_loss", toml::Value::Float(x));
-        }
-        if let Some(x) = summary.final_val_accuracy {
-            put("final_val_accuracy", toml::Value::Float(x));
-        }
-        if let Some(x) = summary.best_val_loss {
-            put("best_val_loss", toml::Value::Float(x));
-        }
-        put("samples_per_s", toml::Value::Float(summary.samples_per_s));
-        put("seconds", toml::Value::Float(summary.seconds));
         Entry {
             name: name.to_string(),
             variant: card.variant.name.clone(),
@@ -370,7 +360,7 @@ impl TrainSummary {
             store: Some(card.store.clone()),
             store_fingerprint: card.store_fingerprint.clone(),
             data: None,
-            training,
+            training: Some(training),
             recommended: None,
             acting: BTreeMap::new(),
         }

@@ -7,5 +7,5 @@ mod registry;
 mod variant;
 
 pub use checkpoint::{Card, CheckpointError};
-pub use registry::{DataSource, Entry, Registry, ZooError};
+pub use registry::{DataSource, Entry, Registry, TrainingFigures, ZooError};
 pub use variant::{MixReading, OptimConfig, Variant, VariantError};

@@ -48,9 +48,9 @@ pub struct Entry {
     /// How that store is made again: the recipe and the expert collected with it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub data: Option<DataSource>,
-    /// Training figures: steps, losses, samples/s, seconds, backend.
-    #[serde(default)]
-    pub training: BTreeMap<String, toml::Value>,
+    /// How it trained.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training: Option<TrainingFigures>,
     /// The preset `dtzoo eval --model NAME` plays with no `--acting` (the paper's
     /// agents where the card names none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -59,6 +59,27 @@ pub struct Entry {
     /// there whether listed or not.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub acting: BTreeMap<String, Preset>,
+}
+
+/// How a model trained: the backend, the schedule, the losses and the speed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingFigures {
+    pub backend: String,
+    pub batch_size: usize,
+    pub steps: usize,
+    pub initial_loss: f64,
+    pub final_loss: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_val_loss: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub final_val_accuracy: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_val_loss: Option<f64>,
+    /// The step of the best validation loss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_step: Option<usize>,
+    pub samples_per_s: f64,
+    pub seconds: f64,
 }
 
 /// The recipe and expert a store is collected from: `dtzoo collect --recipe R --expert E`.
@@ -74,7 +95,7 @@ impl Entry {
     /// its data was collected.
     pub fn reproduce(&self) -> Option<String> {
         let d = self.data.as_ref()?;
-        let backend = self.training.get("backend").and_then(|b| b.as_str());
+        let backend = self.training.as_ref().map(|t| &t.backend);
         let backend = backend
             .map(|b| format!(" --backend {b}"))
             .unwrap_or_default();

@@ -96,6 +96,8 @@ def test_bad_input_names_the_argument():
         dtzoo.pogema_v0(dtzoo.GridConfig(collision_system="priority"))
     with pytest.raises(ValueError, match="on_target"):
         dtzoo.pogema_v0(collision_system="soft", on_target="restart")
+    with pytest.raises(ValueError, match="observation_type"):
+        dtzoo.pogema_v0(collision_system="soft", observation_type="global")
     with pytest.raises(TypeError, match="grid_config"):
         dtzoo.pogema_v0(collision_system="soft", colour="red")
     env = dtzoo.pogema_v0(collision_system="soft", num_agents=2, seed=3)

@@ -25,12 +25,14 @@ own seeded order, so a PyTorch model trains on the same data.
 ``dtzoo.toolbox.register()`` makes it an algorithm of pogema-toolbox's evaluator.
 """
 from dataclasses import dataclass, fields
+import os
 import random
 from typing import Optional, Sequence
 
 import numpy as np
 
 from . import _dtzoo
+from ._common import data_dir as _data_dir, option_value
 from .agent import Agent
 
 __all__ = ["Agent", "Batches", "GridConfig", "PogemaEnv", "VecEnv", "episodes", "pogema_v0", "runs", "solve"]
@@ -113,13 +115,6 @@ def _cells(cells, name):
     return [(int(r), int(c)) for r, c in a]
 
 
-def _option(value):
-    """An expert option's value as the registry reads it (``key=value``)."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return str(value)
-
-
 def solve(grid, starts, goals, expert="lacam", time_limit=1.0, work_limit=None, **options):
     """A plan for the agents at ``starts`` to reach ``goals`` on ``grid``, by one of
     dtzoo's experts, checked by dtzoo's validator before it is returned.
@@ -152,16 +147,14 @@ def solve(grid, starts, goals, expert="lacam", time_limit=1.0, work_limit=None, 
     if options:
         if ":" in expert:
             raise ValueError("expert: give options either in its name or as keywords, not both")
-        expert += ":" + ",".join(f"{k}={_option(v)}" for k, v in options.items())
+        expert += ":" + ",".join(f"{k}={option_value(v)}" for k, v in options.items())
     if work_limit is not None and (isinstance(work_limit, bool) or not isinstance(work_limit, int)):
         raise ValueError(f"work_limit: {work_limit!r} is not a whole number")
     return _dtzoo.solve(obstacles, starts, goals, expert, float(time_limit), work_limit)
 
 
-def _runs_db(data_dir):
-    import os
-
-    return os.path.join(str(data_dir or os.environ.get("DTZOO_DATA", "data")), "runs.db")
+def _runs_db(given):
+    return os.path.join(_data_dir(given), "runs.db")
 
 
 def runs(data_dir=None):

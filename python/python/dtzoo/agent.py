@@ -1,19 +1,11 @@
 """A zoo model's agents acting on POGEMA's observations (see :class:`Agent`)."""
-import os
-
 import numpy as np
 
 from . import _dtzoo
+from ._common import data_dir as _data_dir, option_value
 
 # What the agents need of each observation: POGEMA's ``observation_type="MAPF"``.
 _GLOBAL = ("obstacles", "global_obstacles", "global_xy", "global_target_xy")
-
-
-def _flag(value):
-    """An acting flag's value as ``dtzoo eval`` takes it."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return str(value)
 
 
 class Agent:
@@ -35,9 +27,8 @@ class Agent:
     def __init__(self, model="medium", preset=None, *, max_episode_steps=128, data_dir=None, **flags):
         argv = []
         for name, value in flags.items():
-            argv += [f"--{name.replace('_', '-')}", _flag(value)]
-        data_dir = data_dir or os.environ.get("DTZOO_DATA", "data")
-        self._agent = _dtzoo.Agent(model, preset, argv, str(data_dir))
+            argv += [f"--{name.replace('_', '-')}", option_value(value)]
+        self._agent = _dtzoo.Agent(model, preset, argv, _data_dir(data_dir))
         self.max_episode_steps = max_episode_steps
         self._begun = False
 

@@ -7,32 +7,109 @@
 
 use super::pick::Pick;
 use crate::env::{Observation, Observations};
-use dtzoo_mapf::distance::DistanceField;
+use dtzoo_mapf::distance::{Components, DistanceField};
 use dtzoo_mapf::{Action, Grid, Pos};
 use rand_chacha::ChaCha8Rng;
 use std::collections::HashMap;
 
-/// Each goal's distance field, made the first time it is asked for.
-#[derive(Debug, Default)]
-pub struct Fields(HashMap<Pos, DistanceField>);
+/// Each goal's distance field, made the first time it is asked for. On a large map a
+/// field holds only the cells near its agent (every cell of its window that can reach
+/// the goal, see [`Fields::of`]), so a million agents' fields do not each take the
+/// whole map; the distances read are the whole field's all the same.
+#[derive(Debug)]
+pub struct Fields {
+    fields: HashMap<Pos, Held>,
+    /// The side of the window whose cells' distances an agent reads.
+    window: usize,
+    /// Which cells can reach which (made on a large map's first bounded field).
+    components: Option<Components>,
+}
+
+/// A field, and the cell whose window it was last checked to hold.
+#[derive(Debug)]
+struct Held {
+    field: DistanceField,
+    checked: Option<Pos>,
+}
+
+impl Default for Fields {
+    fn default() -> Self {
+        Fields::new(crate::env::DEFAULT_SIZE)
+    }
+}
 
 impl Fields {
-    /// The field of `goal`.
-    pub fn of(&mut self, grid: &Grid, goal: Pos) -> &DistanceField {
-        self.0
-            .entry(goal)
-            .or_insert_with(|| DistanceField::new(grid, goal))
+    /// Fields for agents that read the distances of an F × F window around them.
+    pub fn new(obs_size: usize) -> Fields {
+        Fields {
+            fields: HashMap::new(),
+            window: obs_size,
+            components: None,
+        }
+    }
+
+    /// The field of `goal`, holding the distance of every cell in the window around
+    /// `at` (and so of `at` and its neighbours) that can reach the goal.
+    pub fn of(&mut self, grid: &Grid, goal: Pos, at: Pos) -> &DistanceField {
+        let size = self.window;
+        let held = self.fields.entry(goal).or_insert_with(|| Held {
+            field: first_field(grid, goal, at, size as u32),
+            checked: None,
+        });
+        if held.checked != Some(at) && !held.field.is_whole() {
+            let components = self.components.get_or_insert_with(|| Components::new(grid));
+            let mut radius = held.field.radius();
+            while !window_held(&held.field, components, goal, at, size) {
+                radius = radius.saturating_add(radius / 2 + size as u32);
+                held.field = DistanceField::within(grid, goal, radius);
+            }
+        }
+        held.checked = Some(at);
+        &held.field
     }
 
     /// The shortest-path distance from `from` to `goal`.
     pub fn distance(&mut self, grid: &Grid, goal: Pos, from: Pos) -> Option<u32> {
-        self.of(grid, goal).get(from)
+        self.of(grid, goal, from).get(from)
     }
 
     /// The field of `goal`, which must have been asked for this step.
     pub fn made(&self, goal: Pos) -> Option<&DistanceField> {
-        self.0.get(&goal)
+        self.fields.get(&goal).map(|h| &h.field)
     }
+
+    /// Bytes the fields' distances take.
+    pub fn bytes(&self) -> usize {
+        self.fields.values().map(|h| h.field.bytes()).sum()
+    }
+}
+
+/// A goal's first field: the whole map's where a bounded one would hold half of it or
+/// more (every POGEMA map), else one bounded around `at`.
+fn first_field(grid: &Grid, goal: Pos, at: Pos, size: u32) -> DistanceField {
+    DistanceField::covering(grid, goal, at, size + 2, 0)
+}
+
+/// Whether `field` holds every cell of the window around `at` that can reach `goal`.
+fn window_held(
+    field: &DistanceField,
+    components: &Components,
+    goal: Pos,
+    at: Pos,
+    size: usize,
+) -> bool {
+    let home = components.of(goal);
+    let lo = -((size as i32 - 1) / 2);
+    let (r0, c0) = (i32::from(at.row) + lo, i32::from(at.col) + lo);
+    (r0..r0 + size as i32).all(|r| {
+        (c0..c0 + size as i32).all(|c| {
+            let p = Pos::new(
+                r.clamp(0, u16::MAX.into()) as u16,
+                c.clamp(0, u16::MAX.into()) as u16,
+            );
+            r < 0 || c < 0 || components.of(p) != home || field.holds(p)
+        })
+    })
 }
 
 /// Per agent, the steps in a row something has held (crowded, blocked); a rule acts
@@ -171,6 +248,60 @@ mod tests {
     use crate::acting::{Acting, After};
     use crate::env::{Observations, Observer, OnTarget, World};
     use rand::SeedableRng;
+
+    /// On a map large enough for bounded fields, every cell of an agent's window reads
+    /// the whole field's distance, wherever the agent wanders, maze walls and pockets
+    /// included; and the fields stay far smaller than whole ones.
+    #[test]
+    fn bounded_fields_read_as_whole_ones_in_the_window() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        for (grid, smaller) in [
+            (
+                dtzoo_mapf::generate::random_grid(240, 200, 0.2, &mut rng),
+                10,
+            ),
+            (dtzoo_mapf::generate::maze_grid(201, 201, 0.6, &mut rng), 1),
+        ] {
+            let free: Vec<Pos> = grid.free_cells().collect();
+            let mut fields = Fields::new(10);
+            let mut whole_bytes = 0;
+            for k in 0..30 {
+                let goal = free[k * 7919 % free.len()];
+                let whole = DistanceField::new(&grid, goal);
+                whole_bytes += whole.bytes();
+                // A walk of cells near the goal, then farther away.
+                for step in 0..6u16 {
+                    let at = Pos::new(
+                        goal.row.saturating_add(3 * step).min(grid.height() - 1),
+                        goal.col.saturating_sub(2 * step),
+                    );
+                    if !grid.is_free(at) || whole.get(at).is_none() {
+                        continue;
+                    }
+                    let field = fields.of(&grid, goal, at);
+                    for dr in -4i32..=5 {
+                        for dc in -4i32..=5 {
+                            let (r, c) = (i32::from(at.row) + dr, i32::from(at.col) + dc);
+                            if r < 0 || c < 0 {
+                                continue;
+                            }
+                            let p = Pos::new(r as u16, c as u16);
+                            assert_eq!(
+                                field.get(p),
+                                whole.get(p),
+                                "goal {goal:?}, agent {at:?}, cell {p:?}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(
+                fields.bytes() * smaller <= whole_bytes,
+                "{} of {whole_bytes}",
+                fields.bytes()
+            );
+        }
+    }
 
     /// Agent 0 rests on its goal in a corridor with agent 1, off its own, beside it.
     fn corridor() -> (dtzoo_mapf::Instance, Observations) {

@@ -134,11 +134,15 @@ impl Target {
             .map(|i| match self {
                 Target::Fixed(v) => v,
                 Target::ShortestPath | Target::Replan => {
-                    let field = dtzoo_mapf::distance::DistanceField::new(
+                    let (goal, start) = (instance.goals()[i], instance.starts()[i]);
+                    let field = dtzoo_mapf::distance::DistanceField::covering(
                         instance.grid(),
-                        instance.goals()[i],
+                        goal,
+                        start,
+                        0,
+                        0,
                     );
-                    shortest_path_target(field.get(instance.starts()[i]), offset)
+                    shortest_path_target(field.get(start), offset)
                 }
             })
             .collect()

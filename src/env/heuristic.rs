@@ -108,6 +108,14 @@ impl Descent {
     }
 }
 
+/// The four planes of the F×F window around `pos` into `out`, as [`Descent::write`]
+/// writes them, read from `field` cell by cell (no per-goal mask of the whole map).
+pub fn write_descents(grid: &Grid, field: &DistanceField, pos: Pos, size: usize, out: &mut [u64]) {
+    write_window(pos, size, (grid.height(), grid.width()), out, |p| {
+        descending(grid, p, |q| field.get(q))
+    });
+}
+
 /// The moves from `p` (bit m: `Action::MOVES[m]`) that lead one step closer by
 /// `distance` (moves to the goal, `None` where it cannot be reached); none from the goal,
 /// from an obstacle or from a cell cut off from it.

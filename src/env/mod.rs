@@ -34,7 +34,7 @@ mod soft;
 mod world;
 
 pub use events::{Cancel, StepEvent};
-pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, write_window};
+pub use heuristic::{Descent, HEURISTIC_PLANES, ObsKind, write_descents, write_window};
 pub use intent::{COST_CLIP, INTENT_PLANES, InWorld, IntentSource, write_intent};
 pub use metrics::EpisodeMetrics;
 pub use observation::{

@@ -7,8 +7,8 @@ use crate::acting::lever::{Aim, Fields, Lever, Prepare, Resolve, Scene, Stepped,
 use crate::acting::pick::Pick;
 use crate::acting::{Acting, Proposer};
 use crate::env::{
-    Descent, HEURISTIC_PLANES, INTENT_PLANES, InWorld, ObsKind, Observations, Observer, OnTarget,
-    RewardScheme, StepEvent, World, write_intent,
+    HEURISTIC_PLANES, INTENT_PLANES, InWorld, ObsKind, Observations, Observer, OnTarget,
+    RewardScheme, StepEvent, World, write_descents, write_intent,
 };
 use crate::llm::{Query, Steer};
 use crate::model::{ACTIONS, DecisionTransformer, ModelConfig};
@@ -18,7 +18,6 @@ use dtzoo_mapf::{Action, Instance, Pos};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::borrow::Cow;
-use std::collections::HashMap;
 
 /// One running episode of a wave.
 struct Play<'a> {
@@ -33,8 +32,6 @@ struct Play<'a> {
     intent: Vec<f32>,
     /// Where each agent stood before the last step (its start before the first).
     previous: Vec<Pos>,
-    /// Per goal: which moves lead to it (heuristic planes).
-    descents: HashMap<Pos, Descent>,
     events: Vec<StepEvent>,
     joint: Vec<Action>,
     actions: Vec<u8>,
@@ -88,12 +85,11 @@ impl<'a> Play<'a> {
                 false => Vec::new(),
             },
             previous: instance.starts().to_vec(),
-            descents: HashMap::new(),
             events: vec![StepEvent::default(); n],
             joint: vec![Action::Wait; n],
             actions: Vec::with_capacity(n * instance.max_steps() as usize),
             collisions: vec![0; n],
-            fields: Fields::default(),
+            fields: Fields::new(obs_size),
             rng: ChaCha8Rng::seed_from_u64(episode_seed(&instance, acting.seed)),
             llm: Tally::default(),
             steered: Vec::new(),
@@ -270,19 +266,22 @@ impl<'a> Play<'a> {
         let grid = self.instance.grid();
         for i in 0..self.instance.agents() {
             let (p, g) = (self.world.positions()[i], self.world.goals()[i]);
-            if !self.descents.contains_key(&g) {
-                let field = self.fields.of(grid, g);
-                self.descents.insert(g, Descent::from_field(grid, field));
-            }
-            self.descents[&g].write(p, size, &mut self.heuristic[i * h..(i + 1) * h]);
+            let field = self.fields.of(grid, g, p);
+            write_descents(
+                grid,
+                field,
+                p,
+                size,
+                &mut self.heuristic[i * h..(i + 1) * h],
+            );
         }
     }
 
     /// Writes every agent's intent planes for the current positions and goals.
     fn write_intent(&mut self, size: usize) {
         let grid = self.instance.grid();
-        for &g in self.world.goals() {
-            self.fields.of(grid, g);
+        for (&g, &p) in self.world.goals().iter().zip(self.world.positions()) {
+            self.fields.of(grid, g, p);
         }
         let (world, fields) = (&self.world, &self.fields);
         let source = InWorld {

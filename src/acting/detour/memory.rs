@@ -51,11 +51,30 @@ impl Resting {
     /// for `after` steps.
     pub fn look(&mut self, i: usize, positions: &[Pos], size: usize) {
         let from = positions[i];
+        let seen: Vec<usize> = (0..positions.len())
+            .filter(|&j| in_window(from, positions[j], size))
+            .collect();
+        self.look_among(i, positions, &seen, |q| positions.contains(&q), size);
+    }
+
+    /// As [`Resting::look`], told which agents stand in the window (`seen`, in
+    /// ascending order) and whether a cell holds an agent: the work is the window's,
+    /// not every agent's.
+    pub fn look_among(
+        &mut self,
+        i: usize,
+        positions: &[Pos],
+        seen: &[usize],
+        occupied: impl Fn(Pos) -> bool,
+        size: usize,
+    ) {
+        let from = positions[i];
         let cells = &mut self.cells[i];
-        cells.retain(|&q| !in_window(from, q, size) || positions.contains(&q));
-        for (j, &q) in positions.iter().enumerate() {
+        cells.retain(|&q| !in_window(from, q, size) || occupied(q));
+        for &j in seen {
+            let q = positions[j];
             let resting = j != i && self.still[j] >= self.after;
-            if resting && in_window(from, q, size) && !cells.contains(&q) {
+            if resting && !cells.contains(&q) {
                 cells.push(q);
             }
         }

@@ -11,7 +11,7 @@ use super::lever::{Lever, Prepare, Stepped};
 use super::value::After;
 use super::{Acting, LeverOptions};
 use clap::Args;
-use dtzoo_mapf::Instance;
+use dtzoo_mapf::{Instance, Pos};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Args, Serialize, Deserialize)]
@@ -56,6 +56,13 @@ pub struct Detouring {
     after: u32,
     way: Detour,
     memory: Option<Resting>,
+    /// Per cell: the agent standing there, plus one (0: none), this step.
+    occupant: Vec<u32>,
+    /// Where the agents stood when `occupant` was filled.
+    marked: Vec<Pos>,
+    /// Scratch: the agents in one window, and where they stand.
+    seen: Vec<usize>,
+    seen_at: Vec<Pos>,
 }
 
 impl LeverOptions for DetourOptions {
@@ -89,7 +96,42 @@ impl LeverOptions for DetourOptions {
                 .detour_memory
                 .get()
                 .map(|k| Resting::new(instance.starts(), k)),
+            occupant: vec![0; instance.grid().cells()],
+            marked: Vec::new(),
+            seen: Vec::new(),
+            seen_at: Vec::new(),
         }))
+    }
+}
+
+impl Detouring {
+    /// Fills `occupant` with where `positions` stand.
+    fn mark(&mut self, grid: &dtzoo_mapf::Grid, positions: &[Pos]) {
+        for (j, &p) in positions.iter().enumerate() {
+            self.occupant[grid.index(p)] = j as u32 + 1;
+        }
+        self.marked.extend_from_slice(positions);
+    }
+
+    /// Empties `occupant` again.
+    fn unmark(&mut self, grid: &dtzoo_mapf::Grid) {
+        for &p in &self.marked {
+            self.occupant[grid.index(p)] = 0;
+        }
+        self.marked.clear();
+    }
+
+    /// The agents in the window around `from` into `seen` (ascending) and `seen_at`.
+    fn look_round(&mut self, grid: &dtzoo_mapf::Grid, from: Pos, size: usize) {
+        self.seen.clear();
+        for q in way::window_cells(from, size, grid) {
+            if let Some(j) = self.occupant[grid.index(q)].checked_sub(1) {
+                self.seen.push(j as usize);
+            }
+        }
+        self.seen.sort_unstable();
+        self.seen_at.clear();
+        self.seen_at.extend(self.seen.iter().map(|&j| self.marked[j]));
     }
 }
 
@@ -97,19 +139,27 @@ impl Lever for Detouring {
     fn prepare(&mut self, ctx: &mut Prepare<'_>) {
         let h = crate::env::HEURISTIC_PLANES * ctx.obs_size;
         let (positions, goals) = (ctx.scene.positions, ctx.scene.goals);
+        self.unmark(ctx.scene.grid);
         for i in 0..positions.len() {
             let (p, g) = (positions[i], goals[i]);
             if p == g || ctx.scene.stalled[i] < self.after {
                 continue;
             }
+            if self.marked.is_empty() {
+                self.mark(ctx.scene.grid, positions);
+            }
+            self.look_round(ctx.scene.grid, p, ctx.obs_size);
             let remembered = match self.memory.as_mut() {
                 Some(r) => {
-                    r.look(i, positions, ctx.obs_size);
+                    let occupant = &self.occupant;
+                    let grid = ctx.scene.grid;
+                    let occupied = |q: Pos| occupant[grid.index(q)] != 0;
+                    r.look_among(i, positions, &self.seen, occupied, ctx.obs_size);
                     r.cells(i)
                 }
                 None => &[],
             };
-            let Some(d) = self.way.plan(g, p, positions, remembered, ctx.obs_size) else {
+            let Some(d) = self.way.plan(g, p, &self.seen_at, remembered, ctx.obs_size) else {
                 continue;
             };
             if !ctx.heuristic.is_empty() {

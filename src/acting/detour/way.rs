@@ -16,7 +16,7 @@
 //! space serves every call: planning allocates nothing once warm.
 
 use crate::env::{in_window, write_window};
-use dtzoo_mapf::{Action, Grid, Pos};
+use dtzoo_mapf::{Action, Components, Grid, Pos};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -38,7 +38,22 @@ pub struct Detour {
     marked: Vec<usize>,
     /// Per cell: the cost of its cheapest way to the goal (`u32::MAX`: none).
     cost: Vec<u32>,
+    /// The cells the last plan gave a cost.
+    touched: Vec<usize>,
     heap: BinaryHeap<Reverse<(u32, u32)>>,
+    components: Components,
+}
+
+/// The free cells of the F×F window around `from` (`size` = F), placed as the observer
+/// places it.
+pub(super) fn window_cells(from: Pos, size: usize, grid: &Grid) -> impl Iterator<Item = Pos> + '_ {
+    let lo = -((size as i64 - 1) / 2);
+    let (r0, c0) = (i64::from(from.row) + lo, i64::from(from.col) + lo);
+    (r0..r0 + size as i64)
+        .flat_map(move |r| (c0..c0 + size as i64).map(move |c| (r, c)))
+        .filter(|&(r, c)| grid.contains_signed(r, c))
+        .map(|(r, c)| Pos::new(r as u16, c as u16))
+        .filter(|&p| grid.is_free(p))
 }
 
 impl Detour {
@@ -56,7 +71,9 @@ impl Detour {
             extra: vec![0; grid.cells()],
             marked: Vec::new(),
             cost: vec![u32::MAX; grid.cells()],
+            touched: Vec::new(),
             heap: BinaryHeap::with_capacity(4 * grid.cells()),
+            components: Components::new(grid),
         }
     }
 
@@ -85,24 +102,44 @@ impl Detour {
                 self.marked.push(i);
             }
         }
-        self.cost.fill(u32::MAX);
+        for &i in &self.touched {
+            self.cost[i] = u32::MAX;
+        }
+        self.touched.clear();
         self.heap.clear();
         if !self.grid.is_free(goal) {
             return None;
         }
+        // The search stops once every window cell that can reach the goal is settled:
+        // the planes read those cells and their neighbours, which any cell still
+        // unsettled cannot undercut.
+        let home = self.components.of(goal);
+        let mut pending = window_cells(from, size, &self.grid)
+            .filter(|&q| self.components.of(q) == home)
+            .count();
         let g = self.grid.index(goal);
         self.cost[g] = 0;
+        self.touched.push(g);
         self.heap.push(Reverse((0, g as u32)));
         while let Some(Reverse((d, u))) = self.heap.pop() {
             let u = u as usize;
             if d > self.cost[u] {
                 continue;
             }
+            if in_window(from, self.grid.pos(u), size) {
+                pending -= 1;
+                if pending == 0 {
+                    break;
+                }
+            }
             // Stepping from a neighbour onto u costs u's entry cost.
             let next = d + self.entry(u);
             for p in self.grid.neighbours(self.grid.pos(u)) {
                 let i = self.grid.index(p);
                 if next < self.cost[i] {
+                    if self.cost[i] == u32::MAX {
+                        self.touched.push(i);
+                    }
                     self.cost[i] = next;
                     self.heap.push(Reverse((next, i as u32)));
                 }

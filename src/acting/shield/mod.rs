@@ -194,7 +194,7 @@ impl LeverOptions for ShieldOptions {
 
 impl Lever for Shielding {
     fn chosen(&mut self, turn: &mut Turn<'_>, action: Action) {
-        let field = turn.fields.of(turn.grid, turn.goal);
+        let field = turn.fields.of(turn.grid, turn.goal, turn.at);
         let dist = |c: Pos| field.get(c).unwrap_or(u32::MAX / 2);
         self.rankings[turn.agent] = match self.ranked {
             Ranked::Policy => ranking(action, turn.logits),

@@ -85,6 +85,13 @@ pub struct Observation<'a> {
     rows: &'a [u64],
 }
 
+impl<'a> Observation<'a> {
+    /// Every plane's rows, plane after plane (bit j of a row is column j).
+    pub fn rows(&self) -> &'a [u64] {
+        self.rows
+    }
+}
+
 impl Observation<'_> {
     pub fn size(&self) -> usize {
         self.size

@@ -61,26 +61,38 @@ pub struct DtPolicy {
     device: Device,
     context: usize,
     observation: ObsKind,
+    /// Floats of one step's observation as the model reads it, and the window's side.
     obs_len: usize,
+    obs_size: usize,
     max_timestep: usize,
     scheme: RewardScheme,
     window: Window,
     clock: Clock,
     lanes: usize,
-    /// Steps in each lane's history (≤ context).
+    /// Lanes played as one forward pass (each with its own cache), so that the
+    /// activations stay bounded however many agents act.
+    block: usize,
+    /// Steps in each lane's history (≤ the window's capacity).
     len: usize,
     /// The episode step of the next observation.
     t: usize,
-    /// `[lanes, K, obs_len]`, `[lanes, K]`, ...: oldest first.
-    obs: Vec<f32>,
+    /// Per lane, `capacity` slots, oldest first: the binary planes as bit rows (the
+    /// paper's, then the heuristic ones), the intent planes as floats, the return-to-go,
+    /// action and timestep.
+    rows: Vec<u64>,
+    intent: Vec<f32>,
     rtg: Vec<f32>,
     actions: Vec<i64>,
     steps: Vec<i64>,
     /// Each lane's current return-to-go.
     returns: Vec<f32>,
-    /// Keys and values of the history's tokens (its last action's excepted).
-    cache: KvCache,
+    /// Per block of lanes: keys and values of the history's tokens (its last action's
+    /// excepted).
+    caches: Vec<KvCache>,
 }
+
+/// Lanes in one forward pass: every wave `eval` plays fits in one.
+pub const BLOCK: usize = 4096;
 
 impl DtPolicy {
     pub fn new(
@@ -89,26 +101,30 @@ impl DtPolicy {
         config: &crate::model::ModelConfig,
         scheme: RewardScheme,
     ) -> DtPolicy {
+        let f = config.obs_size;
         DtPolicy {
             model,
             device,
             context: config.context,
             // A config's plane count is one of the kinds' (its file names the kind).
             observation: ObsKind::of_planes(config.planes).unwrap_or_default(),
-            obs_len: config.planes * config.obs_size * config.obs_size,
+            obs_len: config.planes * f * f,
+            obs_size: f,
             max_timestep: config.max_timestep,
             scheme,
             window: Window::default(),
             clock: Clock::default(),
             lanes: 0,
+            block: BLOCK,
             len: 0,
             t: 0,
-            obs: Vec::new(),
+            rows: Vec::new(),
+            intent: Vec::new(),
             rtg: Vec::new(),
             actions: Vec::new(),
             steps: Vec::new(),
             returns: Vec::new(),
-            cache: KvCache::with_capacity(3 * config.context),
+            caches: Vec::new(),
         }
     }
 
@@ -124,93 +140,94 @@ impl DtPolicy {
         self
     }
 
+    /// Lanes per forward pass (at least one).
+    pub fn with_block(mut self, lanes: usize) -> DtPolicy {
+        self.block = lanes.max(1);
+        self
+    }
+
+    /// Steps a history holds when full.
+    fn capacity(&self) -> usize {
+        self.window.capacity(self.context)
+    }
+
+    /// Bit rows and intent floats of one step.
+    fn widths(&self) -> (usize, usize) {
+        let f = self.obs_size;
+        let binary = PLANES + usize::from(self.observation.has_heuristic()) * HEURISTIC_PLANES;
+        let intent = usize::from(self.observation.has_intent()) * INTENT_PLANES * f * f;
+        (binary * f, intent)
+    }
+
     /// Makes room for the new step when the histories are full, keeping what the
-    /// window keeps; the cache then has to be rebuilt from the kept steps.
+    /// window keeps; the caches then have to be rebuilt from the kept steps.
     fn push_slot(&mut self) -> usize {
-        let (k, full) = (self.context, self.window.capacity(self.context));
+        let full = self.capacity();
         if self.len == full {
             let keep = self.window.keep(full);
-            let n = self.obs_len;
+            let (r, e) = self.widths();
             for a in 0..self.lanes {
-                let (from, to) = (a * k + full - keep, a * k + full);
-                self.obs.copy_within(from * n..to * n, a * k * n);
-                self.rtg.copy_within(from..to, a * k);
-                self.actions.copy_within(from..to, a * k);
-                self.steps.copy_within(from..to, a * k);
+                let (from, to) = (a * full + full - keep, a * full + full);
+                self.rows.copy_within(from * r..to * r, a * full * r);
+                self.intent.copy_within(from * e..to * e, a * full * e);
+                self.rtg.copy_within(from..to, a * full);
+                self.actions.copy_within(from..to, a * full);
+                self.steps.copy_within(from..to, a * full);
                 if self.clock == Clock::History {
-                    for (j, step) in self.steps[a * k..a * k + keep].iter_mut().enumerate() {
+                    for (j, step) in self.steps[a * full..a * full + keep].iter_mut().enumerate() {
                         *step = j as i64;
                     }
                 }
             }
             self.len = keep;
-            self.cache.clear();
+            self.caches.clear();
         }
         self.len += 1;
         self.len - 1
     }
 
-    /// Slots `from..to` of every lane as model input.
-    fn input(&self, from: usize, to: usize) -> Input {
-        let (k, n, lanes, s) = (self.context, self.obs_len, self.lanes, to - from);
-        let mut obs = Vec::with_capacity(lanes * s * n);
+    /// Slots `from..to` of lanes `lanes` as model input.
+    fn input(&self, lanes: std::ops::Range<usize>, from: usize, to: usize) -> Input {
+        let (cap, n, s) = (self.capacity(), self.obs_len, to - from);
+        let (r, e, f) = (self.widths().0, self.widths().1, self.obs_size);
+        let count = lanes.len();
+        let mut obs = vec![0.0; count * s * n];
         let (mut rtg, mut act, mut time) = (
-            Vec::with_capacity(lanes * s),
-            Vec::with_capacity(lanes * s),
-            Vec::with_capacity(lanes * s),
+            Vec::with_capacity(count * s),
+            Vec::with_capacity(count * s),
+            Vec::with_capacity(count * s),
         );
-        for a in 0..lanes {
-            obs.extend_from_slice(&self.obs[(a * k + from) * n..(a * k + to) * n]);
-            rtg.extend_from_slice(&self.rtg[a * k + from..a * k + to]);
-            act.extend_from_slice(&self.actions[a * k + from..a * k + to]);
-            time.extend_from_slice(&self.steps[a * k + from..a * k + to]);
+        let mut out = obs.chunks_exact_mut(n);
+        for a in lanes {
+            for slot in a * cap + from..a * cap + to {
+                let o = out.next().expect("one chunk per lane and step");
+                rows_f32(&self.rows[slot * r..(slot + 1) * r], f, &mut o[..r * f]);
+                o[r * f..].copy_from_slice(&self.intent[slot * e..(slot + 1) * e]);
+            }
+            rtg.extend_from_slice(&self.rtg[a * cap + from..a * cap + to]);
+            act.extend_from_slice(&self.actions[a * cap + from..a * cap + to]);
+            time.extend_from_slice(&self.steps[a * cap + from..a * cap + to]);
         }
         let d = &self.device;
         Input {
-            observations: Tensor::from_data(TensorData::new(obs, [lanes, s, n]), d),
-            returns_to_go: Tensor::from_data(TensorData::new(rtg, [lanes, s, 1]), d),
-            actions: Tensor::from_data(TensorData::new(act, [lanes, s]), d),
-            timesteps: Tensor::from_data(TensorData::new(time, [lanes, s]), d),
+            observations: Tensor::from_data(TensorData::new(obs, [count, s, n]), d),
+            returns_to_go: Tensor::from_data(TensorData::new(rtg, [count, s, 1]), d),
+            actions: Tensor::from_data(TensorData::new(act, [count, s]), d),
+            timesteps: Tensor::from_data(TensorData::new(time, [count, s]), d),
         }
     }
-}
 
-impl Policy for DtPolicy {
-    fn reset(&mut self, targets: &[f32]) {
-        let (k, lanes) = (self.context, targets.len());
-        self.lanes = lanes;
-        self.len = 0;
-        self.t = 0;
-        self.obs = vec![0.0; lanes * k * self.obs_len];
-        self.rtg = vec![0.0; lanes * k];
-        self.actions = vec![0; lanes * k];
-        self.steps = vec![0; lanes * k];
-        self.returns = targets.to_vec();
-        self.cache.clear();
-    }
-
-    fn lanes(&self) -> usize {
-        self.lanes
-    }
-
-    fn observation(&self) -> ObsKind {
-        self.observation
-    }
-
-    fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32> {
-        let (k, n) = (self.context, self.obs_len);
-        let given: usize = observations.iter().map(|o| o.planes.agents()).sum();
-        assert_eq!(given, self.lanes, "reset() with one target per agent first");
-        let slot = self.push_slot();
+    /// Writes the observations of the new step into slot `slot` of every lane.
+    fn write_step(&mut self, observations: &[Seen<'_>], slot: usize) {
+        let (cap, (r, e)) = (self.capacity(), self.widths());
         let mut lane = 0;
         for o in observations {
             let f = o.planes.size();
-            let (paper, h) = (PLANES * f * f, HEURISTIC_PLANES * f);
+            let h = HEURISTIC_PLANES * f;
             let (heuristic, intent) = (
                 self.observation.has_heuristic(),
                 self.observation.has_intent(),
             );
-            let (derived, e) = (paper + HEURISTIC_PLANES * f * f, INTENT_PLANES * f * f);
             if heuristic {
                 assert_eq!(o.heuristic.len(), o.planes.agents() * h, "heuristic planes");
             }
@@ -218,18 +235,16 @@ impl Policy for DtPolicy {
                 assert_eq!(o.intent.len(), o.planes.agents() * e, "intent planes");
             }
             for i in 0..o.planes.agents() {
-                let at = lane * k + slot;
-                let out = &mut self.obs[at * n..(at + 1) * n];
-                o.planes.agent(i).write_f32(&mut out[..paper]);
+                let at = lane * cap + slot;
+                let rows = &mut self.rows[at * r..(at + 1) * r];
+                let paper = o.planes.agent(i).rows();
+                rows[..paper.len()].copy_from_slice(paper);
                 if heuristic {
-                    rows_f32(
-                        &o.heuristic[i * h..(i + 1) * h],
-                        f,
-                        &mut out[paper..derived],
-                    );
+                    rows[paper.len()..].copy_from_slice(&o.heuristic[i * h..(i + 1) * h]);
                 }
                 if intent {
-                    out[derived..].copy_from_slice(&o.intent[i * e..(i + 1) * e]);
+                    self.intent[at * e..(at + 1) * e]
+                        .copy_from_slice(&o.intent[i * e..(i + 1) * e]);
                 }
                 self.rtg[at] = self.returns[lane];
                 self.actions[at] = 0;
@@ -242,27 +257,77 @@ impl Policy for DtPolicy {
                 lane += 1;
             }
         }
-        let logits = if self.cache.is_empty() {
-            let input = self.input(0, slot + 1);
-            self.model.forward_step(input, 0, &mut self.cache)
-        } else {
-            let input = self.input(slot - 1, slot + 1);
-            self.model.forward_step(input, 2, &mut self.cache)
-        };
+    }
+}
+
+impl Policy for DtPolicy {
+    fn reset(&mut self, targets: &[f32]) {
+        let (cap, lanes, (r, e)) = (self.capacity(), targets.len(), self.widths());
+        self.lanes = lanes;
+        self.len = 0;
+        self.t = 0;
+        self.rows = vec![0; lanes * cap * r];
+        self.intent = vec![0.0; lanes * cap * e];
+        self.rtg = vec![0.0; lanes * cap];
+        self.actions = vec![0; lanes * cap];
+        self.steps = vec![0; lanes * cap];
+        self.returns = targets.to_vec();
+        self.caches.clear();
+    }
+
+    fn lanes(&self) -> usize {
+        self.lanes
+    }
+
+    fn observation(&self) -> ObsKind {
+        self.observation
+    }
+
+    fn logits(&mut self, observations: &[Seen<'_>]) -> Vec<f32> {
+        let given: usize = observations.iter().map(|o| o.planes.agents()).sum();
+        assert_eq!(given, self.lanes, "reset() with one target per agent first");
+        let slot = self.push_slot();
+        self.write_step(observations, slot);
+        let fresh = self.caches.is_empty();
+        let blocks = self.lanes.div_ceil(self.block);
+        if fresh {
+            self.caches = (0..blocks)
+                .map(|_| KvCache::with_capacity(3 * self.capacity()))
+                .collect();
+        }
+        // A full history that keeps nothing starts again at the next step: its cache
+        // is dropped block by block as soon as it is read (`last:1` keeps none).
+        let dead = self.len == self.capacity() && self.window.keep(self.capacity()) == 0;
+        let mut logits = Vec::with_capacity(self.lanes * ACTIONS);
+        for b in 0..blocks {
+            let lanes = b * self.block..((b + 1) * self.block).min(self.lanes);
+            let (input, first) = match fresh {
+                true => (self.input(lanes, 0, slot + 1), 0),
+                false => (self.input(lanes, slot - 1, slot + 1), 2),
+            };
+            let out = self.model.forward_step(input, first, &mut self.caches[b]);
+            if dead {
+                self.caches[b] = KvCache::default();
+            }
+            let count = out.dims()[0];
+            match out.into_data().convert::<f32>().try_to_vec::<f32>() {
+                Ok(v) => logits.extend(v),
+                Err(_) => logits.extend(std::iter::repeat_n(0.0, count * ACTIONS)),
+            }
+        }
+        if dead {
+            self.caches.clear();
+        }
         logits
-            .into_data()
-            .convert::<f32>()
-            .try_to_vec::<f32>()
-            .unwrap_or_else(|_| vec![0.0; self.lanes * ACTIONS])
     }
 
     fn record(&mut self, joint: &[Action]) {
         if self.len == 0 {
             return;
         }
-        let slot = self.len - 1;
+        let (slot, cap) = (self.len - 1, self.capacity());
         for (a, &action) in joint.iter().enumerate().take(self.lanes) {
-            self.actions[a * self.context + slot] = i64::from(action.index());
+            self.actions[a * cap + slot] = i64::from(action.index());
         }
     }
 
@@ -281,35 +346,66 @@ impl Policy for DtPolicy {
         if keep.iter().all(|&x| x) {
             return;
         }
-        let (k, n) = (self.context, self.obs_len);
+        let (cap, (r, e)) = (self.capacity(), self.widths());
         let rows: Vec<usize> = (0..self.lanes).filter(|&a| keep[a]).collect();
         for (to, &from) in rows.iter().enumerate() {
             if to != from {
-                self.obs
-                    .copy_within(from * k * n..(from + 1) * k * n, to * k * n);
-                self.rtg.copy_within(from * k..(from + 1) * k, to * k);
-                self.actions.copy_within(from * k..(from + 1) * k, to * k);
-                self.steps.copy_within(from * k..(from + 1) * k, to * k);
+                self.rows
+                    .copy_within(from * cap * r..(from + 1) * cap * r, to * cap * r);
+                self.intent
+                    .copy_within(from * cap * e..(from + 1) * cap * e, to * cap * e);
+                self.rtg.copy_within(from * cap..(from + 1) * cap, to * cap);
+                self.actions
+                    .copy_within(from * cap..(from + 1) * cap, to * cap);
+                self.steps
+                    .copy_within(from * cap..(from + 1) * cap, to * cap);
                 self.returns[to] = self.returns[from];
             }
         }
         let lanes = rows.len();
-        self.obs.truncate(lanes * k * n);
-        self.rtg.truncate(lanes * k);
-        self.actions.truncate(lanes * k);
-        self.steps.truncate(lanes * k);
+        self.rows.truncate(lanes * cap * r);
+        self.intent.truncate(lanes * cap * e);
+        self.rtg.truncate(lanes * cap);
+        self.actions.truncate(lanes * cap);
+        self.steps.truncate(lanes * cap);
         self.returns.truncate(lanes);
         self.lanes = lanes;
         if lanes == 0 {
-            self.cache.clear();
-        } else if !self.cache.is_empty() {
-            let index: Vec<i64> = rows.iter().map(|&r| r as i64).collect();
-            self.cache.select(Tensor::<1, Int>::from_data(
-                TensorData::new(index, [lanes]),
-                &self.device,
-            ));
+            self.caches.clear();
+        } else if !self.caches.is_empty() {
+            let old = std::mem::take(&mut self.caches);
+            self.caches = regroup(old, &rows, self.block, &self.device);
         }
     }
+}
+
+/// The caches of blocks of `block` lanes, cut again into blocks after only the lanes
+/// `rows` (ascending) are kept: each new block gathers its rows from the old ones.
+fn regroup(old: Vec<KvCache>, rows: &[usize], block: usize, device: &Device) -> Vec<KvCache> {
+    let index = |rows: &[usize], base: usize| {
+        let local: Vec<i64> = rows.iter().map(|&r| (r - base) as i64).collect();
+        let n = local.len();
+        Tensor::<1, Int>::from_data(TensorData::new(local, [n]), device)
+    };
+    if old.len() == 1 {
+        let mut cache = old.into_iter().next().expect("one cache");
+        cache.select(index(rows, 0));
+        return vec![cache];
+    }
+    rows.chunks(block)
+        .map(|new| {
+            let parts: Vec<KvCache> = new
+                .chunk_by(|a, b| a / block == b / block)
+                .map(|run| {
+                    let from = run[0] / block;
+                    let mut part = old[from].clone();
+                    part.select(index(run, from * block));
+                    part
+                })
+                .collect();
+            KvCache::cat(parts)
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -616,6 +712,68 @@ mod tests {
             alone.observe(&events[..2]);
             if t == 2 {
                 both.retain(&[false, false, true, true]);
+            }
+        }
+    }
+
+    /// Lanes cut into blocks (each its own forward pass and cache) predict as one
+    /// batch does, also after an episode between others leaves and the blocks are cut
+    /// again across the old ones.
+    #[test]
+    fn blocks_of_lanes_predict_as_one_batch() {
+        let (device, config, model) = crate::model::untrained(2, 4);
+        let instance = |seed| {
+            let spec = GenSpec {
+                kind: MapKind::Random,
+                width: 8,
+                height: 8,
+                density: 0.1,
+                agents: 3,
+                seed,
+                max_steps: 64,
+            };
+            dtzoo_mapf::generate::instance(&spec, "b").expect("an instance")
+        };
+        let episodes = [instance(1), instance(2), instance(3)];
+        let mut views: Vec<Observations> = episodes
+            .iter()
+            .map(|e| {
+                let mut o = Observations::new(3, config.obs_size);
+                let mut observer = Observer::new(e.grid(), config.obs_size).unwrap();
+                observer.observe_all(&World::new(e, OnTarget::Nothing), &mut o);
+                o
+            })
+            .collect();
+        let mut one = DtPolicy::new(
+            model.clone(),
+            device.clone(),
+            &config,
+            RewardScheme::Standard,
+        );
+        let mut blocks =
+            DtPolicy::new(model, device, &config, RewardScheme::Standard).with_block(2);
+        let targets: Vec<f32> = (0..9).map(|i| 10.0 + i as f32).collect();
+        one.reset(&targets);
+        blocks.reset(&targets);
+        let events = [StepEvent::default(); 9];
+        for t in 0..7 {
+            let seen: Vec<Seen<'_>> = views.iter().map(|o| o.into()).collect();
+            let (a, b) = (one.logits(&seen), blocks.logits(&seen));
+            assert_eq!(a.len(), b.len());
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-5),
+                "step {t}"
+            );
+            let joint = vec![Action::ALL[t % 5]; one.lanes()];
+            one.record(&joint);
+            blocks.record(&joint);
+            one.observe(&events[..one.lanes()]);
+            blocks.observe(&events[..blocks.lanes()]);
+            if t == 2 {
+                let keep = [true, true, true, false, false, false, true, true, true];
+                one.retain(&keep);
+                blocks.retain(&keep);
+                views.remove(1);
             }
         }
     }

@@ -311,6 +311,32 @@ impl KvCache {
         self.layers.clear();
     }
 
+    /// The caches of consecutive groups of sequences (of histories of one length) as
+    /// one, in their order.
+    pub fn cat(parts: Vec<KvCache>) -> KvCache {
+        let capacity = parts.first().map_or(0, |p| p.capacity);
+        let layers = parts.first().map_or(0, |p| p.layers.len());
+        let mut columns: Vec<Vec<Kv>> = (0..layers).map(|_| Vec::new()).collect();
+        for part in parts {
+            for (column, kv) in columns.iter_mut().zip(part.layers) {
+                column.push(kv);
+            }
+        }
+        let layers = columns
+            .into_iter()
+            .map(|kvs| {
+                let len = kvs[0].len;
+                let (k, v): (Vec<_>, Vec<_>) = kvs.into_iter().map(|kv| (kv.k, kv.v)).unzip();
+                Kv {
+                    k: Tensor::cat(k, 0),
+                    v: Tensor::cat(v, 0),
+                    len,
+                }
+            })
+            .collect();
+        KvCache { layers, capacity }
+    }
+
     /// Keeps the sequences (rows of the batch) at `rows`, in that order.
     pub fn select(&mut self, rows: Tensor<1, Int>) {
         for kv in &mut self.layers {

@@ -55,19 +55,22 @@ def dtzoo_run(agents, size, a):
     return json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
 
 
-def svg(rows, path):
-    """Two log-log panels: agent-steps per second, and peak memory per agent."""
+SERIES = [
+    ("dtzoo step", "#1f77b4", "", lambda r: r["dtzoo_step_per_s"], 0),
+    ("dtzoo step + obs", "#ff7f0e", "", lambda r: r["dtzoo_obs_per_s"], 0),
+    ("POGEMA step + obs", "#2ca02c", "6,4", lambda r: r["pogema_per_s"], 0),
+    ("dtzoo", "#ff7f0e", "", lambda r: r["dtzoo_bytes_per_agent"], 1),
+    ("POGEMA", "#2ca02c", "6,4", lambda r: r["pogema_bytes_per_agent"], 1),
+]
+TITLES = ["agent-steps per second (one core)", "peak memory per agent (bytes)"]
+
+
+def svg(rows, path, series=SERIES, titles=TITLES):
+    """Two log-log panels against agents: `series` are (name, colour, dash, value of a
+    row, panel); by default agent-steps per second, and peak memory per agent."""
     import math
 
     w, h, m = 420, 300, 56
-    series = [
-        ("dtzoo step", "#1f77b4", "", lambda r: r["dtzoo_step_per_s"], 0),
-        ("dtzoo step + obs", "#ff7f0e", "", lambda r: r["dtzoo_obs_per_s"], 0),
-        ("POGEMA step + obs", "#2ca02c", "6,4", lambda r: r["pogema_per_s"], 0),
-        ("dtzoo", "#ff7f0e", "", lambda r: r["dtzoo_bytes_per_agent"], 1),
-        ("POGEMA", "#2ca02c", "6,4", lambda r: r["pogema_bytes_per_agent"], 1),
-    ]
-    titles = ["agent-steps per second (one core)", "peak memory per agent (bytes)"]
     xs = [r["agents"] for r in rows]
     lx = (math.log10(min(xs)), math.log10(max(xs)))
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{2 * w}" height="{h}" '

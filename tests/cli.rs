@@ -268,8 +268,12 @@ fn bad_input_exits_2_and_names_the_problem() {
 
 /// `dtzoo env bench --json` with `args` (and no least timing), its report.
 fn bench_json(args: &[&str]) -> serde_json::Value {
+    json_of(&[&["env", "bench", "--min-time", "0", "--json"], args].concat())
+}
+
+/// What `dtzoo ARGS` prints, as JSON (it must succeed).
+fn json_of(args: &[&str]) -> serde_json::Value {
     let out = dtzoo()
-        .args(["env", "bench", "--min-time", "0", "--json"])
         .args(args)
         .assert()
         .success()
@@ -286,6 +290,52 @@ fn bench_prints_rates() {
     assert!(v["agent_steps_per_s_with_obs"].as_f64().unwrap() > 0.0);
     assert!(v["instance_s"].as_f64().unwrap() >= 0.0);
     assert!(v["setup_s"].as_f64().unwrap() >= 0.0);
+}
+
+/// `dtzoo zoo bench medium --json` with `args`, its report.
+fn acting_bench_json(args: &[&str]) -> serde_json::Value {
+    json_of(&[&["zoo", "bench", "medium", "--json"], args].concat())
+}
+
+#[test]
+fn zoo_bench_times_the_agents_of_the_recommended_preset() {
+    let v = acting_bench_json(&["--agents", "16", "--size", "12", "--steps", "3"]);
+    assert_eq!(
+        (v["agents"].as_u64(), v["steps"].as_u64()),
+        (Some(16), Some(3))
+    );
+    assert_eq!(v["preset"], "decentralised");
+    assert!(v["decisions_per_s"].as_f64().unwrap() > 0.0);
+    assert!(v["per_step"]["model_s"].as_f64().unwrap() > 0.0);
+    dtzoo()
+        .args(["zoo", "bench", "medium", "--density", "1.5"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--density"));
+}
+
+/// Acting reads each goal's distances around its agent: a whole field per goal would
+/// be 1 MB an agent here (4 GB); fields bounded near the agents take a few KB each.
+#[test]
+#[cfg(target_os = "linux")]
+fn acting_memory_does_not_grow_as_agents_times_cells() {
+    let v = acting_bench_json(&[
+        "--agents",
+        "4096",
+        "--size",
+        "512",
+        "--goals-within",
+        "16",
+        "--steps",
+        "2",
+        "--window",
+        "last:1",
+    ]);
+    let peak = v["peak_rss_mb"].as_f64().expect("Linux reports the peak");
+    assert!(
+        peak < 600.0,
+        "peak memory {peak} MB for 4,096 agents on 262,144 cells"
+    );
 }
 
 /// 4,096 agents on a 256x256 map took 1.06 GB when the bench kept one distance field

@@ -65,24 +65,17 @@ impl Agent {
         flags: &[String],
         backend: Backend,
     ) -> Result<Agent, ApiError> {
-        let model_ref = model(workspace, model_name)?;
         let flags = Overrides::<Acting>::parse(flags)
             .map_err(|e| ApiError::request(e.render().to_string()))?;
         let over = |base: &Acting| flags.over(base).map_err(|e| e.to_string());
-        let options = run_options(&model_ref, preset, over, 0)?;
-        let device = backend.device().map_err(ApiError::request)?;
-        let (net, card) =
-            checkpoint::load(model_ref.dir(), None, &device).map_err(ApiError::request)?;
-        let variant = &card.variant;
-        let moves = policy(
-            &options.acting,
-            &net,
-            &device,
-            &variant.model,
-            variant.reward,
-        );
-        let steer = steerer(&options.acting.takeover, workspace)?;
-        Ok(Agent::new(moves, options, variant.model.obs_size, steer))
+        let setup = acting_setup(workspace, model_name, preset, over, backend)?;
+        let steer = steerer(&setup.options.acting.takeover, workspace)?;
+        Ok(Agent::new(
+            setup.policy,
+            setup.options,
+            setup.obs_size,
+            steer,
+        ))
     }
 
     /// Agents whose moves `policy` proposes, acting as `options` say.
@@ -141,6 +134,42 @@ impl Agent {
         let (_, _, joint) = playing.wave.running().next().ok_or(ActError::NoEpisode)?;
         Ok(joint)
     }
+}
+
+/// A model made ready to act: who proposes the moves, the options, the window side.
+pub(crate) struct ActingSetup {
+    pub policy: Box<dyn Policy>,
+    pub options: RunOptions,
+    pub obs_size: usize,
+}
+
+/// `model_name` (a zoo name or a checkpoint folder) loaded to act by its preset
+/// `preset` (else its card's recommended one) changed by `edit`.
+pub(crate) fn acting_setup(
+    workspace: &Workspace,
+    model_name: &str,
+    preset: Option<&str>,
+    edit: impl FnOnce(&Acting) -> Result<Acting, String>,
+    backend: Backend,
+) -> Result<ActingSetup, ApiError> {
+    let model_ref = model(workspace, model_name)?;
+    let options = run_options(&model_ref, preset, edit, 0)?;
+    let device = backend.device().map_err(ApiError::request)?;
+    let (net, card) =
+        checkpoint::load(model_ref.dir(), None, &device).map_err(ApiError::request)?;
+    let variant = &card.variant;
+    let policy = policy(
+        &options.acting,
+        &net,
+        &device,
+        &variant.model,
+        variant.reward,
+    );
+    Ok(ActingSetup {
+        policy,
+        options,
+        obs_size: variant.model.obs_size,
+    })
 }
 
 /// That the episode still runs and its agents stand at `positions`.

@@ -3,6 +3,7 @@
 //! these requests, calls, and prints what comes back; nothing here prints.
 
 mod agent;
+mod bench;
 mod collect;
 mod compare;
 mod error;
@@ -12,6 +13,7 @@ mod train;
 mod workspace;
 
 pub use agent::{ActError, Agent};
+pub use bench::{ActingBench, bench_acting};
 pub use collect::{CollectRequest, RelabelRequest, Relabelled, collect, relabel};
 pub use compare::{Baselines, Comparison, compare};
 pub use error::{ApiError, Stopped};

@@ -38,8 +38,9 @@ pub struct ReplayArgs {
     json: bool,
 }
 
+/// The generated episode a bench plays: what `env bench` and `zoo bench` share.
 #[derive(Debug, Args)]
-pub struct BenchArgs {
+pub struct BenchInstance {
     /// Number of agents.
     #[arg(long, default_value_t = 64)]
     agents: usize,
@@ -49,12 +50,42 @@ pub struct BenchArgs {
     /// Share of obstacle cells.
     #[arg(long, default_value_t = 0.2)]
     density: f64,
+    /// Seed of the map and the placement (and of `env bench`'s recorded actions).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Each goal within this Manhattan distance of its start, as MAPF-GPT-DDG places
+    /// its million agents [default: anywhere in the map's largest component].
+    #[arg(long, value_name = "D")]
+    goals_within: Option<u16>,
+}
+
+impl BenchInstance {
+    /// The bench's spec (its timing fields at their defaults), checked.
+    pub(crate) fn spec(&self) -> Result<BenchSpec, Failure> {
+        if !(0.0..1.0).contains(&self.density) {
+            return Err(input(anyhow!("--density {} is not in 0..1", self.density)));
+        }
+        if self.agents == 0 || self.size == 0 {
+            return Err(input(anyhow!("--agents and --size must be at least 1")));
+        }
+        Ok(BenchSpec {
+            agents: self.agents,
+            size: self.size,
+            density: self.density,
+            seed: self.seed,
+            goals_within: self.goals_within,
+            ..BenchSpec::default()
+        })
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    instance: BenchInstance,
     /// Joint actions per timed pass.
     #[arg(long, default_value_t = 10_000)]
     steps: usize,
-    /// Seed of the map, the placement and the recorded actions.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// Observation window side.
     #[arg(long, default_value_t = crate::env::DEFAULT_SIZE)]
     obs_size: usize,
@@ -123,22 +154,14 @@ fn replay_cmd(a: ReplayArgs) -> Result<Output, Failure> {
 }
 
 fn bench_cmd(a: BenchArgs) -> Result<Output, Failure> {
-    if !(0.0..1.0).contains(&a.density) {
-        return Err(input(anyhow!("--density {} is not in 0..1", a.density)));
-    }
-    if a.steps == 0 || a.agents == 0 || a.size == 0 {
-        return Err(input(anyhow!(
-            "--steps, --agents and --size must be at least 1"
-        )));
+    if a.steps == 0 {
+        return Err(input(anyhow!("--steps must be at least 1")));
     }
     let spec = BenchSpec {
-        agents: a.agents,
-        size: a.size,
-        density: a.density,
         steps: a.steps,
-        seed: a.seed,
         obs_size: a.obs_size,
         min_time: Duration::from_secs_f64(a.min_time.max(0.0)),
+        ..a.instance.spec()?
     };
     let r = bench::run(&spec).map_err(input)?;
     output(a.json, &r, || {

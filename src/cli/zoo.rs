@@ -1,8 +1,12 @@
 //! `dtzoo zoo list|show|remove`
 
+use super::env::BenchInstance;
 use super::{Failure, Output, failure, input, output};
+use crate::acting::{Acting, Overrides};
+use crate::api;
 use crate::train::curves::{self, Curve};
 use crate::zoo::Registry;
+use anyhow::anyhow;
 use clap::{Args, Subcommand};
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -77,9 +81,34 @@ pub enum ZooCommand {
     },
     /// Forget a trained model and delete its run folder (shipped models stay).
     Remove { name: String },
+    /// Time a model's agents on one large generated episode: decisions per second,
+    /// where a step's time goes, memory (one core).
+    Bench(Box<BenchArgs>),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// A model of the zoo, or a checkpoint folder.
+    name: String,
+    /// A preset of the model's card [default: the card's recommended preset].
+    #[arg(long, value_name = "PRESET")]
+    acting: Option<String>,
+    #[command(flatten)]
+    flags: Overrides<Acting>,
+    #[command(flatten)]
+    instance: BenchInstance,
+    /// Steps played (the episode's budget).
+    #[arg(long, default_value_t = 16)]
+    steps: usize,
+    /// Print one JSON document.
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
+    if let ZooCommand::Bench(a) = args.command {
+        return bench(&args.zoo, &a, data_dir);
+    }
     let mut registry = Registry::open(&args.zoo.dir(data_dir)?, data_dir).map_err(input)?;
     match args.command {
         ZooCommand::List { json } => list(&registry, json),
@@ -90,7 +119,62 @@ pub fn run(args: ZooArgs, data_dir: &Path) -> Result<Output, Failure> {
             with,
         } => show(&registry, &name, json, plot.as_deref(), &with),
         ZooCommand::Remove { name } => remove(&mut registry, &name),
+        ZooCommand::Bench(_) => unreachable!("benched above"),
     }
+}
+
+/// `zoo bench`: the model's agents on one generated episode, timed.
+fn bench(zoo: &ZooFolder, a: &BenchArgs, data_dir: &Path) -> Result<Output, Failure> {
+    if a.steps == 0 {
+        return Err(input(anyhow!("--steps must be at least 1")));
+    }
+    let spec = a.instance.spec()?;
+    let over = |base: &Acting| a.flags.over(base).map_err(|e| e.to_string());
+    let workspace = zoo.workspace(data_dir);
+    let r = api::bench_acting(
+        &workspace,
+        &a.name,
+        a.acting.as_deref(),
+        over,
+        &spec,
+        a.steps,
+    )
+    .map_err(|e| failure(e, data_dir))?;
+    output(a.json, &r, || bench_text(&r))
+}
+
+fn bench_text(r: &api::ActingBench) -> String {
+    let t = &r.times;
+    let ms = |s: f64| s * 1e3;
+    let split = |s: &crate::eval::bench::StepTimes| {
+        format!(
+            "model {:.1} ms, observations and levers {:.1} ms, simulator {:.1} ms",
+            ms(s.model_s),
+            ms(s.observe_and_levers_s),
+            ms(s.simulator_s)
+        )
+    };
+    let memory = r.peak_rss_mb.map_or(String::new(), |mb| {
+        format!(
+            "\n  peak memory {mb:.0} MB ({:.1} KB an agent)",
+            mb * 1e3 / t.agents as f64
+        )
+    });
+    format!(
+        "{} ({}), {} agents on {}x{}, {} steps, one core:\n  {:.0} decisions/s after the first step\n  a step: {}\n  the first step: {}\n  set-up: map and placement {:.3} s, agents {:.3} s; on their goals at the end: {:.1} %{memory}",
+        r.model,
+        r.preset,
+        t.agents,
+        r.size,
+        r.size,
+        t.steps,
+        t.decisions_per_s,
+        split(&t.per_step),
+        split(&t.first_step),
+        r.instance_s,
+        t.setup_s,
+        100.0 * t.on_goal
+    )
 }
 
 /// `zoo list`: every model, shipped and trained here.

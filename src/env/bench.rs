@@ -30,6 +30,8 @@ pub struct BenchSpec {
     /// Joint actions recorded and replayed per pass.
     pub steps: usize,
     pub seed: u64,
+    /// Each goal within this Manhattan distance of its start (else anywhere on the map).
+    pub goals_within: Option<u16>,
     pub obs_size: usize,
     /// Keep timing passes until this much time was spent on each of the two loops.
     pub min_time: Duration,
@@ -43,6 +45,7 @@ impl Default for BenchSpec {
             density: 0.2,
             steps: 10_000,
             seed: 0,
+            goals_within: None,
             obs_size: super::DEFAULT_SIZE,
             min_time: Duration::from_millis(500),
         }
@@ -71,7 +74,8 @@ pub struct BenchReport {
     pub peak_rss_mb: Option<f64>,
 }
 
-/// A bench instance: a POGEMA-style random map with the agents placed on it.
+/// A bench instance: a POGEMA-style random map with the agents placed on it, each goal
+/// anywhere in the largest component or within `goals_within` of its start.
 pub fn instance(spec: &BenchSpec) -> Result<Instance, PlacementError> {
     let gen_spec = GenSpec {
         kind: MapKind::Random,
@@ -82,7 +86,13 @@ pub fn instance(spec: &BenchSpec) -> Result<Instance, PlacementError> {
         seed: spec.seed,
         max_steps: u32::MAX,
     };
-    generate::instance(&gen_spec, "bench")
+    let Some(within) = spec.goals_within else {
+        return generate::instance(&gen_spec, "bench");
+    };
+    let grid = generate::grid(&gen_spec);
+    let mut rng = generate::rng(spec.seed, 1);
+    let (starts, goals) = generate::place_agents_near(&grid, spec.agents, within, &mut rng)?;
+    Instance::new("bench", grid, starts, goals, u32::MAX).map_err(PlacementError::Invalid)
 }
 
 /// `steps` joint actions from the noisy greedy policy played in `world`.

@@ -2,6 +2,7 @@
 //! observation window and history; suites of instances; the run store; reports and
 //! renders.
 
+pub mod bench;
 pub mod paired;
 pub mod plot;
 mod policy;

@@ -8,7 +8,7 @@ mod random;
 mod ranks;
 
 pub use maze::maze_grid;
-pub use placement::{PlacementError, place_agents};
+pub use placement::{PlacementError, place_agents, place_agents_near};
 pub use pogema::{Marks, pogema_marked_placement, pogema_placement, pogema_random_grid};
 pub use random::random_grid;
 

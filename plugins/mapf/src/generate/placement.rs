@@ -19,6 +19,19 @@ pub enum PlacementError {
     Invalid(InstanceError),
 }
 
+/// The map's components, its largest one (the lowest id among equals) and that one's
+/// cells in map order.
+fn largest_component(grid: &Grid) -> (Components, Option<u32>, Vec<Pos>) {
+    let components = Components::new(grid);
+    let largest =
+        (0..components.count() as u32).max_by_key(|&c| (components.size(c), std::cmp::Reverse(c)));
+    let cells: Vec<Pos> = grid
+        .free_cells()
+        .filter(|&p| largest.is_some() && components.of(p) == largest)
+        .collect();
+    (components, largest, cells)
+}
+
 /// Draws `agents` starts (distinct) and goals (distinct, never the agent's own start),
 /// uniformly among the cells of the map's largest connected component: an agent shut
 /// in a small pocket could never let another pass, so smaller components stay empty.
@@ -27,13 +40,7 @@ pub fn place_agents(
     agents: usize,
     rng: &mut impl Rng,
 ) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
-    let components = Components::new(grid);
-    let largest =
-        (0..components.count() as u32).max_by_key(|&c| (components.size(c), std::cmp::Reverse(c)));
-    let mut cells: Vec<Pos> = grid
-        .free_cells()
-        .filter(|&p| largest.is_some() && components.of(p) == largest)
-        .collect();
+    let (_, _, mut cells) = largest_component(grid);
     let placed = if cells.len() >= 2 {
         agents.min(cells.len() - 1)
     } else {
@@ -45,6 +52,51 @@ pub fn place_agents(
     cells.shuffle(rng);
     draw_goals(&cells, agents, rng)
 }
+
+/// As [`place_agents`], but each goal within Manhattan distance `within` of its start
+/// (as MAPF-GPT-DDG places its million agents): an offset drawn uniformly in the
+/// diamond until it lands on a free cell of the start's component that is no other
+/// goal. Work and memory stay linear in agents plus cells at any map size.
+pub fn place_agents_near(
+    grid: &Grid,
+    agents: usize,
+    within: u16,
+    rng: &mut impl Rng,
+) -> Result<(Vec<Pos>, Vec<Pos>), PlacementError> {
+    let (components, largest, mut cells) = largest_component(grid);
+    if cells.len() < agents + 1 || within == 0 {
+        return Err(PlacementError::TooManyAgents {
+            agents,
+            placed: agents.min(cells.len().saturating_sub(1)),
+        });
+    }
+    cells.shuffle(rng);
+    let starts = cells[..agents].to_vec();
+    let mut taken = vec![false; grid.cells()];
+    let mut goals = Vec::with_capacity(agents);
+    let w = i64::from(within);
+    for (i, &s) in starts.iter().enumerate() {
+        let goal = (0..MAX_TRIES).find_map(|_| {
+            let dr = rng.random_range(-w..=w);
+            let reach = w - dr.abs();
+            let dc = rng.random_range(-reach..=reach);
+            let (r, c) = (i64::from(s.row) + dr, i64::from(s.col) + dc);
+            if !grid.contains_signed(r, c) {
+                return None;
+            }
+            let g = Pos::new(r as u16, c as u16);
+            let open = g != s && !taken[grid.index(g)] && components.of(g) == largest;
+            open.then_some(g)
+        });
+        let g = goal.ok_or(PlacementError::TooManyAgents { agents, placed: i })?;
+        taken[grid.index(g)] = true;
+        goals.push(g);
+    }
+    Ok((starts, goals))
+}
+
+/// Offsets drawn for one goal before a placement near the starts gives up.
+const MAX_TRIES: usize = 10_000;
 
 /// Starts `cells[..agents]`; each goal drawn uniformly, in agent order, among the cells
 /// (in `cells`' order) that are neither taken as a goal nor the agent's own start.
@@ -147,6 +199,23 @@ mod tests {
                 assert_eq!(goals, expected, "{agents} agents, seed {seed}");
             }
         }
+    }
+
+    #[test]
+    fn goals_near_their_starts_stay_within_the_distance() {
+        let g = crate::generate::random_grid(64, 48, 0.2, &mut rng(3, 0));
+        let c = Components::new(&g);
+        let (s, goals) = place_agents_near(&g, 300, 6, &mut rng(3, 1)).unwrap();
+        let distinct: std::collections::HashSet<_> = goals.iter().collect();
+        assert_eq!(distinct.len(), 300);
+        for (a, b) in s.iter().zip(&goals) {
+            assert_ne!(a, b);
+            assert!(c.connected(*a, *b));
+            let d = a.row.abs_diff(b.row) + a.col.abs_diff(b.col);
+            assert!(d <= 6, "{a:?} -> {b:?}");
+        }
+        let again = place_agents_near(&g, 300, 6, &mut rng(3, 1)).unwrap();
+        assert_eq!((s, goals), again);
     }
 
     #[test]

@@ -26,11 +26,19 @@ from scale_env import label, svg  # noqa: E402
 SWEEP = [(8, 20), (64, 20), (512, 46), (4096, 128), (32768, 362), (262144, 1024), (1048576, 2048)]
 # Agents up to which the preset's whole-context cache is tried (393 KB an agent for medium).
 FULL_CONTEXT_MAX = 32768
+# A million agents' distance fields, with goals within 64 moves, would take about 21 GB:
+# there the goals are placed within 16 moves, so that the run fits a 24 GB machine.
+MILLION_GOALS_WITHIN = 16
+
+
+def goals_within(a, agents):
+    return min(a.goals_within, MILLION_GOALS_WITHIN) if agents >= 1048576 else a.goals_within
 
 
 def bench(a, agents, size, steps, extra):
     cmd = [a.dtzoo, "zoo", "bench", a.model, "--agents", str(agents), "--size", str(size),
-           "--goals-within", str(a.goals_within), "--steps", str(steps), "--seed", str(a.seed), "--json", *extra]
+           "--goals-within", str(goals_within(a, agents)), "--steps", str(steps), "--seed", str(a.seed),
+           "--json", *extra]
     try:
         out = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=a.timeout)
     except subprocess.TimeoutExpired:
@@ -74,13 +82,13 @@ def main():
     for agents, size in SWEEP:
         if agents > a.max_agents:
             break
-        row = {"agents": agents, "size": size}
+        row = {"agents": agents, "size": size, "goals_within": goals_within(a, agents)}
         full = bench(a, agents, size, 16, []) if agents <= FULL_CONTEXT_MAX else {"note": "cache over memory"}
         row.update(columns("preset", full, agents))
         row.update(columns("last1", bench(a, agents, size, 4, ["--window", "last:1"]), agents))
         rows.append(row)
         print(json.dumps(row), flush=True)
-    fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("agents", "size"), k))
+    fields = sorted({k for r in rows for k in r}, key=lambda k: (k not in ("agents", "size", "goals_within"), k))
     with open(os.path.join(a.out, "scale-acting.csv"), "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()

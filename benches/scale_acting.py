@@ -10,8 +10,9 @@ its start as MAPF-GPT-DDG's million-agent run places them), runs `dtzoo zoo benc
 --json` in a process of its own (one core, the model's recommended preset): once with
 the preset's history window (its key/value cache holds the whole context, 3K tokens per
 agent) while that fits in memory, and once with `--window last:1` (the present step
-alone: no cache kept between steps). Writes `scale-acting.csv` and `scale-acting.svg`
-into --out.
+alone: no cache kept between steps); at a million agents with goals within 16 moves, so
+that the distance fields fit a 24 GB machine. Writes `scale-acting.csv` and
+`scale-acting.svg` into --out.
 """
 import argparse
 import csv

@@ -109,6 +109,17 @@ fn tiny_learns_registers_and_reloads_to_the_same_predictions() {
         "loss {first} -> {last}: not down by 20 %"
     );
 
+    // The zoo's entry names the step RUN/best was kept from.
+    let shown = dtzoo(data.path())
+        .args(["zoo", "show", "tiny", "--json"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let best = checkpoint::read_card(&data.path().join("runs/train/tiny/best")).unwrap();
+    assert_eq!(json(&shown)["training"]["best_step"], best.step);
+
     // The log: one line per 10 steps and the validations, losses going down.
     let log = fs::read_to_string(data.path().join("runs/train/tiny/log.jsonl")).unwrap();
     let lines: Vec<Value> = log

@@ -333,7 +333,6 @@ fn optimizer(v: &Variant) -> ModuleOptimizer {
         .init()
 }
 
-/// Refuses a store whose observation window is not the variant's.
 impl TrainSummary {
     /// The zoo's entry for this finished run, registered as `name`.
     pub fn zoo_entry(&self, name: &str, card: &Card) -> Entry {
@@ -347,7 +346,7 @@ impl TrainSummary {
             final_val_loss: summary.final_val_loss,
             final_val_accuracy: summary.final_val_accuracy,
             best_val_loss: summary.best_val_loss,
-            best_step: None,
+            best_step: summary.best_step,
             samples_per_s: summary.samples_per_s,
             seconds: summary.seconds,
         };

@@ -53,13 +53,15 @@ impl Fields {
     pub fn of(&mut self, grid: &Grid, goal: Pos, at: Pos) -> &DistanceField {
         let size = self.window;
         let held = self.fields.entry(goal).or_insert_with(|| Held {
-            field: first_field(grid, goal, at, size as u32),
+            // The whole map's field where a bounded one would hold half of it (every
+            // POGEMA map), else one bounded around `at`.
+            field: DistanceField::covering(grid, goal, at, size as u32 + 2, 0),
             checked: None,
         });
         if held.checked != Some(at) && !held.field.is_whole() {
             let components = self.components.get_or_insert_with(|| Components::new(grid));
             let mut radius = held.field.radius();
-            while !window_held(&held.field, components, goal, at, size) {
+            while !window_held(grid, &held.field, components, goal, at, size) {
                 radius = radius.saturating_add(radius / 2 + size as u32);
                 held.field = DistanceField::within(grid, goal, radius);
             }
@@ -84,14 +86,9 @@ impl Fields {
     }
 }
 
-/// A goal's first field: the whole map's where a bounded one would hold half of it or
-/// more (every POGEMA map), else one bounded around `at`.
-fn first_field(grid: &Grid, goal: Pos, at: Pos, size: u32) -> DistanceField {
-    DistanceField::covering(grid, goal, at, size + 2, 0)
-}
-
 /// Whether `field` holds every cell of the window around `at` that can reach `goal`.
 fn window_held(
+    grid: &Grid,
     field: &DistanceField,
     components: &Components,
     goal: Pos,
@@ -99,17 +96,7 @@ fn window_held(
     size: usize,
 ) -> bool {
     let home = components.of(goal);
-    let lo = -((size as i32 - 1) / 2);
-    let (r0, c0) = (i32::from(at.row) + lo, i32::from(at.col) + lo);
-    (r0..r0 + size as i32).all(|r| {
-        (c0..c0 + size as i32).all(|c| {
-            let p = Pos::new(
-                r.clamp(0, u16::MAX.into()) as u16,
-                c.clamp(0, u16::MAX.into()) as u16,
-            );
-            r < 0 || c < 0 || components.of(p) != home || field.holds(p)
-        })
-    })
+    crate::env::window_cells(at, size, grid).all(|p| components.of(p) != home || field.holds(p))
 }
 
 /// Per agent, the steps in a row something has held (crowded, blocked); a rule acts

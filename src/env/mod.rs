@@ -39,7 +39,7 @@ pub use intent::{COST_CLIP, INTENT_PLANES, InWorld, IntentSource, write_intent};
 pub use metrics::EpisodeMetrics;
 pub use observation::{
     Cell, DEFAULT_SIZE, MAX_SIZE, Observation, Observations, Observer, PLANES, POGEMA_PLANES,
-    Plane, SizeError, in_window, rows_f32, unpack_f32,
+    Plane, SizeError, in_window, rows_f32, unpack_f32, window_cells,
 };
 pub use reward::{
     OffGoalReturn, OnGoalReturn, RewardScheme, returns_to_go, shortest_path_return,

@@ -507,6 +507,18 @@ pub fn rows_f32(rows: &[u64], size: usize, out: &mut [f32]) {
     f32::rows(rows, size, out);
 }
 
+/// The free cells of the F×F window around `from` (`size` = F), placed as the observer
+/// places it.
+pub fn window_cells(from: Pos, size: usize, grid: &Grid) -> impl Iterator<Item = Pos> + '_ {
+    let lo = -((size as i64 - 1) / 2);
+    let (r0, c0) = (i64::from(from.row) + lo, i64::from(from.col) + lo);
+    (r0..r0 + size as i64)
+        .flat_map(move |r| (c0..c0 + size as i64).map(move |c| (r, c)))
+        .filter(|&(r, c)| grid.contains_signed(r, c))
+        .map(|(r, c)| Pos::new(r as u16, c as u16))
+        .filter(|&p| grid.is_free(p))
+}
+
 /// Whether `q` lies in the F×F window around `from` (`size` = F), placed as the
 /// [`Observer`] places it: rows and columns from `-(F-1)/2` to `F/2` around `from`.
 pub fn in_window(from: Pos, q: Pos, size: usize) -> bool {

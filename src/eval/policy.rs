@@ -189,7 +189,7 @@ impl DtPolicy {
     /// Slots `from..to` of lanes `lanes` as model input.
     fn input(&self, lanes: std::ops::Range<usize>, from: usize, to: usize) -> Input {
         let (cap, n, s) = (self.capacity(), self.obs_len, to - from);
-        let (r, e, f) = (self.widths().0, self.widths().1, self.obs_size);
+        let ((r, e), f) = (self.widths(), self.obs_size);
         let count = lanes.len();
         let mut obs = vec![0.0; count * s * n];
         let (mut rtg, mut act, mut time) = (

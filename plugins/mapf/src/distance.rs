@@ -41,8 +41,7 @@ impl DistanceField {
     /// when the search runs out of cells first); a whole field where the diamond of
     /// that radius would hold half the map's cells or more.
     pub fn within(grid: &Grid, target: Pos, radius: u32) -> DistanceField {
-        let r = u64::from(radius);
-        let cells = match 2 * r * r + 2 * r + 1 >= grid.cells() as u64 / 2 || radius >= 1 << 15 {
+        let cells = match whole_is_smaller(grid, radius) {
             true => Cells::Whole {
                 width: grid.width(),
                 dist: vec![Self::UNREACHABLE; grid.cells()],
@@ -141,11 +140,7 @@ impl DistanceField {
         let apart = u32::from(target.row.abs_diff(at.row)) + u32::from(target.col.abs_diff(at.col));
         let mut square = (apart + apart / 2 + margin + 8).max(least);
         loop {
-            let r = u64::from(square);
-            if 2 * r * r + 2 * r + 1 >= grid.cells() as u64 / 2
-                || square >= 1 << 15
-                || !grid.is_free(target)
-            {
+            if whole_is_smaller(grid, square) || !grid.is_free(target) {
                 return DistanceField::new(grid, target);
             }
             let stop = Stop {
@@ -211,6 +206,13 @@ impl DistanceField {
     pub fn get(&self, p: Pos) -> Option<u32> {
         self.read(self.slot(p)?)
     }
+}
+
+/// Whether the diamond of `radius` would hold half the map's cells or more (or more
+/// than 16-bit distances reach): a whole field is then the smaller.
+fn whole_is_smaller(grid: &Grid, radius: u32) -> bool {
+    let r = u64::from(radius);
+    radius >= 1 << 15 || 2 * r * r + 2 * r + 1 >= grid.cells() as u64 / 2
 }
 
 /// Where a search near one cell may stop: `margin` moves past that cell's distance,

@@ -124,7 +124,7 @@ impl Detouring {
     /// The agents in the window around `from` into `seen` (ascending) and `seen_at`.
     fn look_round(&mut self, grid: &dtzoo_mapf::Grid, from: Pos, size: usize) {
         self.seen.clear();
-        for q in way::window_cells(from, size, grid) {
+        for q in crate::env::window_cells(from, size, grid) {
             if let Some(j) = self.occupant[grid.index(q)].checked_sub(1) {
                 self.seen.push(j as usize);
             }

@@ -15,7 +15,7 @@
 //! cells it remembers agents resting on ([`super::Resting`]), seen or not. One scratch
 //! space serves every call: planning allocates nothing once warm.
 
-use crate::env::{in_window, write_window};
+use crate::env::{in_window, window_cells, write_window};
 use dtzoo_mapf::{Action, Components, Grid, Pos};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -42,18 +42,6 @@ pub struct Detour {
     touched: Vec<usize>,
     heap: BinaryHeap<Reverse<(u32, u32)>>,
     components: Components,
-}
-
-/// The free cells of the F×F window around `from` (`size` = F), placed as the observer
-/// places it.
-pub(super) fn window_cells(from: Pos, size: usize, grid: &Grid) -> impl Iterator<Item = Pos> + '_ {
-    let lo = -((size as i64 - 1) / 2);
-    let (r0, c0) = (i64::from(from.row) + lo, i64::from(from.col) + lo);
-    (r0..r0 + size as i64)
-        .flat_map(move |r| (c0..c0 + size as i64).map(move |c| (r, c)))
-        .filter(|&(r, c)| grid.contains_signed(r, c))
-        .map(|(r, c)| Pos::new(r as u16, c as u16))
-        .filter(|&p| grid.is_free(p))
 }
 
 impl Detour {

@@ -147,6 +147,21 @@ const CASES: &[Case] = &[
         says: &["card.json", "v7"],
     },
     Case {
+        what: "a card whose model would take terabytes",
+        make: |root, _| {
+            let m = model_copy(root, "m", "small");
+            let text = fs::read_to_string(m.join("card.json")).unwrap();
+            assert!(text.contains("\"d_model\": 64"));
+            fs::write(
+                m.join("card.json"),
+                text.replace("\"d_model\": 64", "\"d_model\": 4194304"),
+            )
+            .unwrap();
+            eval_args(&m)
+        },
+        says: &["card.json", "parameters, above the"],
+    },
+    Case {
         what: "a registry that is not TOML",
         make: |_, data| {
             fs::create_dir_all(data.join("zoo")).unwrap();

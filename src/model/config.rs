@@ -1,5 +1,6 @@
 //! What a model is made of: the `[model]` table of a variant.
 
+use super::dt::ACTIONS;
 use serde::{Deserialize, Serialize};
 
 /// How one step's (P, F, F) observation becomes a token.
@@ -156,6 +157,110 @@ impl ModelConfig {
         if !(0.0..1.0).contains(&self.dropout) {
             return Err(format!("dropout {} is outside [0, 1)", self.dropout));
         }
+        if self.context > MAX_CONTEXT {
+            return Err(format!(
+                "context {} is above {MAX_CONTEXT} steps",
+                self.context
+            ));
+        }
+        let params = self.params();
+        if params > MAX_PARAMS {
+            return Err(format!(
+                "{params} parameters, above the {MAX_PARAMS} this dtzoo builds"
+            ));
+        }
         Ok(())
+    }
+
+    /// The model's parameter count, from its sizes alone (what building it would
+    /// allocate), saturating rather than overflowing for absurd sizes.
+    pub fn params(&self) -> u128 {
+        let (d, f, p) = (
+            self.d_model as u128,
+            self.obs_size as u128,
+            self.planes as u128,
+        );
+        let linear = |i: u128, o: u128| i.saturating_mul(o).saturating_add(o);
+        let encoder = match self.encoder {
+            Encoder::Conv => {
+                let reduced = f.saturating_sub(1) / 2 + 1;
+                linear(p * 9, 16) + linear(16 * 9, 32) + linear(32 * reduced * reduced, d)
+            }
+            Encoder::Linear => linear(p * f * f, d),
+        };
+        let actions = ACTIONS as u128;
+        let norm = 2 * d;
+        let block =
+            2 * norm + linear(d, 3 * d) + linear(d, d) + linear(d, 4 * d) + linear(4 * d, d);
+        let embeddings = linear(1, d) + actions * d + (self.max_timestep as u128).saturating_mul(d);
+        encoder
+            .saturating_add(embeddings)
+            .saturating_add(2 * norm)
+            .saturating_add(block.saturating_mul(self.layers as u128))
+            .saturating_add(linear(d, actions))
+    }
+}
+
+/// The longest context a model may have: its attention reads 3K tokens.
+pub const MAX_CONTEXT: usize = 1024;
+/// The largest model this dtzoo builds (4 GiB of f32 weights): a card or variant that
+/// asks for more is refused before anything is allocated.
+pub const MAX_PARAMS: u128 = 1 << 30;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::DecisionTransformer;
+    use burn::module::Module;
+    use burn::tensor::Device;
+
+    /// The count from the sizes is what building the model allocates, for both
+    /// encoders and every observation, so the bound on it bounds the allocation.
+    #[test]
+    fn the_parameter_count_from_the_sizes_is_the_built_models() {
+        let device = Device::flex();
+        for (encoder, planes, d, layers, obs, t) in [
+            (Encoder::Conv, PAPER_PLANES, 16, 1, 10, 64),
+            (Encoder::Conv, INTENT_PLANES, 32, 2, 11, 128),
+            (Encoder::Linear, HEURISTIC_PLANES, 24, 3, 7, 512),
+            (Encoder::Conv, HEURISTIC_PLANES, 8, 1, 1, 1),
+        ] {
+            let config = ModelConfig {
+                encoder,
+                planes,
+                d_model: d,
+                layers,
+                heads: 2,
+                obs_size: obs,
+                max_timestep: t,
+                ..ModelConfig::default()
+            };
+            let built = DecisionTransformer::new(&config, &device).num_params();
+            assert_eq!(config.params(), built as u128, "{config:?}");
+        }
+    }
+
+    #[test]
+    fn sizes_past_the_bounds_are_refused_before_building() {
+        let huge = ModelConfig {
+            d_model: 1 << 20,
+            heads: 1,
+            ..ModelConfig::default()
+        };
+        assert!(huge.check().unwrap_err().contains("parameters"));
+        let absurd = ModelConfig {
+            d_model: usize::MAX / 2 + 1,
+            layers: usize::MAX,
+            heads: 1,
+            max_timestep: usize::MAX,
+            ..ModelConfig::default()
+        };
+        assert!(absurd.check().is_err());
+        let long = ModelConfig {
+            context: MAX_CONTEXT + 1,
+            ..ModelConfig::default()
+        };
+        assert!(long.check().unwrap_err().contains("context"));
+        assert!(ModelConfig::default().check().is_ok());
     }
 }

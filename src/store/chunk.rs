@@ -446,6 +446,18 @@ impl TrajectoryStore {
                 format!("trajectory {} has blobs of the wrong size", e.id),
             ));
         }
+        if let Some(t) = actions
+            .iter()
+            .position(|&a| Action::from_index(a).is_none())
+        {
+            return Err(StoreError::bad(
+                &self.path,
+                format!(
+                    "trajectory {}: action {} at step {t} is none of the five moves",
+                    e.id, actions[t]
+                ),
+            ));
+        }
         let events: Vec<StepEvent> = events.into_iter().map(StepEvent::from_bits).collect();
         let walk = match (agent, text) {
             (Some(agent), Some(text)) => {
@@ -761,6 +773,46 @@ mod tests {
         for i in 0..a.len() {
             assert_eq!(a.get(i).unwrap(), b.get(i).unwrap(), "chunk {i}");
         }
+    }
+
+    /// A stored action that is none of the five moves (a damaged or forged store) is
+    /// refused by name when read, never handed to the model's embedding; found by the
+    /// `trajectory_store` fuzz target.
+    #[test]
+    fn an_action_past_the_five_moves_is_refused_on_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let db = store(dir.path());
+        let id: i64 = {
+            let conn = Connection::open(&db).unwrap();
+            let (id, mut actions): (i64, Vec<u8>) = conn
+                .query_row(
+                    "SELECT id, actions FROM trajectories ORDER BY id LIMIT 1",
+                    [],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .unwrap();
+            actions[0] = 7;
+            conn.execute(
+                "UPDATE trajectories SET actions = ?1 WHERE id = ?2",
+                params![actions, id],
+            )
+            .unwrap();
+            id
+        };
+        let store = TrajectoryStore::open(&db, ReadOptions::default()).unwrap();
+        let first = (0..store.len())
+            .find(|&i| {
+                store
+                    .entries
+                    .iter()
+                    .any(|e| e.id == id && e.first_chunk == i as u64)
+            })
+            .unwrap();
+        let err = store.get(first).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("trajectory {id}: action 7 at step 0")),
+            "{err}"
+        );
     }
 
     /// Shifted chunks cut each trajectory at an offset of its own: every stored step is

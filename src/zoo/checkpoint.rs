@@ -89,19 +89,37 @@ pub fn save(dir: &Path, model: &DecisionTransformer, card: &Card) -> Result<(), 
 pub fn read_card(dir: &Path) -> Result<Card, CheckpointError> {
     let path = dir.join(CARD_FILE);
     let text = std::fs::read_to_string(&path).map_err(|e| bad(&path, e.to_string()))?;
-    let card: Card = serde_json::from_str(&text)
-        .map_err(|e| bad(&path, format!("not a checkpoint card: {e}")))?;
-    if card.format != CARD_FORMAT || card.version != CARD_VERSION {
-        return Err(bad(
-            &path,
-            format!(
-                "a {} v{} card; this dtzoo reads {CARD_FORMAT} v{CARD_VERSION}",
-                card.format, card.version
-            ),
-        ));
+    Card::parse(&text, &path)
+}
+
+impl Card {
+    /// A card's text (`path` names it in errors): its format and version, a variant
+    /// that passes its check, and a parameter count that its model has.
+    pub fn parse(text: &str, path: &Path) -> Result<Card, CheckpointError> {
+        let card: Card = serde_json::from_str(text)
+            .map_err(|e| bad(path, format!("not a checkpoint card: {e}")))?;
+        if card.format != CARD_FORMAT || card.version != CARD_VERSION {
+            return Err(bad(
+                path,
+                format!(
+                    "a {} v{} card; this dtzoo reads {CARD_FORMAT} v{CARD_VERSION}",
+                    card.format, card.version
+                ),
+            ));
+        }
+        card.variant.check().map_err(|p| bad(path, p))?;
+        let params = card.variant.model.params();
+        if params != card.params as u128 {
+            return Err(bad(
+                path,
+                format!(
+                    "says {} parameters where its model has {params}",
+                    card.params
+                ),
+            ));
+        }
+        Ok(card)
     }
-    card.variant.check().map_err(|p| bad(&path, p))?;
-    Ok(card)
 }
 
 /// Loads a checkpoint. With `expect`, refuses one whose model differs from that
@@ -138,16 +156,6 @@ pub fn load(
                 ),
             )
         })?;
-    if model.num_params() != card.params {
-        return Err(bad(
-            &path,
-            format!(
-                "{} parameters where the card says {}",
-                model.num_params(),
-                card.params
-            ),
-        ));
-    }
     Ok((model, card))
 }
 
@@ -230,11 +238,19 @@ mod tests {
         std::fs::copy(dir.path().join(MODEL_FILE), lying.join(MODEL_FILE)).unwrap();
         std::fs::write(
             lying.join(CARD_FILE),
-            serde_json::to_string(&card(&other, 1)).unwrap(),
+            serde_json::to_string(&card(&other, other.model.params() as usize)).unwrap(),
         )
         .unwrap();
         let err = load(&lying, None, &device).unwrap_err().to_string();
         assert!(err.contains("cannot be read as the weights"), "{err}");
+        // A card whose count is not its model's: refused before anything is built.
+        std::fs::write(
+            lying.join(CARD_FILE),
+            serde_json::to_string(&card(&other, 1)).unwrap(),
+        )
+        .unwrap();
+        let err = load(&lying, None, &device).unwrap_err().to_string();
+        assert!(err.contains("says 1 parameters"), "{err}");
         // Truncated weights, garbage card, missing files.
         let bytes = std::fs::read(dir.path().join(MODEL_FILE)).unwrap();
         std::fs::write(dir.path().join(MODEL_FILE), &bytes[..bytes.len() / 2]).unwrap();

@@ -7,5 +7,7 @@ mod registry;
 mod variant;
 
 pub use checkpoint::{Card, CheckpointError};
-pub use registry::{DataSource, Entry, Registry, TrainingFigures, ZooError};
+pub use registry::{
+    DataSource, Entry, Registry, TrainingFigures, ZooError, parse as parse_registry,
+};
 pub use variant::{MixReading, OptimConfig, Variant, VariantError};

@@ -161,8 +161,19 @@ fn read_file(path: &Path, shipped: bool) -> Result<Vec<Entry>, ZooError> {
         return Ok(Vec::new());
     }
     let text = std::fs::read_to_string(path).map_err(|e| file(path, e))?;
+    let mut entries = parse(&text, path)?;
+    for e in &mut entries {
+        e.shipped = shipped;
+    }
+    Ok(entries)
+}
+
+/// A registry file's text (`path` names it in errors, and its folder is where
+/// relative model paths start): every entry with a default preset that resolves and
+/// acting options that pass their check.
+pub fn parse(text: &str, path: &Path) -> Result<Vec<Entry>, ZooError> {
     let f: RegistryFile =
-        toml::from_str(&text).map_err(|e| file(path, crate::toml_error::describe(&text, &e)))?;
+        toml::from_str(text).map_err(|e| file(path, crate::toml_error::describe(text, &e)))?;
     for m in &f.models {
         m.preset(m.default_preset()).map_err(|e| file(path, e))?;
         for (name, p) in &m.acting {
@@ -175,7 +186,6 @@ fn read_file(path: &Path, shipped: bool) -> Result<Vec<Entry>, ZooError> {
     Ok(f.models
         .into_iter()
         .map(|mut e| {
-            e.shipped = shipped;
             if e.path.is_relative() {
                 e.path = normalise(&base.join(&e.path));
             }

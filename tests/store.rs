@@ -263,7 +263,8 @@ fn a_full_disk_stops_collect_with_exit_2_and_the_same_command_goes_on() {
 fn slow_expert(dir: &Path) -> String {
     let bin = assert_cmd::cargo::cargo_bin("dtzoo");
     let path = dir.join("slow.sh");
-    fs::write(&path, format!("#!/bin/sh\nsleep 0.02\nexec {} expert solve --expert lacam-first --instance /dev/stdin --json\n", bin.display())).unwrap();
+    // With SOLVES set, each call leaves a line there (appends of one line do not mix).
+    fs::write(&path, format!("#!/bin/sh\n[ -n \"$SOLVES\" ] && echo solved >> \"$SOLVES\"\nsleep 0.02\nexec {} expert solve --expert lacam-first --instance /dev/stdin --json\n", bin.display())).unwrap();
     fs::set_permissions(&path, fs::Permissions::from_mode(0o755)).unwrap();
     format!("cmd:{}", path.display())
 }
@@ -812,13 +813,14 @@ fn a_store_of_schema_version_1_is_migrated_when_opened() {
 }
 
 #[test]
-fn two_collects_on_one_store_lose_and_double_nothing() {
+fn two_collects_on_one_store_share_the_work_and_lose_nothing() {
     let dir = TempDir::new().unwrap();
     let recipe = write(dir.path(), "t.toml", RECIPE);
     let expert = slow_expert(dir.path());
     let whole = dir.path().join("whole.db");
     collect(&recipe, &whole, &expert, &[]).success();
     let shared = dir.path().join("shared.db");
+    let solves = dir.path().join("solves.log");
     let spawn = || {
         std::process::Command::new(assert_cmd::cargo::cargo_bin("dtzoo"))
             .args([
@@ -827,6 +829,7 @@ fn two_collects_on_one_store_lose_and_double_nothing() {
             .arg(&recipe)
             .arg("--db")
             .arg(&shared)
+            .env("SOLVES", &solves)
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -845,6 +848,9 @@ fn two_collects_on_one_store_lose_and_double_nothing() {
         written += v["solved"].as_u64().unwrap() + v["failed"].as_u64().unwrap();
     }
     assert_eq!(written, 48, "each instance written by one of the two");
+    // They shared the work: each instance was solved once, by the one that claimed it.
+    let solved = fs::read_to_string(&solves).unwrap().lines().count();
+    assert_eq!(solved, 48, "each instance solved by one of the two");
     assert_eq!(content(&shared), content(&whole));
     assert_eq!(check(&shared).0, 0);
 }

@@ -2,6 +2,7 @@
 //! plans do in the simulator. One transaction per instance: a run killed at any moment
 //! loses at most the instances in flight, and rerunning the same command resumes.
 
+use super::claims::{self, Claims};
 use super::digest;
 use super::recipe::{InstanceSpec, Recipe};
 use super::record::{Episode, record};
@@ -239,6 +240,7 @@ pub(super) fn write(
     if inserted == 0 {
         return Ok(Stored::AlreadyThere); // the transaction rolls back on drop
     }
+    claims::settle(&tx, &o.key).at(path)?;
     let id = tx.last_insert_rowid();
     if o.first_step > 0 {
         tx.execute(
@@ -302,16 +304,40 @@ pub(super) struct Written {
     pub elsewhere: usize,
 }
 
-/// Solves `todo` on `jobs` threads with `solve` and writes each outcome as it arrives,
-/// one transaction each; the first write error stops the solving and is returned.
-/// `noun` names the items on the progress bar (shown when `progress`).
+/// What [`solve_all`] solves: the items, the word for them on the progress bar, and
+/// each one's key in the store.
+pub(super) struct Batch<'a, T> {
+    pub todo: &'a [T],
+    pub noun: &'a str,
+    pub key: fn(&T) -> &str,
+}
+
+/// Solves the batch on `jobs` threads with `solve` and writes each outcome as it
+/// arrives, one transaction each; the first error stops the solving and is returned.
+/// Each item is claimed first, so that an item another process is solving is left to
+/// it (counted `elsewhere`). The progress bar shows when `progress`.
 pub(super) fn solve_all<T: Sync>(
     conn: &mut Connection,
     path: &Path,
     expert: &str,
     (jobs, progress): (usize, bool),
-    noun: &str,
-    todo: &[T],
+    batch: Batch<'_, T>,
+    claims: &Claims,
+    solve: impl Fn(&T) -> Outcome + Sync,
+) -> Result<Written, StoreError> {
+    let result = solve_claimed(conn, path, expert, (jobs, progress), batch, claims, solve);
+    let released = claims.release();
+    let w = result?;
+    released.map(|()| w)
+}
+
+fn solve_claimed<T: Sync>(
+    conn: &mut Connection,
+    path: &Path,
+    expert: &str,
+    (jobs, progress): (usize, bool),
+    Batch { todo, noun, key }: Batch<'_, T>,
+    claims: &Claims,
     solve: impl Fn(&T) -> Outcome + Sync,
 ) -> Result<Written, StoreError> {
     let started = Instant::now();
@@ -330,7 +356,8 @@ pub(super) fn solve_all<T: Sync>(
         .num_threads(jobs.max(1))
         .build()
         .map_err(|e| StoreError::bad(path, e.to_string()))?;
-    let (tx, rx) = mpsc::sync_channel::<Outcome>(4 * jobs.max(1));
+    // None: another process has the item.
+    let (tx, rx) = mpsc::sync_channel::<Result<Option<Outcome>, StoreError>>(4 * jobs.max(1));
     let mut w = Written {
         solved: 0,
         failed: 0,
@@ -347,13 +374,19 @@ pub(super) fn solve_all<T: Sync>(
                     if stop.load(Ordering::Relaxed) {
                         return; // the writer stopped on an error
                     }
-                    let _ = tx.send(solve(item));
+                    let outcome = claims.take(key(item)).map(|mine| mine.then(|| solve(item)));
+                    let _ = tx.send(outcome);
                 });
             });
         });
         for outcome in rx {
-            match write(conn, path, expert, &outcome) {
-                Ok(Stored::Written(n)) => {
+            let written = match outcome {
+                Ok(Some(o)) => write(conn, path, expert, &o).map(|s| (s, Some(o))),
+                Ok(None) => Ok((Stored::AlreadyThere, None)),
+                Err(e) => Err(e),
+            };
+            match written {
+                Ok((Stored::Written(n), Some(outcome))) => {
                     w.trajectories += n;
                     match &outcome.result {
                         Ok((sol, _)) => {
@@ -363,7 +396,7 @@ pub(super) fn solve_all<T: Sync>(
                         Err(_) => w.failed += 1,
                     }
                 }
-                Ok(Stored::AlreadyThere) => w.elsewhere += 1,
+                Ok((_, _)) => w.elsewhere += 1,
                 Err(e) => {
                     write_error = Some(e);
                     stop.store(true, Ordering::Relaxed);
@@ -390,6 +423,11 @@ pub(super) fn solve_all<T: Sync>(
     }
 }
 
+/// How long another machine's claim holds: well past what one instance may take.
+pub(super) fn lease_s(time_limit_s: f64) -> f64 {
+    (10.0 * time_limit_s).max(3600.0)
+}
+
 /// Collects `recipe` with `expert` into the store of `opts`.
 pub fn collect(
     recipe: &Recipe,
@@ -413,13 +451,22 @@ pub fn collect(
     let todo: Vec<&InstanceSpec> = specs.iter().filter(|s| !done.contains(&s.key)).collect();
     let resumed = specs.len() - todo.len();
     let budget = recipe.budget(opts.time_limit, opts.work_limit);
+    let claims = Claims::open(
+        path,
+        lease_s(budget.time_limit.map_or(0.0, |t| t.as_secs_f64())),
+    )?;
+    let batch = Batch {
+        todo: &todo,
+        noun: "instances",
+        key: |s: &&InstanceSpec| s.key.as_str(),
+    };
     let w = solve_all(
         &mut conn,
         path,
         &opts.expert,
         (opts.jobs, opts.progress),
-        "instances",
-        &todo,
+        batch,
+        &claims,
         |spec| run_one(spec, recipe, expert, &budget),
     )?;
     let (solved, failed, trajectories) = (w.solved, w.failed, w.trajectories);

@@ -3,6 +3,7 @@
 mod admin;
 mod check;
 mod chunk;
+mod claims;
 mod collect;
 mod dataset;
 mod digest;

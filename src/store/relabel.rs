@@ -15,7 +15,8 @@
 //! as the DT's agents (with their acting options) played them: self-imitation data,
 //! decided from each agent's own window.
 
-use super::collect::{Outcome, first_line, solve_all, stored_keys};
+use super::claims::Claims;
+use super::collect::{Batch, Outcome, first_line, lease_s, solve_all, stored_keys};
 use super::record::record;
 use super::schema::{self, Context, StoreError};
 use crate::experts::solve_checked;
@@ -289,13 +290,19 @@ pub fn relabel(
         work_limit: opts.work_limit,
         ..Budget::seconds(opts.time_limit)
     };
+    let claims = Claims::open(path, lease_s(opts.time_limit))?;
+    let batch = Batch {
+        todo: &todo,
+        noun: "states",
+        key: |s: &&State| s.key.as_str(),
+    };
     let w = solve_all(
         &mut conn,
         path,
         &opts.expert,
         (opts.jobs, opts.progress),
-        "states",
-        &todo,
+        batch,
+        &claims,
         |state| solve(state, planner, &budget, opts.obs_size),
     )?;
     Ok(RelabelReport {

@@ -21,7 +21,11 @@ where both solve. Results go to OUT/results.jsonl (one line per solver and insta
 so an interrupted run resumes; `--repeat N` times each solved instance N times and
 keeps the median) and to stdout, as Markdown, a table of solved counts and
 median times, and the book's two tables (experts.md, "Side by side"): CBS beside
-CBSH2-RTC, LaCAM beside lacam3.
+CBSH2-RTC, LaCAM beside lacam3. With suites that are folders of MovingAI maps and their
+random scenarios, a table by map and agent count (first plans solved and their median
+times, SoC after the first plan, 1 s and 10 s), and with --figure PATH its CSV and plot
+(book: scale.md, "The experts at MovingAI's size"). --report prints the tables of what
+OUT holds without solving anything.
 """
 
 import argparse
@@ -41,11 +45,13 @@ SOLVERS = {
     "lacam-first": ("dtzoo", "lacam-first", None),
     "lacam@0.1": ("dtzoo", "lacam", 0.1),
     "lacam@1": ("dtzoo", "lacam", 1.0),
+    "lacam@10": ("dtzoo", "lacam", 10.0),
     # lacam3 on one thread, as dtzoo's LaCAM runs: its first plan alone, and its anytime
     # search for 0.1 s and 1 s. lacam3-mt@1 is its default, multi-threaded configuration.
     "lacam3-first": ("lacam3", "first", None),
     "lacam3@0.1": ("lacam3", "anytime", 0.1),
     "lacam3@1": ("lacam3", "anytime", 1.0),
+    "lacam3@10": ("lacam3", "anytime", 10.0),
     "lacam3-mt@1": ("lacam3", "threads", 1.0),
 }
 
@@ -233,6 +239,102 @@ def lacam_table(index, rows):
         print(f"| {suite.replace('pogema-', '')} | {agents} | " + " | ".join(cells) + " |")
 
 
+def map_of(name):
+    """The MovingAI map of an instance exported from a scenario folder."""
+    return name.rsplit("-random-", 1)[0] if "-random-" in name else name
+
+
+def first_ms(r):
+    return r.get("first_ms", r["ms"])
+
+
+def by_map(rows):
+    """Instance names by (map, agents), maps in name order."""
+    out = {}
+    for r in rows:
+        out.setdefault((map_of(r["name"]), r["agents"]), set()).add(r["name"])
+    return sorted(out.items(), key=lambda kv: (kv[0][0].lower(), kv[0][1]))
+
+
+def movingai_rows(index, rows):
+    """One row per map and agent count: solved, first plans' times and SoC ratios."""
+    def solved(s, names):
+        return [n for n in names if index.get((s, n), {}).get("solved")]
+
+    def tried(s, names):
+        return sum((s, n) in index for n in names)
+
+    def ratio(mine, theirs, names):
+        both = [n for n in solved(mine, names) if index.get((theirs, n), {}).get("solved")]
+        return sum(index[(mine, n)]["soc"] / index[(theirs, n)]["soc"] for n in both) / len(both) if both else None
+
+    out = []
+    for (name, agents), names in by_map(rows):
+        r = {"map": name, "agents": agents}
+        for s in ["lacam-first", "lacam3-first", "lacam@1", "lacam3@1", "lacam@10", "lacam3@10"]:
+            r[f"{s} solved"], r[f"{s} tried"] = len(solved(s, names)), tried(s, names)
+        for s in ["lacam-first", "lacam3-first"]:
+            ok = [first_ms(index[(s, n)]) for n in solved(s, names)]
+            r[f"{s} median ms"] = statistics.median(ok) if ok else None
+        for budget in ["first", "@1", "@10"]:
+            mine, theirs = ("lacam-first", "lacam3-first") if budget == "first" else (f"lacam{budget}", f"lacam3{budget}")
+            r[f"soc {budget}"] = ratio(mine, theirs, names)
+        out.append(r)
+    return out
+
+
+def movingai_table(rows):
+    def count(r, s):
+        return f"{r[s + ' solved']}/{r[s + ' tried']}" if r[s + " tried"] else "–"
+
+    def soc(v):
+        return "–" if v is None else f"{v:.3f}"
+
+    print("| map | agents | first plan solved, dtzoo / lacam3 | first plan median, dtzoo / lacam3 | "
+          "first SoC | 1 s solved | 1 s SoC | 10 s solved | 10 s SoC |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        a, b = r["lacam-first median ms"], r["lacam3-first median ms"]
+        speed = f" ({b / a:.1f}×)" if a and b else ""
+        print(f"| {r['map']} | {r['agents']} | {count(r, 'lacam-first')} / {count(r, 'lacam3-first')} | "
+              f"{ms(a)} / {ms(b)}{speed} | {soc(r['soc first'])} | "
+              f"{count(r, 'lacam@1')} / {count(r, 'lacam3@1')} | {soc(r['soc @1'])} | "
+              f"{count(r, 'lacam@10')} / {count(r, 'lacam3@10')} | {soc(r['soc @10'])} |")
+
+
+def movingai_figure(rows, path):
+    """The table as CSV, and a figure: per map, lacam3's first-plan time over dtzoo's and
+    dtzoo's own, against agents."""
+    import csv
+    sys.path.insert(0, str(Path(__file__).parent))
+    from scale_env import svg
+
+    with open(path.with_suffix(".csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    maps = sorted({r["map"] for r in rows}, key=str.lower)
+    colours = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#17becf"]
+    counts = sorted({r["agents"] for r in rows})
+    cell = {(r["map"], r["agents"]): r for r in rows}
+
+    def value(m, f):
+        return lambda row: f(cell[(m, row["agents"])]) if (m, row["agents"]) in cell else None
+
+    def speed(r):
+        a, b = r["lacam-first median ms"], r["lacam3-first median ms"]
+        return b / a if a and b else None
+
+    def seconds(r):
+        a = r["lacam-first median ms"]
+        return a / 1000 if a else None
+
+    series = [(m, colours[i % len(colours)], "", value(m, speed), 0) for i, m in enumerate(maps)]
+    series += [(m, colours[i % len(colours)], "4 3", value(m, seconds), 1) for i, m in enumerate(maps)]
+    svg([{"agents": n} for n in counts], path.with_suffix(".svg"), series,
+        ("first plan: lacam3's median time over dtzoo's", "dtzoo's first plan, median seconds"))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dtzoo", required=True)
@@ -244,6 +346,8 @@ def main():
     ap.add_argument("--repeat", type=int, default=1,
                     help="runs of each solved instance, the median time kept (SoC from the first)")
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--report", action="store_true", help="solve nothing: the tables of what OUT holds")
+    ap.add_argument("--figure", type=Path, help="with MovingAI suites: write the per-map table to PATH.csv and PATH.svg")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     solvers = args.solvers.split(",")
@@ -261,7 +365,7 @@ def main():
         for spec in args.suite:
             for inst in export(args, spec):
                 for s in solvers:
-                    if (s, inst["name"]) in done:
+                    if (s, inst["name"]) in done or args.report:
                         continue
                     r = {"solver": s, "name": inst["name"], "suite": inst["suite"], "agents": inst["agents"],
                          **solve(args, s, inst)}
@@ -285,6 +389,12 @@ def main():
     if {"lacam-first", "lacam3-first", "lacam@0.1", "lacam3@0.1", "lacam@1", "lacam3@1", "lacam3-mt@1"} <= set(solvers):
         print("\nLaCAM beside lacam3 (SoC: the mean of dtzoo's over lacam3's, instances both solve):\n")
         lacam_table(index, rows)
+    if {"lacam-first", "lacam3-first"} <= set(solvers) and any("-random-" in r["name"] for r in rows):
+        print("\nOn MovingAI's maps (SoC: the mean of dtzoo's over lacam3's where both solve):\n")
+        table = movingai_rows(index, [r for r in rows if "-random-" in r["name"]])
+        movingai_table(table)
+        if args.figure:
+            movingai_figure(table, args.figure)
 
 
 if __name__ == "__main__":

@@ -380,13 +380,16 @@ fn solve_claimed<T: Sync>(
             });
         });
         for outcome in rx {
-            let written = match outcome {
-                Ok(Some(o)) => write(conn, path, expert, &o).map(|s| (s, Some(o))),
-                Ok(None) => Ok((Stored::AlreadyThere, None)),
-                Err(e) => Err(e),
-            };
+            // Written here: the trajectories and the outcome; None: another process's.
+            let written = outcome.and_then(|o| match o {
+                Some(o) => write(conn, path, expert, &o).map(|s| match s {
+                    Stored::Written(n) => Some((n, o)),
+                    Stored::AlreadyThere => None,
+                }),
+                None => Ok(None),
+            });
             match written {
-                Ok((Stored::Written(n), Some(outcome))) => {
+                Ok(Some((n, outcome))) => {
                     w.trajectories += n;
                     match &outcome.result {
                         Ok((sol, _)) => {
@@ -396,7 +399,7 @@ fn solve_claimed<T: Sync>(
                         Err(_) => w.failed += 1,
                     }
                 }
-                Ok((_, _)) => w.elsewhere += 1,
+                Ok(None) => w.elsewhere += 1,
                 Err(e) => {
                     write_error = Some(e);
                     stop.store(true, Ordering::Relaxed);
